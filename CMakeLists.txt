@@ -1,0 +1,111 @@
+# emtc: electromagnetic tracker calibration.
+#
+# One CMakeLists.txt, two ways to build:
+#  * plain CMake (cmake -S . -B build): the header-only library, the tools, tests and benchmarks;
+#    `cmake --install` exports emtc::emtc (Eigen only) and emtc::io (adds yaml-cpp) for find_package(emtc).
+#  * catkin (catkin_make in a workspace): the same, as the ROS package `emtc` (rosrun emtc emtc_fit).
+cmake_minimum_required(VERSION 3.16)
+project(emtc VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+
+set(EMTC_TOP_LEVEL OFF)
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR OR DEFINED CATKIN_DEVEL_PREFIX)
+  set(EMTC_TOP_LEVEL ON)
+endif()
+option(EMTC_BUILD_TOOLS "Build emtc_fit and emtc_eval" ${EMTC_TOP_LEVEL})
+option(EMTC_BUILD_TESTS "Build the GoogleTest tests" ${EMTC_TOP_LEVEL})
+option(EMTC_BUILD_BENCHMARKS "Build the Google Benchmark benchmarks (bench/)" ${EMTC_TOP_LEVEL})
+
+# catkin_make passes CATKIN_DEVEL_PREFIX; without it this is a plain CMake build.
+set(EMTC_CATKIN OFF)
+if(DEFINED CATKIN_DEVEL_PREFIX)
+  set(EMTC_CATKIN ON)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp QUIET)
+
+# --- the library -----------------------------------------------------------------------------
+add_library(emtc INTERFACE)
+add_library(emtc::emtc ALIAS emtc)
+target_include_directories(emtc INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(emtc INTERFACE Eigen3::Eigen)
+target_compile_features(emtc INTERFACE cxx_std_17)
+
+if(yaml-cpp_FOUND)
+  # File formats (CSV tables, YAML calibrations, reports): emtc::io adds yaml-cpp.
+  add_library(emtc_io INTERFACE)
+  add_library(emtc::io ALIAS emtc_io)
+  target_link_libraries(emtc_io INTERFACE emtc yaml-cpp)
+endif()
+
+if(EMTC_CATKIN)
+  find_package(catkin REQUIRED)
+  catkin_package(INCLUDE_DIRS include DEPENDS EIGEN3)
+endif()
+
+set(EMTC_WARNINGS -Wall -Wextra -Wpedantic)
+
+# --- tools -------------------------------------------------------------------------------------
+if(EMTC_BUILD_TOOLS)
+  if(NOT yaml-cpp_FOUND)
+    message(FATAL_ERROR "emtc tools need yaml-cpp (Debian: libyaml-cpp-dev), or -DEMTC_BUILD_TOOLS=OFF")
+  endif()
+  foreach(tool emtc_fit emtc_eval)
+    add_executable(${tool} nodes/${tool}.cpp)
+    target_link_libraries(${tool} PRIVATE emtc::io)
+    target_compile_options(${tool} PRIVATE ${EMTC_WARNINGS})
+  endforeach()
+endif()
+
+# --- tests -------------------------------------------------------------------------------------
+if(EMTC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+
+if(EMTC_BUILD_BENCHMARKS)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  else()
+    message(STATUS "emtc: Google Benchmark not found, bench/ not built")
+  endif()
+endif()
+
+# --- install -----------------------------------------------------------------------------------
+if(EMTC_CATKIN)
+  install(DIRECTORY include/emtc/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION}/emtc)
+  if(EMTC_BUILD_TOOLS)
+    install(TARGETS emtc_fit emtc_eval RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+  endif()
+  install(DIRECTORY data launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+else()
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(DIRECTORY include/emtc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set(export_targets emtc)
+  if(TARGET emtc_io)
+    list(APPEND export_targets emtc_io)
+    set_target_properties(emtc_io PROPERTIES EXPORT_NAME io)
+  endif()
+  install(TARGETS ${export_targets} EXPORT emtcTargets)
+  install(EXPORT emtcTargets NAMESPACE emtc:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/emtc)
+  configure_package_config_file(cmake/emtcConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/emtcConfig.cmake
+    INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/emtc)
+  # Header-only: the version does not depend on the architecture.
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/emtcConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/emtcConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/emtcConfigVersion.cmake
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/emtc)
+  if(EMTC_BUILD_TOOLS)
+    install(TARGETS emtc_fit emtc_eval RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  endif()
+endif()

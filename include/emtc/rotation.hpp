@@ -1,0 +1,107 @@
+// emtc: rotations in the tracker frame.
+//
+// R is the sensor's rotation in the tracker frame (v_tracker = R v_sensor, as in tf).
+// The seed paper (Kindratenko, "Calibration of electromagnetic tracking devices") uses
+// azimuth alpha, elevation beta, roll gamma (radians here) and the matrix M = R^T with
+// R = Rz(alpha) Ry(beta) Rx(gamma).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cmath>
+
+namespace emtc {
+
+/// Angle wrapped into (-pi, pi].
+template <typename Scalar>
+Scalar wrapAngle(Scalar a) {
+  const Scalar two_pi = Scalar(2 * EIGEN_PI);
+  a = std::remainder(a, two_pi);  // in [-pi, pi]
+  return a <= -Scalar(EIGEN_PI) ? a + two_pi : a;
+}
+
+/// The seed's matrix M(alpha, beta, gamma), element by element as printed in the paper.
+template <typename Scalar>
+Eigen::Matrix<Scalar, 3, 3> seedMatrix(Scalar azimuth, Scalar elevation, Scalar roll) {
+  using std::cos;
+  using std::sin;
+  const Scalar ca = cos(azimuth), sa = sin(azimuth);
+  const Scalar cb = cos(elevation), sb = sin(elevation);
+  const Scalar cg = cos(roll), sg = sin(roll);
+  Eigen::Matrix<Scalar, 3, 3> m;
+  m << cb * ca, cb * sa, -sb,
+      sg * sb * ca - cg * sa, cg * ca + sg * sb * sa, sg * cb,
+      sg * sa + cg * sb * ca, cg * sb * sa - sg * ca, cg * cb;
+  return m;
+}
+
+/// (azimuth, elevation, roll) from the seed's matrix: atan(M12/M11), -asin(M13), atan(M23/M33).
+/// atan2 keeps the quadrant, so azimuth and roll cover (-pi, pi].
+template <typename Derived>
+Eigen::Matrix<typename Derived::Scalar, 3, 1> anglesFromSeedMatrix(
+    const Eigen::MatrixBase<Derived>& m) {
+  using Scalar = typename Derived::Scalar;
+  using std::asin;
+  using std::atan2;
+  const Scalar s = m(0, 2) > Scalar(1) ? Scalar(1) : (m(0, 2) < Scalar(-1) ? Scalar(-1) : m(0, 2));
+  return {atan2(m(0, 1), m(0, 0)), -asin(s), atan2(m(1, 2), m(2, 2))};
+}
+
+/// Sensor rotation R = M^T from seed angles (radians).
+template <typename Scalar>
+Eigen::Quaternion<Scalar> rotationFromSeedAngles(Scalar azimuth, Scalar elevation, Scalar roll) {
+  Eigen::Matrix<Scalar, 3, 3> r = seedMatrix(azimuth, elevation, roll).transpose();
+  return Eigen::Quaternion<Scalar>(r).normalized();
+}
+
+/// Seed angles (azimuth, elevation, roll) in radians of the sensor rotation q.
+template <typename Scalar>
+Eigen::Matrix<Scalar, 3, 1> seedAnglesFromRotation(const Eigen::Quaternion<Scalar>& q) {
+  return anglesFromSeedMatrix(q.toRotationMatrix().transpose());
+}
+
+/// exp: rotation vector w (axis times angle, radians) to unit quaternion.
+template <typename Scalar>
+Eigen::Quaternion<Scalar> expRotation(const Eigen::Matrix<Scalar, 3, 1>& w) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const Scalar theta2 = w.squaredNorm();
+  Scalar real, k;  // q = (real, k w)
+  if (theta2 < Scalar(1e-8)) {
+    // Taylor series: exact to rounding for theta < 1e-4.
+    real = Scalar(1) - theta2 / Scalar(8);
+    k = Scalar(0.5) - theta2 / Scalar(48);
+  } else {
+    const Scalar theta = sqrt(theta2);
+    real = cos(theta / 2);
+    k = sin(theta / 2) / theta;
+  }
+  return Eigen::Quaternion<Scalar>(real, k * w.x(), k * w.y(), k * w.z());
+}
+
+/// log: unit quaternion to rotation vector (radians), angle in [0, pi].
+template <typename Scalar>
+Eigen::Matrix<Scalar, 3, 1> logRotation(const Eigen::Quaternion<Scalar>& q_in) {
+  using std::atan2;
+  using std::sqrt;
+  // q and -q are the same rotation: take the one with non-negative real part (angle <= pi).
+  const Eigen::Quaternion<Scalar> q = q_in.w() < 0 ? Eigen::Quaternion<Scalar>(-q_in.coeffs()) : q_in;
+  const Scalar n2 = q.vec().squaredNorm();
+  if (n2 < Scalar(1e-8)) {
+    return (Scalar(2) / q.w() * (Scalar(1) - n2 / (Scalar(3) * q.w() * q.w()))) * q.vec();
+  }
+  const Scalar n = sqrt(n2);
+  return (Scalar(2) * atan2(n, q.w()) / n) * q.vec();
+}
+
+/// Geodesic angle (radians, in [0, pi]) between two rotations.
+template <typename Scalar>
+Scalar rotationAngle(const Eigen::Quaternion<Scalar>& a, const Eigen::Quaternion<Scalar>& b) {
+  using std::abs;
+  using std::atan2;
+  const Eigen::Quaternion<Scalar> d = a.conjugate() * b;
+  return Scalar(2) * atan2(d.vec().norm(), abs(d.w()));
+}
+
+}  // namespace emtc

@@ -1,0 +1,134 @@
+// emtc_eval: apply a calibration to a table's measured poses and report errors before and after.
+#include <iostream>
+#include <sstream>
+
+#include "cli.hpp"
+#include "emtc/fitter.hpp"
+#include "emtc/io/atomic_file.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/report.hpp"
+#include "emtc/io/table_csv.hpp"
+
+namespace {
+
+const char* const kUsage =
+    "usage: emtc_eval CAL.yaml TABLE.csv [--json] [--residuals OUT.csv] [--length-unit m|mm|cm|ft|in]\n"
+    "  --json            print one JSON object instead of the table\n"
+    "  --residuals F     write per-point true, measured and corrected values to F (CSV)\n"
+    "  --length-unit U   unit of the table's lengths (default: the calibration's)\n";
+
+std::string residualsCsv(const emtc::CalibrationTabled& table, const std::vector<emtc::Posed>& corrected) {
+  using emtc::io::formatExact;
+  constexpr double kDeg = 180.0 / EIGEN_PI;
+  const bool o = table.hasOrientation();
+  std::ostringstream out;
+  out << "# emtc_eval residuals of " << table.source << "; lengths in " << emtc::toString(table.length_unit)
+      << ", angles in degrees\n";
+  out << "line,true_x,true_y,true_z,meas_x,meas_y,meas_z,corr_x,corr_y,corr_z";
+  if (o) {
+    for (const char* p : {"true", "meas", "corr"}) out << ',' << p << "_qw," << p << "_qx," << p << "_qy," << p << "_qz";
+    for (const char* p : {"true", "meas", "corr"}) out << ',' << p << "_azimuth," << p << "_elevation," << p << "_roll";
+  }
+  out << ",meas_error_d,corr_error_d";
+  if (o) out << ",meas_error_angle,corr_error_angle";
+  out << "\n";
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    const auto& s = table.stations[i];
+    const emtc::Posed* poses[] = {&s.true_pose, &s.measured, &corrected[i]};
+    out << s.line;
+    for (const auto* p : poses) {
+      for (int k = 0; k < 3; ++k) out << ',' << formatExact(p->position[k]);
+    }
+    if (o) {
+      for (const auto* p : poses) {
+        const auto& q = p->orientation;
+        out << ',' << formatExact(q.w()) << ',' << formatExact(q.x()) << ',' << formatExact(q.y()) << ','
+            << formatExact(q.z());
+      }
+      for (const auto* p : poses) {
+        const Eigen::Vector3d a = emtc::seedAnglesFromRotation(p->orientation) * kDeg;
+        out << ',' << formatExact(a.x()) << ',' << formatExact(a.y()) << ',' << formatExact(a.z());
+      }
+    }
+    const emtc::PoseError before = emtc::poseError(s.true_pose, s.measured, o);
+    const emtc::PoseError after = emtc::poseError(s.true_pose, corrected[i], o);
+    out << ',' << formatExact(before.d) << ',' << formatExact(after.d);
+    if (o) out << ',' << formatExact(before.angle) << ',' << formatExact(after.angle);
+    out << "\n";
+  }
+  return out.str();
+}
+
+int evalMain(int argc, char** argv) {
+  using namespace emtc;
+  cli::Args args(argc, argv);
+  std::string cal_path, table_path, residuals_path;
+  bool json = false;
+  std::optional<LengthUnit> unit;
+  while (!args.done()) {
+    const std::string a = args.next();
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--residuals") {
+      residuals_path = args.value(a);
+    } else if (a == "--length-unit") {
+      const std::string v = args.value(a);
+      unit = parseLengthUnit(v);
+      if (!unit) throw cli::UsageError("--length-unit: unknown unit '" + v + "' (m, mm, cm, ft, in)");
+    } else if (!a.empty() && a[0] == '-') {
+      throw cli::UsageError("unknown option " + a);
+    } else if (cal_path.empty()) {
+      cal_path = a;
+    } else if (table_path.empty()) {
+      table_path = a;
+    } else {
+      throw cli::UsageError("unexpected argument " + a);
+    }
+  }
+  if (table_path.empty()) throw cli::UsageError("need a calibration file and a table");
+
+  const Calibrationd cal = io::readCalibration(cal_path);
+  CalibrationTabled table = io::readCalibrationTable<double>(table_path, unit.value_or(cal.lengthUnit()));
+  if (table.length_unit != cal.lengthUnit()) {
+    // Work and report in the calibration's unit.
+    const double scale = metresPer(table.length_unit) / metresPer(cal.lengthUnit());
+    for (auto& s : table.stations) {
+      s.true_pose.position *= scale;
+      s.measured.position *= scale;
+    }
+    table.length_unit = cal.lengthUnit();
+  }
+  const std::vector<Posed> corrected = correctTable(cal, table);
+  const ErrorStatistics before = uncorrectedStatistics(table);
+  const ErrorStatistics after = tableStatistics(table, corrected);
+  if (!residuals_path.empty()) io::writeFileAtomically(residuals_path, residualsCsv(table, corrected));
+  if (json) {
+    std::cout << io::beforeAfterJson(before, after, table.length_unit) << "\n";
+    return 0;
+  }
+  std::size_t inside = 0;
+  for (const auto& s : table.stations) inside += cal.inVolume(s.measured.position) ? 1 : 0;
+  std::cout << "emtc_eval: " << table_path << ": " << table.size() << " points (" << inside
+            << " inside the calibrated volume), calibration " << cal_path << " (polynomial order " << cal.order()
+            << ", rotation " << toString(cal.rotationMode()) << ")\n";
+  io::printBeforeAfter(std::cout, before, after, table.length_unit);
+  const double gain_d = after.d.mean > 0 ? before.d.mean / after.d.mean : 0;
+  std::cout << "mean |dd| " << io::formatFixed(before.d.mean, 3) << " -> " << io::formatFixed(after.d.mean, 3) << " "
+            << toString(table.length_unit) << " (" << io::formatFixed(gain_d, 2) << "x smaller)";
+  if (table.hasOrientation()) {
+    std::cout << ", max rotation error " << io::formatFixed(before.angle.max, 2) << " -> "
+              << io::formatFixed(after.angle.max, 2) << " deg";
+  }
+  std::cout << "\n";
+  if (!residuals_path.empty()) std::cout << "wrote " << residuals_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return emtc::cli::run("emtc_eval", kUsage, [&] { return evalMain(argc, argv); });
+}

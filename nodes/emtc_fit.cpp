@@ -1,0 +1,108 @@
+// emtc_fit: fit a polynomial calibration to a calibration table and save it as YAML.
+#include <ctime>
+#include <iostream>
+#include <sstream>
+
+#include "cli.hpp"
+#include "emtc/fitter.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/report.hpp"
+#include "emtc/io/table_csv.hpp"
+
+namespace {
+
+const char* const kUsage =
+    "usage: emtc_fit TABLE.csv -o CAL.yaml [--order N] [--rotation rotvec|euler|none]\n"
+    "                [--length-unit m|mm|cm|ft|in] [--provenance TEXT]\n"
+    "  --order N        total degree of the correction polynomials (default 3)\n"
+    "  --rotation MODE  rotvec (default): error rotation as a rotation vector, any true orientation;\n"
+    "                   euler: the seed's Euler-angle method (true orientation must be 0,0,0);\n"
+    "                   none: position only (default for tables without orientation columns)\n"
+    "  --length-unit U  unit of the table's lengths, stored in the calibration (default m)\n"
+    "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
+
+std::string utcNow() {
+  char buf[32];
+  const std::time_t t = std::time(nullptr);
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+int fitMain(int argc, char** argv) {
+  using namespace emtc;
+  cli::Args args(argc, argv);
+  std::string table_path, out_path, provenance;
+  FitOptions options;
+  bool rotation_given = false;
+  LengthUnit unit = LengthUnit::Metre;
+  std::ostringstream command;
+  command << "emtc_fit";
+  for (int i = 1; i < argc; ++i) command << ' ' << argv[i];
+  while (!args.done()) {
+    const std::string a = args.next();
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "-o" || a == "--output") {
+      out_path = args.value(a);
+    } else if (a == "--order") {
+      options.order = cli::parseInt(a, args.value(a));
+      if (options.order < 0 || options.order > kMaxOrder) {
+        throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder));
+      }
+    } else if (a == "--rotation") {
+      const std::string v = args.value(a);
+      const auto m = parseRotationMode(v);
+      if (!m) throw cli::UsageError("--rotation: unknown mode '" + v + "' (rotvec, euler, none)");
+      options.rotation = *m;
+      rotation_given = true;
+    } else if (a == "--length-unit") {
+      const std::string v = args.value(a);
+      const auto u = parseLengthUnit(v);
+      if (!u) throw cli::UsageError("--length-unit: unknown unit '" + v + "' (m, mm, cm, ft, in)");
+      unit = *u;
+    } else if (a == "--provenance") {
+      provenance = args.value(a);
+    } else if (!a.empty() && a[0] == '-') {
+      throw cli::UsageError("unknown option " + a);
+    } else if (table_path.empty()) {
+      table_path = a;
+    } else {
+      throw cli::UsageError("unexpected argument " + a);
+    }
+  }
+  if (table_path.empty()) throw cli::UsageError("no calibration table given");
+  if (out_path.empty()) throw cli::UsageError("no output file given (-o CAL.yaml)");
+
+  const CalibrationTabled table = io::readCalibrationTable<double>(table_path, unit);
+  if (!rotation_given && !table.hasOrientation()) options.rotation = RotationMode::None;
+  Calibrationd cal = fitCalibration(table, options);
+  std::string prov = "fitted " + utcNow() + " by: " + command.str() + "\ntable: " + table_path + " (" +
+                     std::to_string(table.size()) + " stations)\n";
+  if (!provenance.empty()) prov += provenance + "\n";
+  cal.setProvenance(prov);
+  io::writeCalibration(out_path, cal);
+
+  const FitSummary& f = cal.fitSummary();
+  std::cout << "emtc_fit: " << table_path << ": " << table.size() << " stations, lengths in "
+            << toString(unit) << ", orientation "
+            << (table.orientation == OrientationColumns::Quaternion
+                    ? "as quaternions"
+                    : table.orientation == OrientationColumns::SeedAngles ? "as seed angles" : "absent")
+            << "\n";
+  std::cout << "model: polynomial of order " << cal.order() << " (" << f.design.terms
+            << " terms per output, monomials on the normalised calibration box), rotation "
+            << toString(cal.rotationMode()) << "\n";
+  std::cout << "design matrix: rank " << f.design.rank << " of " << f.design.terms << ", condition number "
+            << io::formatFixed(f.design.condition, 1) << "\n";
+  std::cout << "training residuals on the calibration table:\n";
+  io::printBeforeAfter(std::cout, f.residuals_before, f.residuals_after, unit, "fitted");
+  std::cout << "wrote " << out_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return emtc::cli::run("emtc_fit", kUsage, [&] { return fitMain(argc, argv); });
+}

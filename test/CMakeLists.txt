@@ -1,0 +1,40 @@
+# emtc tests. Under catkin they are catkin gtests (catkin_make run_tests); otherwise ctest.
+if(EMTC_CATKIN)
+  function(emtc_add_gtest name)
+    catkin_add_gtest(${name} ${ARGN} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    target_link_libraries(${name} emtc::io)
+    target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
+  endfunction()
+else()
+  find_package(GTest REQUIRED)
+  function(emtc_add_gtest name)
+    add_executable(${name} ${ARGN})
+    target_link_libraries(${name} PRIVATE emtc::io GTest::gtest GTest::gtest_main)
+    target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
+    add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  endfunction()
+endif()
+
+emtc_add_gtest(test_basis test_basis.cpp)
+emtc_add_gtest(test_rotation test_rotation.cpp)
+emtc_add_gtest(test_fit test_fit.cpp)
+emtc_add_gtest(test_io test_io.cpp)
+emtc_add_gtest(test_no_alloc test_no_alloc.cpp)
+if(EMTC_BUILD_TOOLS)
+  emtc_add_gtest(test_tools test_tools.cpp)
+  target_compile_definitions(test_tools PRIVATE
+    EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>")
+  add_dependencies(test_tools emtc_fit emtc_eval)
+endif()
+
+if(NOT EMTC_CATKIN)
+  # An engine's own CMake project, consuming emtc by find_package after install and by add_subdirectory.
+  add_test(NAME consumer_find_package COMMAND ${CMAKE_COMMAND}
+    -DEMTC_SOURCE=${PROJECT_SOURCE_DIR} -DEMTC_BUILD=${PROJECT_BINARY_DIR}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_find_package -DMODE=find_package
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+  add_test(NAME consumer_add_subdirectory COMMAND ${CMAKE_COMMAND}
+    -DEMTC_SOURCE=${PROJECT_SOURCE_DIR} -DEMTC_BUILD=${PROJECT_BINARY_DIR}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_add_subdirectory -DMODE=add_subdirectory
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+endif()

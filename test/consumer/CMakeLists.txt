@@ -1,0 +1,10 @@
+# A C++ engine's project using emtc, as the README shows it: find_package or add_subdirectory.
+cmake_minimum_required(VERSION 3.16)
+project(emtc_consumer LANGUAGES CXX)
+if(EMTC_MODE STREQUAL "add_subdirectory")
+  add_subdirectory(${EMTC_SOURCE_DIR} emtc)
+else()
+  find_package(emtc 0.1 REQUIRED)
+endif()
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE emtc::emtc)

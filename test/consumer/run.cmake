@@ -1,0 +1,20 @@
+# Configures, builds and runs test/consumer against emtc. MODE: find_package (after installing
+# the build tree into WORK/prefix) or add_subdirectory (straight from the source tree).
+file(REMOVE_RECURSE ${WORK})
+set(args -S ${CMAKE_CURRENT_LIST_DIR} -B ${WORK}/build -DEMTC_MODE=${MODE})
+if(MODE STREQUAL "find_package")
+  execute_process(COMMAND ${CMAKE_COMMAND} --install ${EMTC_BUILD} --prefix ${WORK}/prefix
+    RESULT_VARIABLE rc OUTPUT_QUIET)
+  if(rc)
+    message(FATAL_ERROR "install failed")
+  endif()
+  list(APPEND args -DCMAKE_PREFIX_PATH=${WORK}/prefix)
+else()
+  list(APPEND args -DEMTC_SOURCE_DIR=${EMTC_SOURCE})
+endif()
+foreach(step "${CMAKE_COMMAND};${args}" "${CMAKE_COMMAND};--build;${WORK}/build" "${WORK}/build/consumer")
+  execute_process(COMMAND ${step} RESULT_VARIABLE rc)
+  if(rc)
+    message(FATAL_ERROR "step failed (${rc}): ${step}")
+  endif()
+endforeach()

@@ -1,0 +1,64 @@
+// Test helpers: deterministic random poses and distortions that are known in closed form.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "emtc/calibration_table.hpp"
+
+namespace emtc::test {
+
+/// A polynomial of total degree <= order in raw (unnormalised) coordinates, evaluated with
+/// std::pow the way the seed writes it; independent of the library's basis and normalisation.
+struct RawPolynomial {
+  int order = 0;
+  std::vector<std::array<int, 3>> powers;
+  std::vector<double> coefficients;
+
+  /// Each term is at most `scale` in magnitude where all |coordinates| <= reach.
+  RawPolynomial(int order_, double scale, std::mt19937& rng, double reach = 8) : order(order_) {
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int p = 0; p <= order; ++p)
+      for (int q = 0; p + q <= order; ++q)
+        for (int r = 0; p + q + r <= order; ++r) {
+          powers.push_back({p, q, r});
+          coefficients.push_back(scale * u(rng) / std::pow(reach, p + q + r));
+        }
+  }
+  double operator()(const Eigen::Vector3d& x) const {
+    double s = 0;
+    for (std::size_t j = 0; j < powers.size(); ++j) {
+      s += coefficients[j] * std::pow(x.x(), powers[j][0]) * std::pow(x.y(), powers[j][1]) *
+           std::pow(x.z(), powers[j][2]);
+    }
+    return s;
+  }
+};
+
+inline Eigen::Vector3d randomPoint(std::mt19937& rng, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  std::uniform_real_distribution<double> u(0, 1);
+  return lo + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo);
+}
+
+inline Eigen::Quaterniond randomRotation(std::mt19937& rng) {
+  std::normal_distribution<double> n(0, 1);
+  return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
+}
+
+/// Rotation vector to quaternion via Eigen's AngleAxis (independent of emtc::expRotation).
+inline Eigen::Quaterniond angleAxis(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  if (a == 0) return Eigen::Quaterniond::Identity();
+  return Eigen::Quaterniond(Eigen::AngleAxisd(a, w / a));
+}
+
+/// Seed convention straight from Eigen: R = Rz(az) Ry(el) Rx(roll).
+inline Eigen::Matrix3d rotationZYX(double az, double el, double roll) {
+  return (Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(el, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+}  // namespace emtc::test

@@ -1,0 +1,168 @@
+// The command-line tools, run as a user runs them: exit codes, messages, JSON, files left behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <yaml-cpp/yaml.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "emtc/fitter.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/table_csv.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace emtc;
+
+namespace {
+
+struct ToolResult {
+  int code;
+  std::string out;
+  std::string err;
+};
+
+fs::path g_dir;
+
+ToolResult runTool(const std::string& args) {
+  const std::string err_file = (g_dir / "stderr.txt").string();
+  const std::string cmd = args + " 2>" + err_file;
+  ToolResult r{};
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int status = ::pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_file);
+  std::stringstream s;
+  s << e.rdbuf();
+  r.err = s.str();
+  return r;
+}
+
+const std::string kFit = EMTC_FIT_EXE;
+const std::string kEval = EMTC_EVAL_EXE;
+
+class Tools : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    g_dir = fs::temp_directory_path() / ("emtc_tools_" + std::to_string(::getpid()));
+    fs::remove_all(g_dir);
+    fs::create_directories(g_dir);
+    // A tiny table in mm: 30 stations, distortion linear in the measured position, so order 1
+    // corrects it exactly; orientation from seed angles with true (0,0,0).
+    std::mt19937 rng(4);
+    std::ofstream t(g_dir / "tiny.csv");
+    t << "# tiny test table\ntrue_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimuth,meas_elevation,meas_roll\n";
+    for (int i = 0; i < 30; ++i) {
+      const Eigen::Vector3d m = test::randomPoint(rng, {-200, -200, 0}, {200, 200, 300});
+      const Eigen::Vector3d tr = m + Eigen::Vector3d(0.01 * m.x() + 2, -0.02 * m.z(), 0.005 * m.y() - 1);
+      t.precision(17);
+      t << tr.x() << ',' << tr.y() << ',' << tr.z() << ',' << m.x() << ',' << m.y() << ',' << m.z() << ','
+        << 0.01 * m.x() << ',' << -0.005 * m.y() << ',' << 0.002 * m.z() << "\n";
+    }
+  }
+  void TearDown() override { fs::remove_all(g_dir); }
+  std::string path(const std::string& f) const { return (g_dir / f).string(); }
+};
+
+}  // namespace
+
+TEST_F(Tools, FitThenEvalJsonMatchesTheLibrary) {
+  const ToolResult fit = runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1 --length-unit mm");
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("30 stations"), std::string::npos) << fit.out;
+  EXPECT_NE(fit.out.find("rank 4 of 4"), std::string::npos) << fit.out;
+
+  const ToolResult eval = runTool(kEval + " " + path("cal.yaml") + " " + path("tiny.csv") + " --json --residuals " + path("res.csv"));
+  ASSERT_EQ(eval.code, 0) << eval.err;
+  const YAML::Node j = YAML::Load(eval.out);  // JSON is YAML
+  EXPECT_EQ(j["points"].as<int>(), 30);
+  EXPECT_EQ(j["length_unit"].as<std::string>(), "mm");
+  EXPECT_EQ(j["angle_unit"].as<std::string>(), "deg");
+  for (const char* k : {"x", "y", "z", "d", "azimuth", "elevation", "roll", "angle"}) {
+    for (const char* s : {"mean", "std", "min", "max", "rms", "p95"}) {
+      EXPECT_TRUE(j["before"][k][s].IsDefined()) << k << "." << s;
+      EXPECT_TRUE(j["after"][k][s].IsDefined()) << k << "." << s;
+    }
+  }
+  // Same numbers as the library computes on the same files.
+  const Calibrationd cal = io::readCalibration(path("cal.yaml"));
+  const auto table = io::readCalibrationTable<double>(path("tiny.csv"), LengthUnit::Millimetre);
+  const ErrorStatistics before = uncorrectedStatistics(table);
+  const ErrorStatistics after = tableStatistics(table, correctTable(cal, table));
+  EXPECT_EQ(j["before"]["d"]["mean"].as<double>(), before.d.mean);
+  EXPECT_EQ(j["before"]["elevation"]["max"].as<double>(), before.elevation.max);
+  EXPECT_EQ(j["after"]["d"]["p95"].as<double>(), after.d.p95);
+  EXPECT_GT(before.d.mean, 1.0);
+  EXPECT_LT(after.d.max, 1e-9);  // linear distortion, order 1: exact
+  // Residuals file: header plus one row per point.
+  std::ifstream res(path("res.csv"));
+  int rows = 0;
+  for (std::string l; std::getline(res, l);) rows += (!l.empty() && l[0] != '#') ? 1 : 0;
+  EXPECT_EQ(rows, 31);
+}
+
+TEST_F(Tools, EvalConvertsTableUnits) {
+  ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1 --length-unit mm").code, 0);
+  // The same table read as cm is 10x larger in mm: the report is in the calibration's unit (mm).
+  const ToolResult mm = runTool(kEval + " " + path("cal.yaml") + " " + path("tiny.csv") + " --json");
+  const ToolResult cm = runTool(kEval + " " + path("cal.yaml") + " " + path("tiny.csv") + " --json --length-unit cm");
+  ASSERT_EQ(cm.code, 0) << cm.err;
+  const double d_mm = YAML::Load(mm.out)["before"]["d"]["mean"].as<double>();
+  const double d_cm = YAML::Load(cm.out)["before"]["d"]["mean"].as<double>();
+  EXPECT_NEAR(d_cm, 10 * d_mm, 1e-9 * d_cm);
+}
+
+TEST_F(Tools, BadInputGivesOneLineExitTwoAndKeepsTheOldCalibration) {
+  ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1").code, 0);
+  const std::string good = [&] {
+    std::ifstream in(path("cal.yaml"));
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }();
+  {
+    std::ofstream bad(path("bad.csv"));
+    bad << "true_x,true_y,true_z,meas_x,meas_y,meas_z\n1,2,3,4,5,6\n1,2,3,4,five,6\n";
+  }
+  ToolResult r = runTool(kFit + " " + path("bad.csv") + " -o " + path("cal.yaml"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_fit: error: " + path("bad.csv") + ":3: column 5 'meas_y': 'five' is not a finite number\n");
+  // Too few stations for the order: refused, calibration untouched.
+  r = runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 4");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("needs at least 35 stations; the table has 30"), std::string::npos) << r.err;
+  std::ifstream in(path("cal.yaml"));
+  std::stringstream now;
+  now << in.rdbuf();
+  EXPECT_EQ(now.str(), good);
+
+  r = runTool(kFit + " " + path("tiny.csv"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("no output file given"), std::string::npos);
+  r = runTool(kFit + " " + path("tiny.csv") + " -o x.yaml --rotation sideways");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--rotation: unknown mode 'sideways'"), std::string::npos);
+
+  {
+    std::ofstream bad(path("bad.yaml"));
+    bad << good.substr(0, good.find("coefficients:"));
+  }
+  r = runTool(kEval + " " + path("bad.yaml") + " " + path("tiny.csv"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_eval: error: " + path("bad.yaml") + ":1: key 'coefficients': missing\n");
+  r = runTool(kEval + " " + path("cal.yaml") + " " + path("nope.csv"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_eval: error: " + path("nope.csv") + ": cannot open file\n");
+}
+
+TEST_F(Tools, HelpExitsZero) {
+  EXPECT_EQ(runTool(kFit + " --help").code, 0);
+  EXPECT_EQ(runTool(kEval + " --help").code, 0);
+}
