@@ -2,7 +2,8 @@
 if(EMTC_CATKIN)
   function(emtc_add_gtest name)
     catkin_add_gtest(${name} ${ARGN} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-    target_link_libraries(${name} emtc::io)
+    # catkin links GTest::gtest only; our tests use gtest's main.
+    target_link_libraries(${name} emtc::io GTest::gtest_main)
     target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
   endfunction()
 else()

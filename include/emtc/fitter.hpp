@@ -10,6 +10,7 @@
 #include "emtc/error.hpp"
 #include "emtc/least_squares.hpp"
 #include "emtc/monomial_basis.hpp"
+#include "emtc/parallel.hpp"
 #include "emtc/rotation.hpp"
 #include "emtc/statistics.hpp"
 
@@ -28,7 +29,10 @@ template <typename Scalar>
 std::vector<Pose<Scalar>> correctTable(const Calibration<Scalar>& calibration,
                                        const CalibrationTable<Scalar>& table) {
   std::vector<Pose<Scalar>> out(table.size());
-  for (std::size_t i = 0; i < table.size(); ++i) out[i] = calibration.correct(table.stations[i].measured);
+  parallelFor(taskCount(table.size()), [&](std::size_t task) {
+    const std::size_t end = std::min(table.size(), (task + 1) * kRowsPerTask);
+    for (std::size_t i = task * kRowsPerTask; i < end; ++i) out[i] = calibration.correct(table.stations[i].measured);
+  });
   return out;
 }
 
@@ -36,21 +40,27 @@ std::vector<Pose<Scalar>> correctTable(const Calibration<Scalar>& calibration,
 template <typename Scalar>
 ErrorStatistics tableStatistics(const CalibrationTable<Scalar>& table,
                                 const std::vector<Pose<Scalar>>& estimates) {
-  std::vector<PoseError> errors;
-  errors.reserve(table.size());
-  for (std::size_t i = 0; i < table.size(); ++i) {
-    errors.push_back(poseError(table.stations[i].true_pose, estimates[i], table.hasOrientation()));
-  }
-  return summarise(errors, table.hasOrientation());
+  return errorStatistics(table.size(), table.hasOrientation(), [&](std::size_t i) {
+    return std::pair<const Pose<Scalar>&, const Pose<Scalar>&>(table.stations[i].true_pose, estimates[i]);
+  });
 }
 
 /// Measured-vs-true statistics of the table (no correction).
 template <typename Scalar>
 ErrorStatistics uncorrectedStatistics(const CalibrationTable<Scalar>& table) {
-  std::vector<Pose<Scalar>> measured;
-  measured.reserve(table.size());
-  for (const auto& s : table.stations) measured.push_back(s.measured);
-  return tableStatistics(table, measured);
+  return errorStatistics(table.size(), table.hasOrientation(), [&](std::size_t i) {
+    const Station<Scalar>& s = table.stations[i];
+    return std::pair<const Pose<Scalar>&, const Pose<Scalar>&>(s.true_pose, s.measured);
+  });
+}
+
+/// Corrected-vs-true statistics of the table under `calibration`.
+template <typename Scalar>
+ErrorStatistics correctedStatistics(const Calibration<Scalar>& calibration, const CalibrationTable<Scalar>& table) {
+  return errorStatistics(table.size(), table.hasOrientation(), [&](std::size_t i) {
+    const Station<Scalar>& s = table.stations[i];
+    return std::pair<const Pose<Scalar>&, Pose<Scalar>>(s.true_pose, calibration.correct(s.measured));
+  });
 }
 
 /// Fits position and orientation correction polynomials of options.order to the table.
@@ -74,36 +84,45 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
 
   const int n = basis.size();
   const int k = mode == RotationMode::None ? 3 : 6;
-  StreamingLeastSquares<Scalar> ls(n, k);
-  BasisVector<Scalar> phi(n);
-  Scalar b[6];
-  for (const auto& s : table.stations) {
-    basis.evaluate(normalization.normalise(s.measured.position), phi.data());
-    const Vector3 dp = s.true_pose.position - s.measured.position;
-    b[0] = dp.x();
-    b[1] = dp.y();
-    b[2] = dp.z();
-    if (mode == RotationMode::RotVec) {
-      // Error rotation on the tracker side: R_true = E R_meas.
-      const Vector3 w = logRotation(Eigen::Quaternion<Scalar>(s.true_pose.orientation * s.measured.orientation.conjugate()));
-      b[3] = w.x();
-      b[4] = w.y();
-      b[5] = w.z();
-    } else if (mode == RotationMode::Euler) {
-      if (double(rotationAngle(s.true_pose.orientation, Eigen::Quaternion<Scalar>::Identity())) >
-          options.euler_identity_tolerance) {
-        throw FitError(table.source + ":" + std::to_string(s.line) +
-                       ": rotation mode 'euler' is the seed's method and needs true orientation (0,0,0) "
-                       "at every station; use --rotation rotvec for other true orientations");
+  // Each chunk of stations has its own accumulator; merged in chunk order, so the result is the
+  // same on any number of cores.
+  const std::size_t tasks = taskCount(table.size());
+  std::vector<StreamingLeastSquares<Scalar>> parts(tasks, StreamingLeastSquares<Scalar>(n, k));
+  parallelFor(tasks, [&](std::size_t task) {
+    BasisVector<Scalar> phi(n);
+    Scalar b[6];
+    const std::size_t end = std::min(table.size(), (task + 1) * kRowsPerTask);
+    for (std::size_t i = task * kRowsPerTask; i < end; ++i) {
+      const Station<Scalar>& s = table.stations[i];
+      basis.evaluate(normalization.normalise(s.measured.position), phi.data());
+      const Vector3 dp = s.true_pose.position - s.measured.position;
+      b[0] = dp.x();
+      b[1] = dp.y();
+      b[2] = dp.z();
+      if (mode == RotationMode::RotVec) {
+        // Error rotation on the tracker side: R_true = E R_meas.
+        const Vector3 w = logRotation(Eigen::Quaternion<Scalar>(s.true_pose.orientation * s.measured.orientation.conjugate()));
+        b[3] = w.x();
+        b[4] = w.y();
+        b[5] = w.z();
+      } else if (mode == RotationMode::Euler) {
+        if (double(rotationAngle(s.true_pose.orientation, Eigen::Quaternion<Scalar>::Identity())) >
+            options.euler_identity_tolerance) {
+          throw FitError(table.source + ":" + std::to_string(s.line) +
+                         ": rotation mode 'euler' is the seed's method and needs true orientation (0,0,0) "
+                         "at every station; use --rotation rotvec for other true orientations");
+        }
+        // Seed: fit the angle errors true - measured = -measured angles.
+        const Vector3 a = seedAnglesFromRotation(s.measured.orientation);
+        b[3] = -a.x();
+        b[4] = -a.y();
+        b[5] = -a.z();
       }
-      // Seed: fit the angle errors true - measured = -measured angles.
-      const Vector3 a = seedAnglesFromRotation(s.measured.orientation);
-      b[3] = -a.x();
-      b[4] = -a.y();
-      b[5] = -a.z();
+      parts[task].addRow(phi.data(), b);
     }
-    ls.addRow(phi.data(), b);
-  }
+  });
+  StreamingLeastSquares<Scalar>& ls = parts[0];
+  for (std::size_t t = 1; t < tasks; ++t) ls.merge(parts[t]);
 
   FitSummary summary;
   const auto solution = ls.solve(&summary.design, model);
@@ -112,7 +131,7 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
   Calibration<Scalar> cal(options.order, mode, table.length_unit, normalization, c);
   cal.setVolume(box);
   summary.residuals_before = uncorrectedStatistics(table);
-  summary.residuals_after = tableStatistics(table, correctTable(cal, table));
+  summary.residuals_after = correctedStatistics(cal, table);
   cal.setFitSummary(summary);
   return cal;
 }

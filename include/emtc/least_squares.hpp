@@ -43,6 +43,17 @@ class StreamingLeastSquares {
 
   long rows() const { return rows_; }
 
+  /// Adds the rows another accumulator has seen (its triangular state stands for them all).
+  void merge(StreamingLeastSquares& other) {
+    other.reduce();
+    const int w = n_ + k_;
+    for (int i = 0; i < w; ++i) {
+      work_.row(n_ + k_ + filled_) = other.work_.row(i);
+      if (++filled_ == block_rows_) reduce();
+    }
+    rows_ += other.rows_;
+  }
+
   /// Solves; throws FitError when rank(A) < n. `what` names the model in the message.
   Matrix solve(LeastSquaresReport* report, const std::string& what) {
     reduce();

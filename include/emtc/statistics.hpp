@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "emtc/calibration_table.hpp"
+#include "emtc/parallel.hpp"
 #include "emtc/rotation.hpp"
 
 namespace emtc {
@@ -30,13 +31,17 @@ inline Summary summarise(std::vector<double> v) {
   for (double x : v) var += (x - s.mean) * (x - s.mean);
   s.std = std::sqrt(var / n);
   s.rms = std::sqrt(sum2 / n);
-  std::sort(v.begin(), v.end());
-  s.min = v.front();
-  s.max = v.back();
+  const auto [lo_it, hi_it] = std::minmax_element(v.begin(), v.end());
+  s.min = *lo_it;
+  s.max = *hi_it;
+  // p95 from two order statistics: nth_element keeps this O(n) for million-station tables.
   const double rank = 0.95 * (n - 1);
   const std::size_t lo = std::size_t(std::floor(rank));
   const std::size_t hi = std::min(lo + 1, v.size() - 1);
-  s.p95 = v[lo] + (rank - double(lo)) * (v[hi] - v[lo]);
+  std::nth_element(v.begin(), v.begin() + long(lo), v.end());
+  const double v_lo = v[lo];
+  const double v_hi = hi == lo ? v_lo : *std::min_element(v.begin() + long(lo) + 1, v.end());
+  s.p95 = v_lo + (rank - double(lo)) * (v_hi - v_lo);
   return s;
 }
 
@@ -74,25 +79,36 @@ struct ErrorStatistics {
   Summary x, y, z, d, azimuth, elevation, roll, angle;
 };
 
-inline ErrorStatistics summarise(const std::vector<PoseError>& errors, bool orientation) {
+/// Statistics of n estimates against their truths, `pair(i)` giving (truth, estimate) of point i.
+/// Errors go straight into one column per kind (no copies of the poses), filled and summarised
+/// on all cores for large n.
+template <typename PairOf>
+ErrorStatistics errorStatistics(std::size_t n, bool orientation, PairOf&& pair) {
   ErrorStatistics s;
-  s.points = errors.size();
+  s.points = n;
   s.has_orientation = orientation;
-  auto column = [&](double PoseError::*field) {
-    std::vector<double> v;
-    v.reserve(errors.size());
-    for (const PoseError& e : errors) v.push_back(e.*field);
-    return summarise(std::move(v));
-  };
-  s.x = column(&PoseError::x);
-  s.y = column(&PoseError::y);
-  s.z = column(&PoseError::z);
-  s.d = column(&PoseError::d);
+  std::vector<std::pair<Summary*, double PoseError::*>> kinds{
+      {&s.x, &PoseError::x}, {&s.y, &PoseError::y}, {&s.z, &PoseError::z}, {&s.d, &PoseError::d}};
   if (orientation) {
-    s.azimuth = column(&PoseError::azimuth);
-    s.elevation = column(&PoseError::elevation);
-    s.roll = column(&PoseError::roll);
-    s.angle = column(&PoseError::angle);
+    kinds.insert(kinds.end(), {{&s.azimuth, &PoseError::azimuth}, {&s.elevation, &PoseError::elevation},
+                               {&s.roll, &PoseError::roll}, {&s.angle, &PoseError::angle}});
+  }
+  std::vector<std::vector<double>> columns(kinds.size(), std::vector<double>(n));
+  auto fill = [&](std::size_t task) {
+    const std::size_t end = std::min(n, (task + 1) * kRowsPerTask);
+    for (std::size_t i = task * kRowsPerTask; i < end; ++i) {
+      const auto [truth, estimate] = pair(i);
+      const PoseError e = poseError(truth, estimate, orientation);
+      for (std::size_t c = 0; c < kinds.size(); ++c) columns[c][i] = e.*kinds[c].second;
+    }
+  };
+  auto summariseColumn = [&](std::size_t c) { *kinds[c].first = summarise(std::move(columns[c])); };
+  if (n >= kRowsPerTask) {
+    parallelFor(taskCount(n), fill);
+    parallelFor(kinds.size(), summariseColumn);
+  } else {
+    fill(0);
+    for (std::size_t c = 0; c < kinds.size(); ++c) summariseColumn(c);
   }
   return s;
 }

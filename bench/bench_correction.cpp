@@ -1,0 +1,240 @@
+// emtc benchmarks: pose correction against a plain baseline written the way the seed's equations
+// read (std::pow per term, one sum per output, Euler trigonometry), and fit time against station
+// count. Ratios are printed at the end, from runs in this same process.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "emtc/fitter.hpp"
+
+namespace {
+
+using namespace emtc;
+
+// --- the baseline: the seed's equations, term by term ---------------------------------------
+struct SeedBaseline {
+  std::vector<std::array<int, 3>> powers;
+  std::vector<double> c[6];
+  Eigen::Vector3d center, half_extent;
+  RotationMode mode;
+
+  explicit SeedBaseline(const Calibrationd& cal) : mode(cal.rotationMode()) {
+    for (const auto& e : cal.basis().exponents()) powers.push_back({e[0], e[1], e[2]});
+    for (int k = 0; k < 6; ++k)
+      for (int j = 0; j < cal.basis().size(); ++j) c[k].push_back(cal.coefficients()(j, k));
+    center = cal.normalization().center;
+    half_extent = cal.normalization().half_extent;
+  }
+
+  // x~ = x + sum_j c_xj x^p y^q z^r, each output its own sum, each term std::pow.
+  double poly(int k, double x, double y, double z) const {
+    double s = 0;
+    for (std::size_t j = 0; j < powers.size(); ++j)
+      s += c[k][j] * std::pow(x, powers[j][0]) * std::pow(y, powers[j][1]) * std::pow(z, powers[j][2]);
+    return s;
+  }
+
+  static Eigen::Matrix3d matrix(double a, double b, double g) {
+    // The seed's M, written out with its trigonometry.
+    Eigen::Matrix3d m;
+    m << std::cos(b) * std::cos(a), std::cos(b) * std::sin(a), -std::sin(b),
+        std::sin(g) * std::sin(b) * std::cos(a) - std::cos(g) * std::sin(a),
+        std::cos(g) * std::cos(a) + std::sin(g) * std::sin(b) * std::sin(a), std::sin(g) * std::cos(b),
+        std::sin(g) * std::sin(a) + std::cos(g) * std::sin(b) * std::cos(a),
+        std::cos(g) * std::sin(b) * std::sin(a) - std::sin(g) * std::cos(a), std::cos(g) * std::cos(b);
+    return m;
+  }
+
+  Posed correct(const Posed& in) const {
+    const double x = (in.position.x() - center.x()) / half_extent.x();
+    const double y = (in.position.y() - center.y()) / half_extent.y();
+    const double z = (in.position.z() - center.z()) / half_extent.z();
+    Posed out;
+    out.position = in.position + Eigen::Vector3d(poly(0, x, y, z), poly(1, x, y, z), poly(2, x, y, z));
+    const double r0 = poly(3, x, y, z), r1 = poly(4, x, y, z), r2 = poly(5, x, y, z);
+    // Measured angles from the reading, M, M* and M~ = M M*, corrected angles, back to R.
+    const Eigen::Matrix3d mm = in.orientation.toRotationMatrix().transpose();
+    const double a = std::atan2(mm(0, 1), mm(0, 0)), b = -std::asin(mm(0, 2)), g = std::atan2(mm(1, 2), mm(2, 2));
+    Eigen::Matrix3d m_star;
+    if (mode == RotationMode::Euler) {
+      m_star = matrix(r0, r1, r2);
+    } else {
+      m_star = Eigen::AngleAxisd(-std::sqrt(r0 * r0 + r1 * r1 + r2 * r2),
+                                 Eigen::Vector3d(r0, r1, r2).normalized()).toRotationMatrix();
+    }
+    const Eigen::Matrix3d mt = matrix(a, b, g) * m_star;
+    const double ca = std::atan2(mt(0, 1), mt(0, 0)), cb = -std::asin(mt(0, 2)), cg = std::atan2(mt(1, 2), mt(2, 2));
+    out.orientation = Eigen::Quaterniond(matrix(ca, cb, cg).transpose());
+    return out;
+  }
+};
+
+// --- shared fixtures ----------------------------------------------------------------------
+CalibrationTabled makeTable(long stations, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  CalibrationTabled t;
+  t.orientation = OrientationColumns::Quaternion;
+  t.stations.resize(std::size_t(stations));
+  for (auto& s : t.stations) {
+    const Eigen::Vector3d p(4 * u(rng), 5 + 3 * u(rng), 4 * u(rng));
+    s.measured.position = p;
+    s.true_pose.position = p + 0.1 * Eigen::Vector3d(std::sin(p.x()), std::cos(p.y()), p.z() * p.x() / 16);
+    s.measured.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * std::sin(p.z()), Eigen::Vector3d::UnitY()));
+  }
+  return t;
+}
+
+const Calibrationd& calibration(int order, RotationMode mode) {
+  static std::map<std::pair<int, int>, Calibrationd> cache;
+  auto key = std::make_pair(order, int(mode));
+  auto it = cache.find(key);
+  if (it == cache.end()) it = cache.emplace(key, fitCalibration(makeTable(500, 1), {order, mode})).first;
+  return it->second;
+}
+
+std::vector<Posed> queries(std::size_t n) {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Posed> q(n);
+  for (auto& p : q) {
+    p.position = {4 * u(rng), 5 + 3 * u(rng), 4 * u(rng)};
+    p.orientation = Eigen::Quaterniond(u(rng), 0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)).normalized();
+  }
+  return q;
+}
+
+// --- one pose --------------------------------------------------------------------------------
+template <typename Scalar>
+void BM_Correct(benchmark::State& state) {
+  const int order = int(state.range(0));
+  const RotationMode mode = RotationMode(state.range(1));
+  const Calibration<Scalar> cal = calibration(order, mode).template cast<Scalar>();
+  std::vector<Pose<Scalar>> q;
+  for (const auto& p : queries(1024)) q.push_back({p.position.cast<Scalar>(), p.orientation.cast<Scalar>()});
+  std::size_t i = 0;
+  for (auto _ : state) {
+    Pose<Scalar> c = cal.correct(q[i++ & 1023]);
+    benchmark::DoNotOptimize(c);
+  }
+}
+
+void BM_CorrectSeedBaseline(benchmark::State& state) {
+  const SeedBaseline base(calibration(int(state.range(0)), RotationMode(state.range(1))));
+  const auto q = queries(1024);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    Posed c = base.correct(q[i++ & 1023]);
+    benchmark::DoNotOptimize(c);
+  }
+}
+
+void poseArgs(benchmark::internal::Benchmark* b) {
+  for (int order : {3, 5})
+    for (RotationMode m : {RotationMode::RotVec, RotationMode::Euler}) b->Args({order, int(m)});
+  b->ArgNames({"order", "mode"});
+}
+
+BENCHMARK_TEMPLATE(BM_Correct, double)->Apply(poseArgs);
+BENCHMARK_TEMPLATE(BM_Correct, float)->Apply(poseArgs);
+BENCHMARK(BM_CorrectSeedBaseline)->Apply(poseArgs);
+
+// --- a batch ---------------------------------------------------------------------------------
+void BM_CorrectBatch(benchmark::State& state) {
+  const Calibrationd& cal = calibration(int(state.range(0)), RotationMode(state.range(1)));
+  const auto q = queries(4096);
+  std::vector<Posed> out(q.size());
+  for (auto _ : state) {
+    cal.correct(q.data(), out.data(), q.size());
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * long(q.size()));
+}
+
+void BM_CorrectBatchSeedBaseline(benchmark::State& state) {
+  const SeedBaseline base(calibration(int(state.range(0)), RotationMode(state.range(1))));
+  const auto q = queries(4096);
+  std::vector<Posed> out(q.size());
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < q.size(); ++i) out[i] = base.correct(q[i]);
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * long(q.size()));
+}
+
+BENCHMARK(BM_CorrectBatch)->Apply(poseArgs);
+BENCHMARK(BM_CorrectBatchSeedBaseline)->Apply(poseArgs);
+
+// --- fitting ---------------------------------------------------------------------------------
+void BM_Fit(benchmark::State& state) {
+  const CalibrationTabled t = makeTable(state.range(0), 3);
+  const int order = int(state.range(1));
+  for (auto _ : state) {
+    Calibrationd c = fitCalibration(t, {order, RotationMode::RotVec});
+    benchmark::DoNotOptimize(c);
+  }
+  state.counters["stations"] = double(state.range(0));
+}
+BENCHMARK(BM_Fit)->ArgNames({"stations", "order"})
+    ->Args({100, 3})->Args({10000, 3})->Args({1000000, 3})
+    ->Args({100, 5})->Args({10000, 5})->Args({1000000, 5})
+    ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+
+// --- ratio table -----------------------------------------------------------------------------
+class RatioReporter : public benchmark::ConsoleReporter {
+ public:
+  void ReportRuns(const std::vector<Run>& runs) override {
+    for (const Run& r : runs) {
+      if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
+      ns_[r.benchmark_name()] = r.GetAdjustedRealTime() *
+                                (r.time_unit == benchmark::kMillisecond ? 1e6 : r.time_unit == benchmark::kMicrosecond ? 1e3 : 1);
+    }
+    ConsoleReporter::ReportRuns(runs);
+  }
+  void Finalize() override {
+    ConsoleReporter::Finalize();
+    std::printf("\nemtc against the seed-style baseline (same process, same calibration, same poses)\n");
+    std::printf("%-34s %12s %12s %12s %9s\n", "case", "emtc double", "emtc float", "baseline", "speed-up");
+    for (const char* kind : {"one pose", "batch of 4096 (per pose)"}) {
+      for (int order : {3, 5}) {
+        for (int mode : {int(RotationMode::RotVec), int(RotationMode::Euler)}) {
+          const std::string args = "/order:" + std::to_string(order) + "/mode:" + std::to_string(mode);
+          const bool batch = kind[0] == 'b';
+          const double d = ns_[(batch ? "BM_CorrectBatch" : "BM_Correct<double>") + args] / (batch ? 4096 : 1);
+          const double f = batch ? 0 : ns_["BM_Correct<float>" + args];
+          const double b = ns_[(batch ? "BM_CorrectBatchSeedBaseline" : "BM_CorrectSeedBaseline") + args] / (batch ? 4096 : 1);
+          const std::string name = std::string(kind) + ", order " + std::to_string(order) + ", " +
+                                   std::string(toString(RotationMode(mode)));
+          char fs[32] = "-";
+          if (f > 0) std::snprintf(fs, sizeof fs, "%.1f ns", f);
+          std::printf("%-34s %9.1f ns %12s %9.1f ns %8.1fx\n", name.c_str(), d, fs, b, b / d);
+        }
+      }
+    }
+    for (int order : {3, 5}) {
+      for (long n : {100L, 10000L, 1000000L}) {
+        const std::string key = "BM_Fit/stations:" + std::to_string(n) + "/order:" + std::to_string(order) +
+                                "/iterations:1/repeats:3_median";
+        if (ns_.count(key)) std::printf("fit, order %d, %8ld stations: %10.3f ms (median of 3)\n", order, n, ns_[key] / 1e6);
+      }
+    }
+  }
+
+ private:
+  std::map<std::string, double> ns_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  RatioReporter reporter;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  return 0;
+}
