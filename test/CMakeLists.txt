@@ -28,6 +28,17 @@ if(EMTC_BUILD_TOOLS)
   add_dependencies(test_tools emtc_fit emtc_eval)
 endif()
 
+if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
+  # euler mode against an independent numpy implementation of the seed's method, through the tools.
+  # Debian's python3 (with python3-numpy), not a pyenv one that may come first on PATH.
+  foreach(order 1 2 3 4 5)
+    add_test(NAME seed_reference_order${order} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/seed_reference.py
+      $<TARGET_FILE:emtc_fit> $<TARGET_FILE:emtc_eval>
+      ${PROJECT_SOURCE_DIR}/data/placeholder_calibration.csv ${PROJECT_SOURCE_DIR}/data/placeholder_validation.csv
+      ft ${order} ${CMAKE_CURRENT_BINARY_DIR}/seed_reference_order${order})
+  endforeach()
+endif()
+
 if(NOT EMTC_CATKIN)
   # An engine's own CMake project, consuming emtc by find_package after install and by add_subdirectory.
   add_test(NAME consumer_find_package COMMAND ${CMAKE_COMMAND}
