@@ -20,11 +20,11 @@ struct UsageError : std::runtime_error {
 };
 
 /// Runs `body`; prints one line "TOOL: error: ..." and returns kBadInput on any input error.
-inline int run(const char* tool, const std::string& usage, const std::function<int()>& body) {
+inline int run(const char* tool, const std::function<int()>& body) {
   try {
     return body();
   } catch (const UsageError& e) {
-    std::cerr << tool << ": error: " << e.what() << "\n" << usage;
+    std::cerr << tool << ": error: " << e.what() << " (see " << tool << " --help)\n";
   } catch (const emtc::InputError& e) {
     std::cerr << tool << ": error: " << e.what() << "\n";
   } catch (const emtc::FitError& e) {

@@ -130,5 +130,5 @@ int evalMain(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return emtc::cli::run("emtc_eval", kUsage, [&] { return evalMain(argc, argv); });
+  return emtc::cli::run("emtc_eval", [&] { return evalMain(argc, argv); });
 }

@@ -104,5 +104,5 @@ int fitMain(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return emtc::cli::run("emtc_fit", kUsage, [&] { return fitMain(argc, argv); });
+  return emtc::cli::run("emtc_fit", [&] { return fitMain(argc, argv); });
 }

@@ -82,6 +82,9 @@ TEST(CsvTable, ColumnsByNameInAnyOrderWithCommentsAndBlankLines) {
   EXPECT_EQ(t.stations[0].true_pose.position, Eigen::Vector3d(4, 5, 6));
   EXPECT_EQ(t.stations[1].measured.position, Eigen::Vector3d(-0.1, -2, -3));
   EXPECT_EQ(t.stations[1].line, 7);
+  // Windows line ends and a byte order mark, as spreadsheets write them.
+  const auto w = parse("\xEF\xBB\xBFtrue_x,true_y,true_z,meas_x,meas_y,meas_z\r\n1,2,3,4,5,6\r\n");
+  EXPECT_EQ(w.stations.at(0).measured.position, Eigen::Vector3d(4, 5, 6));
 }
 
 TEST(CsvTable, SeedAnglesInDegreesWithTrueOrientationDefaultingToZero) {

@@ -145,7 +145,7 @@ TEST_F(Tools, BadInputGivesOneLineExitTwoAndKeepsTheOldCalibration) {
 
   r = runTool(kFit + " " + path("tiny.csv"));
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("no output file given"), std::string::npos);
+  EXPECT_EQ(r.err, "emtc_fit: error: no output file given (-o CAL.yaml) (see emtc_fit --help)\n");
   r = runTool(kFit + " " + path("tiny.csv") + " -o x.yaml --rotation sideways");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--rotation: unknown mode 'sideways'"), std::string::npos);

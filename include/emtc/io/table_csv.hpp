@@ -78,6 +78,8 @@ CalibrationTable<Scalar> parseCalibrationTable(std::istream& in, const std::stri
   int header_line = 0;
   while (std::getline(in, line)) {
     ++line_no;
+    // Spreadsheets often start a CSV file with a UTF-8 byte order mark.
+    if (line_no == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
     const std::string_view t = trim(line);
     if (t.empty() || t.front() == '#') continue;
     header_line = line_no;
