@@ -21,6 +21,7 @@ emtc_add_gtest(test_rotation test_rotation.cpp)
 emtc_add_gtest(test_fit test_fit.cpp)
 emtc_add_gtest(test_io test_io.cpp)
 emtc_add_gtest(test_no_alloc test_no_alloc.cpp)
+emtc_add_gtest(test_sim test_sim.cpp)
 if(EMTC_BUILD_TOOLS)
   emtc_add_gtest(test_tools test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE

@@ -191,7 +191,8 @@ CalibrationTable<Scalar> readCalibrationTable(const std::string& path, LengthUni
   return parseCalibrationTable<Scalar>(in, path, unit);
 }
 
-/// Writes a table with quaternion orientation (or none), atomically, exact to the bit.
+/// Writes a table atomically: orientation as quaternions, or as seed angles in degrees when the
+/// table's orientation came from seed angles; numbers exact to the bit.
 template <typename Scalar>
 void writeCalibrationTable(const std::string& path, const CalibrationTable<Scalar>& table,
                            const std::string& comment = {}) {
@@ -200,20 +201,27 @@ void writeCalibrationTable(const std::string& path, const CalibrationTable<Scala
     std::istringstream lines(comment);
     for (std::string l; std::getline(lines, l);) out << "# " << l << "\n";
   }
-  const bool q = table.hasOrientation();
+  const bool q = table.orientation == OrientationColumns::Quaternion;
+  const bool a = table.orientation == OrientationColumns::SeedAngles;
   out << "true_x,true_y,true_z,meas_x,meas_y,meas_z";
   if (q) out << ",true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,meas_qz";
+  if (a) out << ",true_azimuth,true_elevation,true_roll,meas_azimuth,meas_elevation,meas_roll";
   out << "\n";
+  constexpr double kDeg = 180.0 / EIGEN_PI;
   for (const auto& s : table.stations) {
     const auto& t = s.true_pose;
     const auto& m = s.measured;
     out << formatExact(t.position.x()) << ',' << formatExact(t.position.y()) << ',' << formatExact(t.position.z())
         << ',' << formatExact(m.position.x()) << ',' << formatExact(m.position.y()) << ','
         << formatExact(m.position.z());
-    if (q) {
-      for (const auto* o : {&t.orientation, &m.orientation}) {
+    for (const auto* o : {&t.orientation, &m.orientation}) {
+      if (q) {
         out << ',' << formatExact(o->w()) << ',' << formatExact(o->x()) << ',' << formatExact(o->y()) << ','
             << formatExact(o->z());
+      } else if (a) {
+        const Eigen::Vector3d ang = seedAnglesFromRotation(*o).template cast<double>() * kDeg +
+                                    Eigen::Vector3d::Zero();  // + 0 turns -0 into 0
+        out << ',' << formatExact(ang.x()) << ',' << formatExact(ang.y()) << ',' << formatExact(ang.z());
       }
     }
     out << "\n";
