@@ -10,6 +10,6 @@ BIN=$EMTC_BUILD/plain
 DATA=$EMTC_ROOT/data
 OUT=$EMTC_BUILD/demo
 mkdir -p "$OUT"
-"$BIN/emtc_fit" "$DATA/placeholder_calibration.csv" -o "$OUT/calibration.yaml" --order 3 --length-unit ft
+"$BIN/emtc_fit" "$DATA/cave_calibration.csv" -o "$OUT/calibration.yaml" --order 3 --length-unit ft
 echo
-"$BIN/emtc_eval" "$OUT/calibration.yaml" "$DATA/placeholder_validation.csv" --residuals "$OUT/residuals.csv"
+"$BIN/emtc_eval" "$OUT/calibration.yaml" "$DATA/cave_validation.csv" --residuals "$OUT/residuals.csv"

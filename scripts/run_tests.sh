@@ -22,7 +22,7 @@ catkin_test_results "$WS/build/test_results"
   source "$WS/devel/setup.bash"
   export ROS_PACKAGE_PATH=$ROS_PACKAGE_PATH:/usr/share
   rosrun emtc emtc_fit --help >/dev/null
-  rosrun emtc emtc_fit "$EMTC_ROOT/data/placeholder_calibration.csv" -o "$WS/rosrun_check.yaml" --length-unit ft >/dev/null
-  rosrun emtc emtc_eval "$WS/rosrun_check.yaml" "$EMTC_ROOT/data/placeholder_validation.csv" --json >/dev/null
+  rosrun emtc emtc_fit "$EMTC_ROOT/data/cave_calibration.csv" -o "$WS/rosrun_check.yaml" --length-unit ft >/dev/null
+  rosrun emtc emtc_eval "$WS/rosrun_check.yaml" "$EMTC_ROOT/data/cave_validation.csv" --json >/dev/null
 )
 echo "== all emtc tests passed"

@@ -25,8 +25,9 @@ emtc_add_gtest(test_sim test_sim.cpp)
 if(EMTC_BUILD_TOOLS)
   emtc_add_gtest(test_tools test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE
-    EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>")
-  add_dependencies(test_tools emtc_fit emtc_eval)
+    EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"
+    EMTC_SIMULATE_EXE="$<TARGET_FILE:emtc_simulate>" EMTC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  add_dependencies(test_tools emtc_fit emtc_eval emtc_simulate)
 endif()
 
 if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
@@ -35,7 +36,7 @@ if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
   foreach(order 1 2 3 4 5)
     add_test(NAME seed_reference_order${order} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/seed_reference.py
       $<TARGET_FILE:emtc_fit> $<TARGET_FILE:emtc_eval>
-      ${PROJECT_SOURCE_DIR}/data/placeholder_calibration.csv ${PROJECT_SOURCE_DIR}/data/placeholder_validation.csv
+      ${PROJECT_SOURCE_DIR}/data/cave_calibration.csv ${PROJECT_SOURCE_DIR}/data/cave_validation.csv
       ft ${order} ${CMAKE_CURRENT_BINARY_DIR}/seed_reference_order${order})
   endforeach()
 endif()

@@ -47,6 +47,29 @@ ToolResult runTool(const std::string& args) {
 
 const std::string kFit = EMTC_FIT_EXE;
 const std::string kEval = EMTC_EVAL_EXE;
+const std::string kSimulate = EMTC_SIMULATE_EXE;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Largest difference between two tables of the same stations (positions and rotations).
+double tableDifference(const CalibrationTabled& a, const CalibrationTabled& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    const auto& s = a.stations[i];
+    const auto& t = b.stations[i];
+    worst = std::max({worst, (s.true_pose.position - t.true_pose.position).norm(),
+                      (s.measured.position - t.measured.position).norm(),
+                      s.measured.orientation.angularDistance(t.measured.orientation),
+                      s.true_pose.orientation.angularDistance(t.true_pose.orientation)});
+  }
+  return worst;
+}
 
 class Tools : public ::testing::Test {
  protected:
@@ -162,7 +185,35 @@ TEST_F(Tools, BadInputGivesOneLineExitTwoAndKeepsTheOldCalibration) {
   EXPECT_EQ(r.err, "emtc_eval: error: " + path("nope.csv") + ": cannot open file\n");
 }
 
+TEST_F(Tools, SimulateIsDeterministicBySeed) {
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 3 -o " + path("")).code, 0);
+  const std::string first = slurp(path("cave_calibration.csv"));
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 3 -o " + path("")).code, 0);
+  EXPECT_EQ(slurp(path("cave_calibration.csv")), first);
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 4 -o " + path("")).code, 0);
+  EXPECT_NE(slurp(path("cave_calibration.csv")), first);
+  const ToolResult dense = runTool(kSimulate + " dense --stations 50 -o " + path(""));
+  ASSERT_EQ(dense.code, 0) << dense.err;
+  EXPECT_LE(io::readCalibrationTable<double>(path("dense_calibration.csv")).size(), 50u);
+  const ToolResult bad = runTool(kSimulate + " moon -o " + path(""));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err, "emtc_simulate: error: unknown scenario 'moon' (cave, aurora, random-orientation, dense)\n");
+}
+
+TEST_F(Tools, BundledDataIsWhatTheDocumentedCommandWrites) {
+  // data/README.md: emtc_simulate cave --seed 1 -o data. Compared to 1e-9 rather than byte for
+  // byte, as libm may differ in the last bit between CPUs.
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 1 -o " + path("")).code, 0);
+  for (const char* f : {"cave_calibration.csv", "cave_validation.csv"}) {
+    const auto fresh = io::readCalibrationTable<double>(path(f));
+    const auto bundled = io::readCalibrationTable<double>(std::string(EMTC_DATA_DIR) + "/" + f);
+    EXPECT_EQ(fresh.size(), bundled.size()) << f;
+    EXPECT_LT(tableDifference(fresh, bundled), 1e-9) << f;
+  }
+}
+
 TEST_F(Tools, HelpExitsZero) {
   EXPECT_EQ(runTool(kFit + " --help").code, 0);
   EXPECT_EQ(runTool(kEval + " --help").code, 0);
+  EXPECT_EQ(runTool(kSimulate + " --help").code, 0);
 }
