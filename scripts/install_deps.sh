@@ -7,7 +7,7 @@ PACKAGES=(
   cmake g++ make pkg-config
   libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev
   catkin rosbash rospack-tools python3-catkin-pkg
-  python3-numpy
+  python3-numpy python3-matplotlib
 )
 
 missing=()

@@ -8,6 +8,7 @@ Table 2 beside ours, the headline ratios, and the seed's figures drawn by plot_r
 Needs the tools built (scripts/run_demo.sh or run_tests.sh builds them in build/plain).
 """
 import argparse
+import csv
 import filecmp
 import json
 import math
@@ -153,6 +154,10 @@ def main():
       % (p_d, before["d"]["max"], a3e["d"]["max"], o_d))
     w("| mean position error \\|dd\\| | 0.421 → 0.194 ft (%.1fx) | %.3f → %.3f ft (%.1fx) |"
       % (0.421 / 0.194, before["d"]["mean"], a3e["d"]["mean"], before["d"]["mean"] / a3e["d"]["mean"]))
+    rows = list(csv.DictReader(l for l in open(res3) if not l.startswith("#")))
+    within = lambda key: 100.0 * sum(float(r[key]) <= 0.26 for r in rows) / len(rows)
+    w("| points within 0.26 ft of the truth (Fig. 3) | about 38%% → about 75%% | %.0f%% → %.0f%% |"
+      % (within("meas_error_d"), within("corr_error_d")))
     w("| max elevation error, euler | 13.8° → 4.0° (%.1fx smaller) | %.1f° → %.1f° (%.1fx smaller) |"
       % (p_b, before["elevation"]["max"], a3e["elevation"]["max"], o_b))
     w("| max elevation error, rotvec | – | %.1f° → %.1f° (%.1fx smaller) |" % (before["elevation"]["max"], a3r["elevation"]["max"], o_br))

@@ -39,6 +39,11 @@ if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
       ${PROJECT_SOURCE_DIR}/data/cave_calibration.csv ${PROJECT_SOURCE_DIR}/data/cave_validation.csv
       ft ${order} ${CMAKE_CURRENT_BINARY_DIR}/seed_reference_order${order})
   endforeach()
+  # The plotting script draws the seed's four figures from emtc_eval --residuals output.
+  add_test(NAME plot_residuals_draws_figures COMMAND ${CMAKE_COMMAND}
+    -DFIT=$<TARGET_FILE:emtc_fit> -DEVAL=$<TARGET_FILE:emtc_eval> -DDATA=${PROJECT_SOURCE_DIR}/data
+    -DPLOT=${PROJECT_SOURCE_DIR}/scripts/plot_residuals.py -DWORK=${CMAKE_CURRENT_BINARY_DIR}/plot_residuals
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/plot_residuals.cmake)
 endif()
 
 if(NOT EMTC_CATKIN)
