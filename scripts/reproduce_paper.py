@@ -103,18 +103,18 @@ def main():
     w("")
     w("| metal | model | where | strength |")
     w("| --- | --- | --- | --- |")
-    w("| rebar in the concrete floor | permeable image plane | y = −0.55 ft | 0.82 |")
-    w("| steel roof deck | permeable image plane | y = 10.9 ft | 0.32 |")
-    w("| frame carrying the back projector's mirror | 3 induced dipoles | x = −4.5, 0, 4.5; y = 11.7; z = 7.75 ft | χ = 5.8 ft³ each |")
-    w("| steel posts beside the side screens | 4 induced dipoles | x = ±6.83, y = 7.1, z = ±3 ft | χ = 8.9 ft³ each |")
-    w("| back projector's steel stand | induced dipole | (0.47, −1.2, 7.5) ft | χ = 81.5 ft³ |")
+    w("| rebar in the concrete floor | permeable image plane | y = −0.75 ft | 0.41 |")
+    w("| steel grid the CAVE's top hangs from | permeable image plane | y = 10.2 ft | 0.167 |")
+    w("| steel posts of the frame beside the side screens | 4 induced dipoles | x = ±7.25, y = 7.66, z = ±3 ft | χ = 12.9 ft³ each |")
+    w("| back projector's steel stand, in a pit | induced dipole | (1.05, −0.62, 8.39) ft | χ = 35.4 ft³ |")
     w("")
     w("Strengths and places were chosen by a random search whose objective was the seed's non-fitted "
       "Table 2 column (mean and max of \\|dd\\|, max elevation error above all) and its order-3 column; "
       "nothing else was tuned. The sensor is placed within ±0.5 cm and ±1° of each nominal station "
       "(the seed's stated precision; the table records the nominal pose as true), the signal carries a "
-      "noise floor of 2·10⁻⁶ k/ft³ (range jitter about 0.003 ft at 7 ft), and stations whose reported "
-      "range exceeds 8.03 ft are dropped, which leaves %d of the 100 grid stations (the seed: 88)." % stations)
+      "noise floor of 2·10⁻⁶ k/ft³ (range jitter σr⁴/(3√6 k) = %.4f ft at 7 ft), and stations whose reported "
+      "range exceeds 8.09 ft are dropped, which leaves %d of the 100 grid stations (the seed: 88)."
+      % (2e-6 * 7 ** 4 / (3 * math.sqrt(6)), stations))
     w("")
     w("## Table 2, the seed's beside ours")
     w("")
@@ -180,11 +180,13 @@ def main():
       "chosen to match the magnitude of the non-fitted errors. The *shape* of the distortion therefore differs: the "
       "seed's surface (its Fig. 1) folds *up* at the back of the CAVE, ours sags at the edges farther from the "
       "transmitter (Fig. 1 above), and our x errors are a compression towards the transmitter (Fig. 2a, "
-      "which the seed also describes), larger than the seed's on average but with a smaller maximum.")
-    w("* **The headline ratios are smaller.** Our order-3 fit shrinks the maximum position error %.1fx, not 4x: "
-      "the projector stand behind the back screen makes a distortion that changes faster near the back corners "
-      "than a 2 ft grid and a cubic can follow, while the seed's CAVE was evidently smoother. The mean error "
-      "shrinks as much as in the seed (%.1fx against 2.2x)." % (o_d, before["d"]["mean"] / a3e["d"]["mean"]))
+      "which the seed also describes), mean %.3f ft against the seed's 0.245, max %.2f against 1.10."
+      % (before["x"]["mean"], before["x"]["max"]))
+    w("* **The ratios.** Our order-3 fit shrinks the maximum position error %.1fx (the seed: 4.0x) and the mean "
+      "%.1fx (the seed: 2.2x): the simulated distortion is smoother in the middle of the volume than the seed's, "
+      "whose Fig. 5 still shows distortions in the central part. The maximum elevation error shrinks %.1fx "
+      "(the seed: 3.5x); ours starts lower (%.1f° against 13.8°) and ends about where the seed's does."
+      % (o_d, before["d"]["mean"] / a3e["d"]["mean"], o_b, before["elevation"]["max"]))
     w("* **First-order physics.** Distorters do not interact with each other (no dipole–dipole or dipole–plane "
       "multiple reflections), planes are infinite and ideal up to a strength factor, and there are no eddy-current "
       "phase effects: the field is quasi-static. A real CAVE's frame is extended, not a few points.")
@@ -192,13 +194,14 @@ def main():
       "rotation on the transmitter side that does not depend on how the sensor is turned (a unit test shows it); "
       "the seed's table probably also holds errors of the sensor holder (±1° placement) and of the tracker's own "
       "filtering, which do not. Our orientation errors before correction are of the seed's magnitude "
-      "(max elevation %.1f° against 13.8°), but ours fit less well after correction near the back, where the "
-      "projector stand is close." % before["elevation"]["max"])
+      "(max elevation %.1f° against 13.8°); after the order-3 correction our elevation errors match the seed's "
+      "(max %.1f° against 4.0°) but our azimuth errors stay larger (mean %.3f rad against 0.020)."
+      % (before["elevation"]["max"], a3e["elevation"]["max"], a3e["azimuth"]["mean"] * math.pi / 180))
     w("* **Noise and averaging.** The seed does not state its noise or how many samples it averaged; we use one "
       "sample per station with a small noise floor. Higher orders fit that noise and the placement error, which is "
       "why order 5 is worse than order 3 on the validation table, here as in the seed.")
     w("* **Dropped stations.** The seed dropped stations \"out of the workable range\" without saying which; we drop "
-      "those reporting a range above 8.03 ft, which keeps %d." % stations)
+      "those reporting a range above 8.09 ft, which keeps %d." % stations)
     w("")
     with open(os.path.join(a.out, "reproducing-the-paper.md"), "w") as f:
         f.write("\n".join(L))

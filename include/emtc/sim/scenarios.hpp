@@ -120,7 +120,7 @@ inline Scenario caveScene() {
   sc.tracker.k = 1;
   sc.tracker.hemisphere = -Eigen::Vector3d::UnitY();  // every station is below the transmitter
   sc.tracker.signal_noise = 2e-6;
-  sc.workable_range = 8.03;  // ft; 88 of the 100 stations report a range within it, as in the seed
+  sc.workable_range = 8.09;  // ft; 88 of the 100 stations report a range within it, as in the seed
   sc.placement_position = 0.5 / 30.48;  // +- 0.5 cm
   sc.placement_angle_deg = 1;
   sc.seed_angles = true;
@@ -128,25 +128,23 @@ inline Scenario caveScene() {
   // Metal (room coordinates, converted to the transmitter frame). Strengths and places were chosen
   // by a search for uncorrected and order-3 corrected validation statistics of the seed's
   // magnitude (docs/reproducing-the-paper.md); each stands for something a CAVE has:
-  // the concrete floor's rebar, a permeable plane 0.55 ft below the floor;
+  // the concrete floor's rebar, a permeable plane 0.75 ft below the floor;
   ImagePlane<double> floor;
   floor.normal = Eigen::Vector3d::UnitY();
-  floor.offset = -0.55 - sc.transmitter.position.y();
-  floor.strength = 0.82;
+  floor.offset = -0.75 - sc.transmitter.position.y();
+  floor.strength = 0.41;
   floor.material = ImagePlane<double>::Material::Permeable;
   sc.tracker.metal.planes.push_back(floor);
-  // the building's steel roof deck, a weaker permeable plane at 10.9 ft;
-  ImagePlane<double> roof = floor;
-  roof.offset = 10.9 - sc.transmitter.position.y();
-  roof.strength = 0.32;
-  sc.tracker.metal.planes.push_back(roof);
-  // the steel frame carrying the back projector's mirror, above and behind the back screen;
-  for (double x : {-4.5, 0.0, 4.5}) sc.tracker.metal.dipoles.push_back({tx({x, 11.7, 7.75}), detail::isotropic(5.8)});
-  // the side walls' steel posts, outside the screens;
-  for (double x : {-6.83, 6.83})
-    for (double z : {-3.0, 3.0}) sc.tracker.metal.dipoles.push_back({tx({x, 7.1, z}), detail::isotropic(8.9)});
+  // the steel grid the CAVE's top is hung from, a weaker permeable plane at 10.2 ft;
+  ImagePlane<double> top = floor;
+  top.offset = 10.2 - sc.transmitter.position.y();
+  top.strength = 0.167;
+  sc.tracker.metal.planes.push_back(top);
+  // the steel posts of the frame beside the side screens;
+  for (double x : {-7.25, 7.25})
+    for (double z : {-3.0, 3.0}) sc.tracker.metal.dipoles.push_back({tx({x, 7.66, z}), detail::isotropic(12.9)});
   // the back projector's steel stand, in a pit behind the back screen.
-  sc.tracker.metal.dipoles.push_back({tx({0.47, -1.2, 7.5}), detail::isotropic(81.5)});
+  sc.tracker.metal.dipoles.push_back({tx({1.05, -0.62, 8.39}), detail::isotropic(35.4)});
   sc.calibration = detail::grid({-4, 2, -4}, {2, 2, 2}, 5, 4, 5);  // 100 stations
   sc.validation = detail::grid({-3.49, 5, -3.5}, {1, 1, 1}, 8, 1, 8);  // 64 points
   return sc;
