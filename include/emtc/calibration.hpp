@@ -42,6 +42,32 @@ inline std::optional<RotationMode> parseRotationMode(std::string_view s) {
   return std::nullopt;
 }
 
+/// What a correction does with a reading outside the calibrated volume (bounding box of the
+/// measured stations), where a polynomial can run wild.
+enum class OutOfVolume {
+  Clamp,        ///< evaluate the correction at the nearest point of the box (default)
+  Extrapolate,  ///< evaluate the polynomials where the reading is
+  Passthrough,  ///< leave the reading uncorrected
+  Drop,         ///< report no pose
+};
+
+inline std::string_view toString(OutOfVolume p) {
+  switch (p) {
+    case OutOfVolume::Clamp: return "clamp";
+    case OutOfVolume::Extrapolate: return "extrapolate";
+    case OutOfVolume::Passthrough: return "passthrough";
+    case OutOfVolume::Drop: return "drop";
+  }
+  return "clamp";
+}
+
+inline std::optional<OutOfVolume> parseOutOfVolume(std::string_view s) {
+  for (OutOfVolume p : {OutOfVolume::Clamp, OutOfVolume::Extrapolate, OutOfVolume::Passthrough, OutOfVolume::Drop}) {
+    if (s == toString(p)) return p;
+  }
+  return std::nullopt;
+}
+
 /// What fitting learned: design matrix facts and residuals on the calibration table itself.
 struct FitSummary {
   LeastSquaresReport design;
@@ -119,6 +145,28 @@ class Calibration {
     out.position = measured.position + e.template head<3>();
     out.orientation = correctOrientation(measured.orientation, e.template tail<3>());
     return out;
+  }
+
+  /// Correction under an out-of-volume policy: false when the reading was outside the volume and
+  /// the policy is Drop (then `corrected` is untouched). `inside` tells where the reading was.
+  bool correct(const Pose<Scalar>& measured, OutOfVolume policy, Pose<Scalar>* corrected, bool* inside = nullptr) const {
+    const bool in = volume_.contains(measured.position);
+    if (inside) *inside = in;
+    if (in || policy == OutOfVolume::Extrapolate) {
+      *corrected = correct(measured);
+      return true;
+    }
+    switch (policy) {
+      case OutOfVolume::Drop: return false;
+      case OutOfVolume::Passthrough: *corrected = measured; return true;
+      default: break;
+    }
+    // Clamp: the error of the nearest calibrated point, applied to the reading itself.
+    const Vector3 nearest = measured.position.cwiseMax(volume_.min()).cwiseMin(volume_.max());
+    const Eigen::Matrix<Scalar, 6, 1> e = errorAt(nearest);
+    corrected->position = measured.position + e.template head<3>();
+    corrected->orientation = correctOrientation(measured.orientation, e.template tail<3>());
+    return true;
   }
 
   Vector3 correctPosition(const Vector3& measured_position) const {
