@@ -5,7 +5,8 @@
   <description>
     Electromagnetic tracker calibration: header-only C++17 (Eigen) fitting of polynomial position and
     orientation corrections to a calibration table (after V. Kindratenko, "Calibration of
-    electromagnetic tracking devices"), with command-line tools to fit and evaluate calibrations.
+    electromagnetic tracking devices"), command-line tools to fit and evaluate calibrations, a
+    dipole-model tracker simulator, and a nodelet that corrects a tracker's tf frames.
   </description>
   <maintainer email="emtc@example.org">emtc maintainers</maintainer>
   <license>BSD-3-Clause</license>
@@ -14,10 +15,21 @@
 
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>
+  <depend>roscpp</depend>
+  <depend>roslib</depend>
+  <depend>nodelet</depend>
+  <depend>pluginlib</depend>
+  <depend>tf2_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>std_srvs</depend>
+  <depend>diagnostic_updater</depend>
 
   <test_depend>gtest</test_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>tf2_ros</test_depend>
 
   <export>
     <build_type>catkin</build_type>
+    <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
   </export>
 </package>

@@ -1,0 +1,52 @@
+// emtc ROS 1 layer: the tf correction, as one class taking (nh, pnh); a nodelet and a node wrap it.
+//
+// Subscribes `tf_raw` and publishes `tf` (both remappable, relative to nh). With the usual set-up
+// (driver remapped to tf_raw) every transform is republished on tf, the configured sensor frames
+// corrected; when tf_raw and tf resolve to the same topic, the node publishes only the corrected
+// frames under new names and ignores its own output. Every number comes from emtc::TfCorrector
+// and the header library.
+#pragma once
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "emtc/tf_correction.hpp"
+
+namespace emtc {
+
+/// Reads a calibration file; `location` is a path or a package:// URL.
+std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location);
+
+class TfCorrectionNode {
+ public:
+  /// Reads the private parameters; throws emtc::InputError naming the parameter when one is wrong.
+  TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+
+  const TfCorrector& corrector() const { return *corrector_; }
+
+ private:
+  void onTf(const tf2_msgs::TFMessage::ConstPtr& msg);
+  bool onReload(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
+
+  ros::NodeHandle nh_, pnh_;
+  ros::Subscriber sub_;
+  ros::Publisher pub_;
+  ros::ServiceServer reload_srv_;
+  ros::Timer diag_timer_;
+  diagnostic_updater::Updater updater_;
+  std::mutex mutex_;
+  std::unique_ptr<TfCorrector> corrector_;
+  std::vector<std::string> calibration_locations_;  ///< per sensor, for ~reload
+  std::vector<SensorCounters> last_counters_;       ///< at the previous diagnostics update
+  ros::WallTime last_diag_;
+};
+
+}  // namespace emtc

@@ -1,0 +1,103 @@
+// simulated_tracker: an EM tracker in a room with metal (emtc::sim), publishing raw tf for N sensors
+// moving on smooth paths through the calibrated volume, and their true poses as <frame>_truth.
+//
+// Parameters (private): scenario (cave | aurora, default cave), sensors (default 2), rate (Hz,
+// default 240), tracker_frame (default "tracker"), frame_prefix (default "sensor_"), seed.
+// Publishes tf2_msgs/TFMessage on `tf` (remap it to tf_raw to put the correction node in between).
+#include <ros/ros.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <cmath>
+#include <random>
+
+#include "emtc/sim/scenarios.hpp"
+
+namespace {
+
+geometry_msgs::TransformStamped toMsg(const emtc::Posed& p, const std::string& parent, const std::string& child,
+                                      const ros::Time& stamp) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = stamp;
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  t.transform.translation.x = p.position.x();
+  t.transform.translation.y = p.position.y();
+  t.transform.translation.z = p.position.z();
+  t.transform.rotation.w = p.orientation.w();
+  t.transform.rotation.x = p.orientation.x();
+  t.transform.rotation.y = p.orientation.y();
+  t.transform.rotation.z = p.orientation.z();
+  return t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "simulated_tracker");
+  ros::NodeHandle nh, pnh("~");
+  std::string scenario_name, tracker_frame, prefix;
+  int sensors = 2, seed = 1;
+  double rate = 240;
+  pnh.param<std::string>("scenario", scenario_name, "cave");
+  pnh.param<std::string>("tracker_frame", tracker_frame, "tracker");
+  pnh.param<std::string>("frame_prefix", prefix, "sensor_");
+  pnh.param("sensors", sensors, 2);
+  pnh.param("rate", rate, 240.0);
+  pnh.param("seed", seed, 1);
+  if (scenario_name != "cave" && scenario_name != "aurora") {
+    ROS_FATAL("simulated_tracker: parameter '~scenario': '%s' is not cave or aurora", scenario_name.c_str());
+    return 2;
+  }
+  if (sensors < 1 || rate <= 0) {
+    ROS_FATAL("simulated_tracker: parameters '~sensors' and '~rate' must be positive");
+    return 2;
+  }
+  const emtc::sim::Scenario sc = emtc::sim::makeScenario(scenario_name, unsigned(seed));
+  const double to_m = emtc::metresPer(sc.unit);
+  // The calibrated volume: the box of the calibration stations, shrunk by 15% so paths stay inside.
+  Eigen::AlignedBox3d box;
+  for (const auto& s : sc.calibration) box.extend(s.position);
+  const Eigen::Vector3d centre = box.center(), half = 0.85 * box.sizes() / 2;
+  std::mt19937 rng{unsigned(seed)};
+  std::uniform_real_distribution<double> u(0, 1);
+  struct Path {
+    Eigen::Vector3d w, phase;
+    Eigen::Vector3d axis;
+    double spin;
+  };
+  std::vector<Path> paths(static_cast<std::size_t>(sensors));
+  for (auto& p : paths) {
+    p.w = 2 * EIGEN_PI * Eigen::Vector3d(0.05 + 0.1 * u(rng), 0.05 + 0.1 * u(rng), 0.05 + 0.1 * u(rng));
+    p.phase = 2 * EIGEN_PI * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    p.axis = Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized();
+    p.spin = 0.2 + 0.3 * u(rng);
+  }
+  ros::Publisher pub = nh.advertise<tf2_msgs::TFMessage>("tf", 100);
+  ROS_INFO("simulated_tracker: %s scene, %d sensors at %.0f Hz in frame '%s'", scenario_name.c_str(), sensors, rate,
+           tracker_frame.c_str());
+  ros::Rate loop(rate);
+  const ros::Time start = ros::Time::now();
+  while (ros::ok()) {
+    const ros::Time stamp = ros::Time::now();
+    const double t = (stamp - start).toSec();
+    tf2_msgs::TFMessage msg;
+    for (int i = 0; i < sensors; ++i) {
+      const Path& p = paths[std::size_t(i)];
+      emtc::Posed truth;  // room coordinates, scenario unit
+      truth.position = centre + half.cwiseProduct(Eigen::Vector3d(std::sin(p.w.x() * t + p.phase.x()),
+                                                                  std::sin(p.w.y() * t + p.phase.y()),
+                                                                  std::sin(p.w.z() * t + p.phase.z())));
+      truth.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5 * std::sin(p.spin * t), p.axis));
+      emtc::Posed reported = sc.toRoom(sc.tracker.measure(sc.toTransmitter(truth), rng));
+      truth.position *= to_m;
+      reported.position *= to_m;
+      const std::string frame = prefix + std::to_string(i + 1);
+      msg.transforms.push_back(toMsg(reported, tracker_frame, frame, stamp));
+      msg.transforms.push_back(toMsg(truth, tracker_frame, frame + "_truth", stamp));
+    }
+    pub.publish(msg);
+    ros::spinOnce();
+    loop.sleep();
+  }
+  return 0;
+}

@@ -1,0 +1,193 @@
+#include "emtc/ros/tf_correction_node.h"
+
+#include <ros/package.h>
+
+#include <map>
+
+#include "emtc/io/calibration_yaml.hpp"
+
+namespace emtc {
+
+std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location) {
+  std::string path = location;
+  const std::string scheme = "package://";
+  if (path.rfind(scheme, 0) == 0) {
+    const std::string rest = path.substr(scheme.size());
+    const std::string pkg = rest.substr(0, rest.find('/'));
+    const std::string dir = ros::package::getPath(pkg);
+    if (dir.empty()) throw InputError(location + ": package '" + pkg + "' not found");
+    path = dir + rest.substr(pkg.size());
+  }
+  return std::make_shared<const Calibrationd>(io::readCalibration(path));
+}
+
+namespace {
+
+std::string stringField(XmlRpc::XmlRpcValue& entry, const char* key, const std::string& where) {
+  if (!entry.hasMember(key)) return "";
+  if (entry[key].getType() != XmlRpc::XmlRpcValue::TypeString) throw InputError(where + ": '" + key + "' must be a string");
+  return static_cast<std::string>(entry[key]);
+}
+
+FrameTransform fromMsg(const geometry_msgs::TransformStamped& t) {
+  FrameTransform f;
+  f.parent = t.header.frame_id;
+  f.child = t.child_frame_id;
+  f.stamp = t.header.stamp.toSec();
+  f.pose.position = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
+  f.pose.orientation = Eigen::Quaterniond(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y,
+                                          t.transform.rotation.z);
+  return f;
+}
+
+}  // namespace
+
+TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), updater_(nh, pnh) {
+  TfCorrector::Config config;
+  if (!pnh_.getParam("tracker_frame", config.tracker_frame)) {
+    throw InputError("parameter '" + pnh_.resolveName("tracker_frame") + "' is not set (the parent frame of the tracker's sensor transforms)");
+  }
+  std::string policy = "clamp";
+  pnh_.param<std::string>("out_of_volume", policy, "clamp");
+  const auto p = parseOutOfVolume(policy);
+  if (!p) throw InputError("parameter '" + pnh_.resolveName("out_of_volume") + "': '" + policy + "' is not one of clamp, extrapolate, passthrough, drop");
+  config.out_of_volume = *p;
+  std::string default_calibration;
+  pnh_.param<std::string>("calibration", default_calibration, "");
+
+  // Same topic in and out: publish only corrected frames, under new names (loop guard).
+  config.republish_others = nh_.resolveName("tf_raw") != nh_.resolveName("tf");
+
+  XmlRpc::XmlRpcValue sensors;
+  if (!pnh_.getParam("sensors", sensors) || sensors.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+    throw InputError("parameter '" + pnh_.resolveName("sensors") + "' must be a list of {frame, output_frame, calibration}");
+  }
+  std::map<std::string, std::shared_ptr<const Calibrationd>> loaded;
+  for (int i = 0; i < sensors.size(); ++i) {
+    const std::string where = "parameter '" + pnh_.resolveName("sensors") + "[" + std::to_string(i) + "]'";
+    SensorFrame s;
+    std::string location = default_calibration;
+    if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeString) {
+      s.frame = static_cast<std::string>(sensors[i]);
+    } else if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeStruct) {
+      s.frame = stringField(sensors[i], "frame", where);
+      s.output_frame = stringField(sensors[i], "output_frame", where);
+      const std::string own = stringField(sensors[i], "calibration", where);
+      if (!own.empty()) location = own;
+    } else {
+      throw InputError(where + ": expected {frame, output_frame, calibration} or a frame name");
+    }
+    if (location.empty()) throw InputError(where + ": no calibration (set '" + pnh_.resolveName("calibration") + "' or the sensor's 'calibration')");
+    if (!loaded.count(location)) {
+      try {
+        loaded[location] = loadCalibration(location);
+      } catch (const InputError& e) {
+        throw InputError(where + ": " + e.what());
+      }
+    }
+    s.calibration = loaded[location];
+    calibration_locations_.push_back(location);
+    config.sensors.push_back(s);
+  }
+  corrector_ = std::make_unique<TfCorrector>(std::move(config));
+  last_counters_ = corrector_->counters();
+  last_diag_ = ros::WallTime::now();
+
+  pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
+  sub_ = nh_.subscribe("tf_raw", 100, &TfCorrectionNode::onTf, this, ros::TransportHints().tcpNoDelay());
+  reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
+  updater_.setHardwareID("emtc:" + corrector_->config().tracker_frame);
+  updater_.add("tf correction", this, &TfCorrectionNode::diagnose);
+  diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
+
+  std::string frames;
+  for (const SensorFrame& s : corrector_->config().sensors) frames += " " + s.frame + "->" + s.output_frame;
+  ROS_INFO("emtc: correcting%s in '%s' (%s -> %s, %s, out_of_volume %s)", frames.c_str(),
+           corrector_->config().tracker_frame.c_str(), nh_.resolveName("tf_raw").c_str(), nh_.resolveName("tf").c_str(),
+           corrector_->config().republish_others ? "republishing all other frames" : "corrected frames only",
+           policy.c_str());
+}
+
+void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
+  tf2_msgs::TFMessage out;
+  out.transforms.reserve(msg->transforms.size());
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const geometry_msgs::TransformStamped& t : msg->transforms) {
+      FrameTransform result;
+      const TfCorrector::Outcome o = corrector_->process(fromMsg(t), &result);
+      if (o == TfCorrector::Outcome::PassedThrough) {
+        out.transforms.push_back(t);  // unchanged, bit for bit
+      } else if (o == TfCorrector::Outcome::Corrected) {
+        geometry_msgs::TransformStamped c;
+        c.header = t.header;  // the input stamp
+        c.child_frame_id = result.child;
+        c.transform.translation.x = result.pose.position.x();
+        c.transform.translation.y = result.pose.position.y();
+        c.transform.translation.z = result.pose.position.z();
+        c.transform.rotation.w = result.pose.orientation.w();
+        c.transform.rotation.x = result.pose.orientation.x();
+        c.transform.rotation.y = result.pose.orientation.y();
+        c.transform.rotation.z = result.pose.orientation.z();
+        out.transforms.push_back(c);
+      } else if (o == TfCorrector::Outcome::WrongParent) {
+        ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",
+                          t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());
+      } else if (o == TfCorrector::Outcome::DroppedInvalid) {
+        ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s': NaN or non-unit quaternion; dropped", t.child_frame_id.c_str());
+      }
+    }
+  }
+  if (!out.transforms.empty()) pub_.publish(out);
+}
+
+bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  // Read everything first; swap only when every file is good, so a bad file changes nothing.
+  std::map<std::string, std::shared_ptr<const Calibrationd>> loaded;
+  try {
+    for (const std::string& loc : calibration_locations_) {
+      if (!loaded.count(loc)) loaded[loc] = loadCalibration(loc);
+    }
+  } catch (const std::exception& e) {
+    res.success = false;
+    res.message = std::string("kept the previous calibration: ") + e.what();
+    ROS_ERROR("emtc: reload failed, %s", res.message.c_str());
+    return true;
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (std::size_t i = 0; i < calibration_locations_.size(); ++i) corrector_->setCalibration(i, loaded[calibration_locations_[i]]);
+  res.success = true;
+  res.message = "reloaded " + std::to_string(loaded.size()) + " calibration file(s)";
+  ROS_INFO("emtc: %s", res.message.c_str());
+  return true;
+}
+
+void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const ros::WallTime now = ros::WallTime::now();
+  const double dt = std::max(1e-6, (now - last_diag_).toSec());
+  const auto& counters = corrector_->counters();
+  long dropped = 0;
+  for (std::size_t i = 0; i < counters.size(); ++i) {
+    const SensorCounters& c = counters[i];
+    const SensorCounters& l = last_counters_[i];
+    const std::string& f = corrector_->config().sensors[i].frame;
+    stat.add(f + " input rate (Hz)", (c.received - l.received) / dt);
+    stat.add(f + " output rate (Hz)", (c.published - l.published) / dt);
+    stat.add(f + " dropped (invalid)", c.dropped_invalid);
+    stat.add(f + " dropped (stale stamp)", c.dropped_stale);
+    stat.add(f + " dropped (wrong parent)", c.wrong_parent);
+    stat.add(f + " out of volume", c.out_of_volume);
+    stat.add(f + " mean correction (m)", c.published > 0 ? c.correction_sum / double(c.published) : 0.0);
+    dropped += (c.dropped_invalid - l.dropped_invalid) + (c.wrong_parent - l.wrong_parent);
+  }
+  if (dropped > 0) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "dropping sensor transforms");
+  } else {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "correcting");
+  }
+  last_counters_ = counters;
+  last_diag_ = now;
+}
+
+}  // namespace emtc
