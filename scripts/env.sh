@@ -23,3 +23,20 @@ emtc_link_package() {
     ln -s "$entry" "$pkg/$(basename "$entry")"
   done
 }
+
+# The catkin workspace in $EMTC_BUILD/catkin_ws, built (Release); benchmarks stay in the plain build.
+emtc_build_catkin() {
+  EMTC_WS=$EMTC_BUILD/catkin_ws
+  emtc_link_package "$EMTC_WS"
+  (cd "$EMTC_WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_BENCHMARKS=OFF -j"$JOBS" >"$EMTC_WS/build.log" 2>&1) ||
+    { tail -40 "$EMTC_WS/build.log"; return 1; }
+}
+
+# A shell that can run the workspace's ROS programs (trap 3 of the Debian notes: Debian's own
+# packages live in /usr/share and must stay on ROS_PACKAGE_PATH after sourcing the workspace).
+emtc_source_ros() {
+  set +u
+  source "$EMTC_WS/devel/setup.bash"
+  set -u
+  export ROS_PACKAGE_PATH=$ROS_PACKAGE_PATH:/usr/share
+}

@@ -6,8 +6,12 @@ set -euo pipefail
 PACKAGES=(
   cmake g++ make pkg-config
   libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev
-  catkin rosbash rospack-tools python3-catkin-pkg
   python3-numpy python3-matplotlib
+  # ROS 1 as Debian 12 packages it (see README): catkin, roscpp, nodelet, tf2, rostest, roslaunch
+  catkin rosbash rospack-tools python3-catkin-pkg ros-core-dev
+  libnodeletlib-dev libnodelet-dev libnodeletlib-tools pluginlib-dev
+  libtf2-ros-dev libtf2-msgs-dev libgeometry-msgs-dev libstd-srvs-dev libdiagnostic-updater-dev
+  python3-rostest python3-rosmaster python3-roslaunch tf2-tools liburdfdom-dev
 )
 
 missing=()

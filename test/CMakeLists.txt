@@ -31,6 +31,16 @@ if(EMTC_BUILD_TOOLS)
   add_dependencies(test_tools emtc_fit emtc_eval emtc_simulate)
 endif()
 
+if(EMTC_CATKIN)
+  # rostests: a real roscore, the node, real tf2 listeners (catkin_make run_tests).
+  find_package(rostest REQUIRED)
+  find_package(tf2_ros REQUIRED)
+  add_rostest_gtest(test_correction_ros rostest/correction.test rostest/test_correction_ros.cpp)
+  target_include_directories(test_correction_ros SYSTEM PRIVATE ${tf2_ros_INCLUDE_DIRS})
+  target_link_libraries(test_correction_ros emtc_ros ${tf2_ros_LIBRARIES})
+  add_dependencies(test_correction_ros correction_node)
+endif()
+
 if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
   # euler mode against an independent numpy implementation of the seed's method, through the tools.
   # Debian's python3 (with python3-numpy), not a pyenv one that may come first on PATH.

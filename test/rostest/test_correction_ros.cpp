@@ -1,0 +1,271 @@
+// rostest: the correction node against a real roscore, real tf2 broadcasters and listeners.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_msgs/TFMessage.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/ros/tf_correction_node.h"
+
+namespace {
+
+// The reload test's node reads its calibration from here, so the test can break it without
+// touching the package's file.
+const char* const kCalibrationPath = "/tmp/emtc_rostest_calibration.yaml";
+
+std::string bundledCalibration() {
+  std::string path;
+  ros::param::get("/test_calibration", path);
+  return path;
+}
+
+geometry_msgs::TransformStamped transform(const std::string& parent, const std::string& child, const ros::Time& stamp,
+                                          const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = stamp;
+  t.header.frame_id = parent;
+  t.child_frame_id = child;
+  t.transform.translation.x = p.x();
+  t.transform.translation.y = p.y();
+  t.transform.translation.z = p.z();
+  t.transform.rotation.w = q.w();
+  t.transform.rotation.x = q.x();
+  t.transform.rotation.y = q.y();
+  t.transform.rotation.z = q.z();
+  return t;
+}
+
+class CorrectionRos : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    raw_ = nh_.advertise<tf2_msgs::TFMessage>("tf_raw", 100);
+    out_ = nh_.subscribe<tf2_msgs::TFMessage>("tf", 100, [this](const tf2_msgs::TFMessage::ConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (const auto& t : m->transforms) received_[t.child_frame_id].push_back(t);
+    });
+    calibration_ = emtc::io::readCalibration(bundledCalibration());
+    spinner_.start();
+    // Wait for the node on both topics.
+    for (int i = 0; i < 100 && (raw_.getNumSubscribers() == 0 || out_.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
+    ASSERT_GT(raw_.getNumSubscribers(), 0u);
+  }
+
+  void publish(const std::vector<geometry_msgs::TransformStamped>& ts) {
+    tf2_msgs::TFMessage m;
+    m.transforms = ts;
+    raw_.publish(m);
+  }
+
+  // Waits until `child` has arrived `count` times on tf.
+  bool waitFor(const std::string& child, std::size_t count, double seconds = 5) {
+    for (int i = 0; i < int(seconds * 100); ++i) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (received_[child].size() >= count) return true;
+      }
+      ros::WallDuration(0.01).sleep();
+    }
+    return false;
+  }
+
+  std::size_t count(const std::string& child) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return received_[child].size();
+  }
+
+  // What the library makes of a reading in metres (the calibration is in feet).
+  emtc::Posed libraryCorrection(const emtc::Posed& measured_m) const {
+    const double ft = emtc::metresPer(calibration_.lengthUnit());
+    emtc::Posed in = measured_m;
+    in.position /= ft;
+    emtc::Posed out;
+    calibration_.correct(in, emtc::OutOfVolume::Clamp, &out);
+    out.position *= ft;
+    return out;
+  }
+
+  ros::NodeHandle nh_;
+  ros::AsyncSpinner spinner_{2};
+  ros::Publisher raw_;
+  ros::Subscriber out_;
+  std::mutex mutex_;
+  std::map<std::string, std::vector<geometry_msgs::TransformStamped>> received_;
+  emtc::Calibrationd calibration_;
+};
+
+const Eigen::Vector3d kReading(0.3, 1.6, -0.4);  // metres, inside the CAVE calibration
+const Eigen::Quaterniond kRotation(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.2, 1, 0.1).normalized()));
+
+TEST_F(CorrectionRos, CorrectedTfEqualsTheLibraryRenamesAndPassesOthers) {
+  tf2_ros::Buffer buffer;
+  tf2_ros::TransformListener listener(buffer);
+  const ros::Time stamp = ros::Time::now();
+  publish({transform("tracker", "sensor_1", stamp, kReading, kRotation),
+           transform("tracker", "sensor_2", stamp, kReading + Eigen::Vector3d(0.1, 0, 0), kRotation),
+           transform("odom", "base_link", stamp, {1, 2, 3}, Eigen::Quaterniond(0, 1, 0, 0))});
+  std::string err;
+  ASSERT_TRUE(buffer.canTransform("tracker", "sensor_1", stamp, ros::Duration(5.0), &err)) << err;
+  ASSERT_TRUE(buffer.canTransform("tracker", "hand", stamp, ros::Duration(5.0), &err)) << err;
+  ASSERT_TRUE(buffer.canTransform("odom", "base_link", stamp, ros::Duration(5.0), &err)) << err;
+
+  const auto t1 = buffer.lookupTransform("tracker", "sensor_1", stamp);
+  const emtc::Posed want = libraryCorrection({kReading, kRotation});
+  EXPECT_NEAR(t1.transform.translation.x, want.position.x(), 1e-9);
+  EXPECT_NEAR(t1.transform.translation.y, want.position.y(), 1e-9);
+  EXPECT_NEAR(t1.transform.translation.z, want.position.z(), 1e-9);
+  const Eigen::Quaterniond q(t1.transform.rotation.w, t1.transform.rotation.x, t1.transform.rotation.y, t1.transform.rotation.z);
+  EXPECT_LT(q.angularDistance(want.orientation), 1e-9);
+  EXPECT_GT((want.position - kReading).norm(), 1e-3);  // and it did correct something
+  EXPECT_EQ(t1.header.stamp, stamp);                  // input stamp kept
+
+  const auto hand = buffer.lookupTransform("tracker", "hand", stamp);
+  EXPECT_NEAR(hand.transform.translation.x, libraryCorrection({kReading + Eigen::Vector3d(0.1, 0, 0), kRotation}).position.x(), 1e-9);
+  EXPECT_FALSE(buffer._frameExists("sensor_2"));  // renamed, not republished under its raw name
+
+  const auto other = buffer.lookupTransform("odom", "base_link", stamp);
+  EXPECT_EQ(other.transform.translation.y, 2.0);  // passed through unchanged
+  EXPECT_EQ(other.transform.rotation.x, 1.0);
+}
+
+TEST_F(CorrectionRos, NaNAndStaleStampsAreNeverPublished) {
+  const ros::Time t0 = ros::Time::now();
+  publish({transform("tracker", "sensor_1", t0, kReading, kRotation)});
+  ASSERT_TRUE(waitFor("sensor_1", 1));
+  const std::size_t before = count("sensor_1");
+  // NaN position, non-unit quaternion, the same stamp again, an older stamp, a wrong parent.
+  publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.01), {std::nan(""), 0, 0}, kRotation)});
+  publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.02), kReading, Eigen::Quaterniond(0.5, 0, 0, 0))});
+  publish({transform("tracker", "sensor_1", t0, kReading, kRotation)});
+  publish({transform("tracker", "sensor_1", t0 - ros::Duration(1), kReading, kRotation)});
+  publish({transform("map", "sensor_1", t0 + ros::Duration(0.03), kReading, kRotation)});
+  // A good one after them all arrives; none of the bad ones did.
+  publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.05), kReading, kRotation)});
+  ASSERT_TRUE(waitFor("sensor_1", before + 1));
+  ros::WallDuration(0.3).sleep();
+  EXPECT_EQ(count("sensor_1"), before + 1);
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& t : received_["sensor_1"]) {
+    EXPECT_TRUE(std::isfinite(t.transform.translation.x));
+  }
+  EXPECT_EQ(received_["sensor_1"].back().header.stamp, t0 + ros::Duration(0.05));
+}
+
+TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {
+  // A second node of the same class in namespace /reload, reading a copy of the calibration.
+  std::filesystem::copy_file(bundledCalibration(), kCalibrationPath, std::filesystem::copy_options::overwrite_existing);
+  nh_.setParam("/reload/private/tracker_frame", "tracker");
+  nh_.setParam("/reload/private/calibration", kCalibrationPath);
+  XmlRpc::XmlRpcValue sensors;
+  sensors[0] = "sensor_1";
+  nh_.setParam("/reload/private/sensors", sensors);
+  emtc::TfCorrectionNode node(ros::NodeHandle("/reload"), ros::NodeHandle("/reload/private"));
+  ros::Publisher raw = nh_.advertise<tf2_msgs::TFMessage>("/reload/tf_raw", 10);
+  std::vector<geometry_msgs::TransformStamped> got;
+  std::mutex m;
+  ros::Subscriber sub = nh_.subscribe<tf2_msgs::TFMessage>("/reload/tf", 10, [&](const tf2_msgs::TFMessage::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    got.insert(got.end(), msg->transforms.begin(), msg->transforms.end());
+  });
+  ros::ServiceClient reload = nh_.serviceClient<std_srvs::Trigger>("/reload/private/reload");
+  ASSERT_TRUE(reload.waitForExistence(ros::Duration(5.0)));
+  { std::ofstream(kCalibrationPath) << "format_version: 1\nmodel: polynomial\n"; }
+  std_srvs::Trigger call;
+  ASSERT_TRUE(reload.call(call));
+  EXPECT_FALSE(call.response.success);
+  EXPECT_NE(call.response.message.find("kept the previous calibration"), std::string::npos) << call.response.message;
+  EXPECT_NE(call.response.message.find("key 'length_unit': missing"), std::string::npos) << call.response.message;
+  // Still corrects, with the old calibration.
+  for (int i = 0; i < 100 && (raw.getNumSubscribers() == 0 || sub.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
+  tf2_msgs::TFMessage msg;
+  msg.transforms.push_back(transform("tracker", "sensor_1", ros::Time::now(), kReading, kRotation));
+  raw.publish(msg);
+  bool arrived = false;
+  for (int i = 0; i < 500 && !arrived; ++i) {
+    ros::WallDuration(0.01).sleep();
+    std::lock_guard<std::mutex> lock(m);
+    arrived = !got.empty();
+  }
+  ASSERT_TRUE(arrived);
+  EXPECT_NEAR(got.back().transform.translation.x, libraryCorrection({kReading, kRotation}).position.x(), 1e-9);
+  // A good file again: reload succeeds.
+  std::filesystem::copy_file(bundledCalibration(), kCalibrationPath, std::filesystem::copy_options::overwrite_existing);
+  ASSERT_TRUE(reload.call(call));
+  EXPECT_TRUE(call.response.success) << call.response.message;
+}
+
+// Start-up refusals: the same class the node runs, constructed here against the real parameter server.
+std::string startupError(const std::string& ns) {
+  try {
+    emtc::TfCorrectionNode node(ros::NodeHandle(ns), ros::NodeHandle(ns + "/private"));
+  } catch (const emtc::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(CorrectionStartup, RefusesBadParametersAndNamesThem) {
+  ros::NodeHandle nh;
+  const std::string bundled = bundledCalibration();
+  // A bad calibration file.
+  { std::ofstream("/tmp/emtc_rostest_bad.yaml") << "format_version: 1\n"; }
+  nh.setParam("/bad_file/private/tracker_frame", "tracker");
+  nh.setParam("/bad_file/private/calibration", "/tmp/emtc_rostest_bad.yaml");
+  XmlRpc::XmlRpcValue one;
+  one[0] = "sensor_1";
+  nh.setParam("/bad_file/private/sensors", one);
+  const std::string bad_file = startupError("/bad_file");
+  EXPECT_NE(bad_file.find("/bad_file/private/sensors[0]"), std::string::npos) << bad_file;
+  EXPECT_NE(bad_file.find("/tmp/emtc_rostest_bad.yaml:1: key 'model': missing"), std::string::npos) << bad_file;
+  // No tracker frame.
+  nh.setParam("/no_frame/private/calibration", bundled);
+  nh.setParam("/no_frame/private/sensors", one);
+  EXPECT_NE(startupError("/no_frame").find("'/no_frame/private/tracker_frame' is not set"), std::string::npos);
+  // An unknown out_of_volume policy.
+  nh.setParam("/bad_policy/private/tracker_frame", "tracker");
+  nh.setParam("/bad_policy/private/calibration", bundled);
+  nh.setParam("/bad_policy/private/sensors", one);
+  nh.setParam("/bad_policy/private/out_of_volume", "wrap");
+  EXPECT_NE(startupError("/bad_policy").find("'/bad_policy/private/out_of_volume': 'wrap'"), std::string::npos);
+}
+
+TEST(CorrectionStartup, LoopGuardRefusesReadingItsOwnOutput) {
+  // tf_raw remapped onto tf (listening on its own output) with a corrected frame keeping its
+  // input name would correct its own output forever: refused.
+  ros::NodeHandle nh;
+  const std::string bundled = bundledCalibration();
+  nh.setParam("/loop/private/tracker_frame", "tracker");
+  nh.setParam("/loop/private/calibration", bundled);
+  XmlRpc::XmlRpcValue sensors;
+  sensors[0]["frame"] = "sensor_1";
+  sensors[0]["output_frame"] = "sensor_1";
+  nh.setParam("/loop/private/sensors", sensors);
+  ros::M_string remap{{"/loop/tf_raw", "/loop/tf"}};
+  ros::NodeHandle loop_nh("/loop", remap);
+  try {
+    emtc::TfCorrectionNode node(loop_nh, ros::NodeHandle("/loop/private"));
+    FAIL() << "expected the loop guard to refuse";
+  } catch (const emtc::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("is also an input frame"), std::string::npos) << e.what();
+  }
+  // The same set-up with new names is accepted, and publishes only corrected frames.
+  sensors[0]["output_frame"] = "sensor_1_corrected";
+  nh.setParam("/loop/private/sensors", sensors);
+  emtc::TfCorrectionNode ok(loop_nh, ros::NodeHandle("/loop/private"));
+  EXPECT_FALSE(ok.corrector().config().republish_others);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_correction_ros");
+  ros::NodeHandle nh;  // keeps the node alive for the whole run
+  return RUN_ALL_TESTS();
+}
