@@ -68,9 +68,10 @@ endif()
 
 # --- ROS 1 (catkin only): the correction nodelet and node, the simulated tracker, the monitor ---
 if(EMTC_CATKIN)
-  add_library(emtc_ros src/tf_correction_node.cpp)
-  target_include_directories(emtc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS})
-  target_link_libraries(emtc_ros PUBLIC emtc::io ${catkin_LIBRARIES})
+  find_package(urdfdom REQUIRED)
+  add_library(emtc_ros src/tf_correction_node.cpp src/robot_model_check.cpp)
+  target_include_directories(emtc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
+  target_link_libraries(emtc_ros PUBLIC emtc::io ${catkin_LIBRARIES} ${urdfdom_LIBRARIES})
   target_compile_options(emtc_ros PRIVATE ${EMTC_WARNINGS})
   add_dependencies(emtc_ros ${catkin_EXPORTED_TARGETS})
   add_library(emtc_nodelets src/correction_nodelet.cpp)

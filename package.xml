@@ -23,6 +23,7 @@
   <depend>geometry_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_updater</depend>
+  <depend>urdfdom</depend>
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>

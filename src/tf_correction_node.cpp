@@ -2,9 +2,12 @@
 
 #include <ros/package.h>
 
+#include <fstream>
 #include <map>
+#include <sstream>
 
 #include "emtc/io/calibration_yaml.hpp"
+#include "emtc/ros/robot_model_check.h"
 
 namespace emtc {
 
@@ -90,6 +93,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
     config.sensors.push_back(s);
   }
   corrector_ = std::make_unique<TfCorrector>(std::move(config));
+  checkRobotModel();
   last_counters_ = corrector_->counters();
   last_diag_ = ros::WallTime::now();
 
@@ -106,6 +110,28 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
            corrector_->config().tracker_frame.c_str(), nh_.resolveName("tf_raw").c_str(), nh_.resolveName("tf").c_str(),
            corrector_->config().republish_others ? "republishing all other frames" : "corrected frames only",
            policy.c_str());
+}
+
+void TfCorrectionNode::checkRobotModel() {
+  // ~urdf names a file; otherwise robot_description, as robot_state_publisher reads it.
+  std::string xml, source, file;
+  if (pnh_.getParam("urdf", file) && !file.empty()) {
+    std::ifstream in(file);
+    if (!in) throw InputError("parameter '" + pnh_.resolveName("urdf") + "': cannot open '" + file + "'");
+    std::stringstream buf;
+    buf << in.rdbuf();
+    xml = buf.str();
+    source = file;
+  } else if (nh_.getParam("robot_description", xml)) {
+    source = "parameter '" + nh_.resolveName("robot_description") + "'";
+  } else {
+    return;
+  }
+  std::vector<std::string> outputs;
+  for (const SensorFrame& s : corrector_->config().sensors) outputs.push_back(s.output_frame);
+  for (const std::string& f : checkOutputFramesAgainstUrdf(xml, source, outputs, corrector_->config().tracker_frame)) {
+    ROS_WARN("emtc: output frame '%s' is not a link of the robot model in %s", f.c_str(), source.c_str());
+  }
 }
 
 void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {

@@ -235,6 +235,33 @@ TEST(CorrectionStartup, RefusesBadParametersAndNamesThem) {
   EXPECT_NE(startupError("/bad_policy").find("'/bad_policy/private/out_of_volume': 'wrap'"), std::string::npos);
 }
 
+TEST(CorrectionStartup, RobotModelConflictIsRefusedNamingBothFrames) {
+  // A URDF where the sensor's output frame hangs off the robot by a fixed joint.
+  const std::string urdf =
+      "<robot name='rig'><link name='base_link'/><link name='hand'/><link name='tool'/>"
+      "<joint name='hand_mount' type='fixed'><parent link='base_link'/><child link='hand'/></joint>"
+      "<joint name='tool_joint' type='floating'><parent link='base_link'/><child link='tool'/></joint></robot>";
+  ros::NodeHandle nh;
+  const std::string bundled = bundledCalibration();
+  nh.setParam("/urdf_conflict/robot_description", urdf);
+  nh.setParam("/urdf_conflict/private/tracker_frame", "tracker");
+  nh.setParam("/urdf_conflict/private/calibration", bundled);
+  XmlRpc::XmlRpcValue sensors;
+  sensors[0]["frame"] = "sensor_1";
+  sensors[0]["output_frame"] = "hand";
+  nh.setParam("/urdf_conflict/private/sensors", sensors);
+  const std::string err = startupError("/urdf_conflict");
+  EXPECT_NE(err.find("output frame 'hand' already has parent 'base_link' through the fixed joint 'hand_mount'"), std::string::npos) << err;
+  EXPECT_NE(err.find("two parents"), std::string::npos) << err;
+  // A floating joint is what a tracked link should have: accepted.
+  sensors[0]["output_frame"] = "tool";
+  nh.setParam("/urdf_conflict/private/sensors", sensors);
+  EXPECT_EQ(startupError("/urdf_conflict"), "");
+  // A model that does not parse is refused too.
+  nh.setParam("/urdf_conflict/robot_description", "<robot name='broken'><link name='a'/>");
+  EXPECT_NE(startupError("/urdf_conflict").find("not a valid URDF"), std::string::npos);
+}
+
 TEST(CorrectionStartup, LoopGuardRefusesReadingItsOwnOutput) {
   // tf_raw remapped onto tf (listening on its own output) with a corrected frame keeping its
   // input name would correct its own output forever: refused.

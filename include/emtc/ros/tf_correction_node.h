@@ -32,6 +32,7 @@ class TfCorrectionNode {
   const TfCorrector& corrector() const { return *corrector_; }
 
  private:
+  void checkRobotModel();
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg);
   bool onReload(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
