@@ -61,26 +61,11 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
   // Same topic in and out: publish only corrected frames, under new names (loop guard).
   config.republish_others = nh_.resolveName("tf_raw") != nh_.resolveName("tf");
 
-  XmlRpc::XmlRpcValue sensors;
-  if (!pnh_.getParam("sensors", sensors) || sensors.getType() != XmlRpc::XmlRpcValue::TypeArray) {
-    throw InputError("parameter '" + pnh_.resolveName("sensors") + "' must be a list of {frame, output_frame, calibration}");
-  }
   std::map<std::string, std::shared_ptr<const Calibrationd>> loaded;
-  for (int i = 0; i < sensors.size(); ++i) {
-    const std::string where = "parameter '" + pnh_.resolveName("sensors") + "[" + std::to_string(i) + "]'";
-    SensorFrame s;
-    std::string location = default_calibration;
-    if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeString) {
-      s.frame = static_cast<std::string>(sensors[i]);
-    } else if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeStruct) {
-      s.frame = stringField(sensors[i], "frame", where);
-      s.output_frame = stringField(sensors[i], "output_frame", where);
-      const std::string own = stringField(sensors[i], "calibration", where);
-      if (!own.empty()) location = own;
-    } else {
-      throw InputError(where + ": expected {frame, output_frame, calibration} or a frame name");
+  auto calibrationFor = [&](const std::string& location, const std::string& where) {
+    if (location.empty()) {
+      throw InputError(where + ": no calibration (set '" + pnh_.resolveName("calibration") + "' or the entry's 'calibration')");
     }
-    if (location.empty()) throw InputError(where + ": no calibration (set '" + pnh_.resolveName("calibration") + "' or the sensor's 'calibration')");
     if (!loaded.count(location)) {
       try {
         loaded[location] = loadCalibration(location);
@@ -88,9 +73,72 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
         throw InputError(where + ": " + e.what());
       }
     }
-    s.calibration = loaded[location];
-    calibration_locations_.push_back(location);
-    config.sensors.push_back(s);
+    return loaded[location];
+  };
+
+  XmlRpc::XmlRpcValue sensors, poses;
+  const bool have_sensors = pnh_.getParam("sensors", sensors);
+  const bool have_poses = pnh_.getParam("poses", poses);
+  if (!have_sensors && !have_poses) {
+    throw InputError("parameter '" + pnh_.resolveName("sensors") + "' must be a list of {frame, output_frame, calibration} (or set '" +
+                     pnh_.resolveName("poses") + "')");
+  }
+  if (have_sensors) {
+    if (sensors.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+      throw InputError("parameter '" + pnh_.resolveName("sensors") + "' must be a list of {frame, output_frame, calibration}");
+    }
+    for (int i = 0; i < sensors.size(); ++i) {
+      const std::string where = "parameter '" + pnh_.resolveName("sensors") + "[" + std::to_string(i) + "]'";
+      SensorFrame s;
+      std::string location = default_calibration;
+      if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeString) {
+        s.frame = static_cast<std::string>(sensors[i]);
+      } else if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeStruct) {
+        s.frame = stringField(sensors[i], "frame", where);
+        s.output_frame = stringField(sensors[i], "output_frame", where);
+        const std::string own = stringField(sensors[i], "calibration", where);
+        if (!own.empty()) location = own;
+      } else {
+        throw InputError(where + ": expected {frame, output_frame, calibration} or a frame name");
+      }
+      s.calibration = calibrationFor(location, where);
+      calibration_locations_.push_back(location);
+      config.sensors.push_back(s);
+    }
+  }
+  if (have_poses) {
+    if (poses.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+      throw InputError("parameter '" + pnh_.resolveName("poses") + "' must be a list of {input, output, calibration}");
+    }
+    for (int i = 0; i < poses.size(); ++i) {
+      const std::string where = "parameter '" + pnh_.resolveName("poses") + "[" + std::to_string(i) + "]'";
+      if (poses[i].getType() != XmlRpc::XmlRpcValue::TypeStruct) throw InputError(where + ": expected {input, output, calibration}");
+      const std::string input = stringField(poses[i], "input", where);
+      if (input.empty()) throw InputError(where + ": 'input' (a geometry_msgs/PoseStamped topic) is not set");
+      std::string output = stringField(poses[i], "output", where);
+      if (output.empty()) output = input + "_corrected";
+      if (nh_.resolveName(output) == nh_.resolveName(input)) throw InputError(where + ": 'output' is the input topic");
+      const std::string own = stringField(poses[i], "calibration", where);
+      TfCorrector::Config pc;
+      pc.tracker_frame = config.tracker_frame;
+      pc.out_of_volume = config.out_of_volume;
+      pc.republish_others = false;
+      pc.sensors.push_back({nh_.resolveName(input), nh_.resolveName(output), calibrationFor(own.empty() ? default_calibration : own, where)});
+      auto topic = std::make_unique<PoseTopic>();
+      topic->corrector = std::make_unique<TfCorrector>(std::move(pc));
+      topic->pub = nh_.advertise<geometry_msgs::PoseStamped>(output, 100);
+      PoseTopic* raw = topic.get();
+      topic->sub = nh_.subscribe<geometry_msgs::PoseStamped>(
+          input, 100, [this, raw](const geometry_msgs::PoseStamped::ConstPtr& m) { onPose(*raw, m); }, ros::VoidConstPtr(),
+          ros::TransportHints().tcpNoDelay());
+      pose_topics_.push_back(std::move(topic));
+      pose_locations_.push_back(own.empty() ? default_calibration : own);
+    }
+  }
+  if (config.sensors.empty()) {
+    ROS_INFO("emtc: correcting %zu pose topic(s), no tf frames", pose_topics_.size());
+    reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
+    return;
   }
   corrector_ = std::make_unique<TfCorrector>(std::move(config));
   checkRobotModel();
@@ -134,6 +182,36 @@ void TfCorrectionNode::checkRobotModel() {
   }
 }
 
+void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped::ConstPtr& msg) {
+  FrameTransform in, out;
+  in.parent = msg->header.frame_id.empty() ? topic.corrector->config().tracker_frame : msg->header.frame_id;
+  in.child = topic.corrector->config().sensors[0].frame;
+  in.stamp = msg->header.stamp.toSec();
+  in.pose.position = {msg->pose.position.x, msg->pose.position.y, msg->pose.position.z};
+  in.pose.orientation = Eigen::Quaterniond(msg->pose.orientation.w, msg->pose.orientation.x, msg->pose.orientation.y,
+                                           msg->pose.orientation.z);
+  TfCorrector::Outcome o;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    o = topic.corrector->process(in, &out);
+  }
+  if (o == TfCorrector::Outcome::WrongParent) {
+    ROS_WARN_THROTTLE(5.0, "emtc: pose on '%s' is in frame '%s', not the tracker frame '%s'; dropped", in.child.c_str(),
+                      msg->header.frame_id.c_str(), topic.corrector->config().tracker_frame.c_str());
+  }
+  if (o != TfCorrector::Outcome::Corrected) return;
+  geometry_msgs::PoseStamped c;
+  c.header = msg->header;
+  c.pose.position.x = out.pose.position.x();
+  c.pose.position.y = out.pose.position.y();
+  c.pose.position.z = out.pose.position.z();
+  c.pose.orientation.w = out.pose.orientation.w();
+  c.pose.orientation.x = out.pose.orientation.x();
+  c.pose.orientation.y = out.pose.orientation.y();
+  c.pose.orientation.z = out.pose.orientation.z();
+  topic.pub.publish(c);
+}
+
 void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   tf2_msgs::TFMessage out;
   out.transforms.reserve(msg->transforms.size());
@@ -171,8 +249,10 @@ bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::
   // Read everything first; swap only when every file is good, so a bad file changes nothing.
   std::map<std::string, std::shared_ptr<const Calibrationd>> loaded;
   try {
-    for (const std::string& loc : calibration_locations_) {
-      if (!loaded.count(loc)) loaded[loc] = loadCalibration(loc);
+    for (const auto* list : {&calibration_locations_, &pose_locations_}) {
+      for (const std::string& loc : *list) {
+        if (!loaded.count(loc)) loaded[loc] = loadCalibration(loc);
+      }
     }
   } catch (const std::exception& e) {
     res.success = false;
@@ -182,6 +262,7 @@ bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::
   }
   std::lock_guard<std::mutex> lock(mutex_);
   for (std::size_t i = 0; i < calibration_locations_.size(); ++i) corrector_->setCalibration(i, loaded[calibration_locations_[i]]);
+  for (std::size_t i = 0; i < pose_topics_.size(); ++i) pose_topics_[i]->corrector->setCalibration(0, loaded[pose_locations_[i]]);
   res.success = true;
   res.message = "reloaded " + std::to_string(loaded.size()) + " calibration file(s)";
   ROS_INFO("emtc: %s", res.message.c_str());

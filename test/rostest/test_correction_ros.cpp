@@ -1,6 +1,7 @@
 // rostest: the correction node against a real roscore, real tf2 broadcasters and listeners.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
+#include <geometry_msgs/PoseStamped.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
@@ -157,6 +158,52 @@ TEST_F(CorrectionRos, NaNAndStaleStampsAreNeverPublished) {
   EXPECT_EQ(received_["sensor_1"].back().header.stamp, t0 + ros::Duration(0.05));
 }
 
+TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
+  // vrpn_client_ros style: geometry_msgs/PoseStamped in, corrected PoseStamped out.
+  ros::Publisher in = nh_.advertise<geometry_msgs::PoseStamped>("/vrpn/tracker/pose", 10);
+  std::vector<geometry_msgs::PoseStamped> got;
+  std::mutex m;
+  ros::Subscriber out = nh_.subscribe<geometry_msgs::PoseStamped>("/vrpn/tracker/pose_corrected", 10,
+                                                                  [&](const geometry_msgs::PoseStamped::ConstPtr& p) {
+                                                                    std::lock_guard<std::mutex> lock(m);
+                                                                    got.push_back(*p);
+                                                                  });
+  for (int i = 0; i < 100 && (in.getNumSubscribers() == 0 || out.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
+  geometry_msgs::PoseStamped p;
+  p.header.stamp = ros::Time::now();
+  p.header.frame_id = "tracker";
+  p.pose.position.x = kReading.x();
+  p.pose.position.y = kReading.y();
+  p.pose.position.z = kReading.z();
+  p.pose.orientation.w = kRotation.w();
+  p.pose.orientation.x = kRotation.x();
+  p.pose.orientation.y = kRotation.y();
+  p.pose.orientation.z = kRotation.z();
+  in.publish(p);
+  geometry_msgs::PoseStamped nan = p;
+  nan.header.stamp += ros::Duration(0.01);
+  nan.pose.position.y = std::nan("");
+  in.publish(nan);
+  bool arrived = false;
+  for (int i = 0; i < 500 && !arrived; ++i) {
+    ros::WallDuration(0.01).sleep();
+    std::lock_guard<std::mutex> lock(m);
+    arrived = !got.empty();
+  }
+  ASSERT_TRUE(arrived);
+  ros::WallDuration(0.2).sleep();
+  std::lock_guard<std::mutex> lock(m);
+  ASSERT_EQ(got.size(), 1u);  // the NaN pose was dropped
+  const emtc::Posed want = libraryCorrection({kReading, kRotation});
+  EXPECT_NEAR(got[0].pose.position.x, want.position.x(), 1e-9);
+  EXPECT_NEAR(got[0].pose.position.y, want.position.y(), 1e-9);
+  EXPECT_NEAR(got[0].pose.position.z, want.position.z(), 1e-9);
+  const Eigen::Quaterniond q(got[0].pose.orientation.w, got[0].pose.orientation.x, got[0].pose.orientation.y, got[0].pose.orientation.z);
+  EXPECT_LT(q.angularDistance(want.orientation), 1e-9);
+  EXPECT_EQ(got[0].header.stamp, p.header.stamp);
+  EXPECT_EQ(got[0].header.frame_id, "tracker");
+}
+
 TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {
   // A second node of the same class in namespace /reload, reading a copy of the calibration.
   std::filesystem::copy_file(bundledCalibration(), kCalibrationPath, std::filesystem::copy_options::overwrite_existing);
@@ -285,7 +332,8 @@ TEST(CorrectionStartup, LoopGuardRefusesReadingItsOwnOutput) {
   sensors[0]["output_frame"] = "sensor_1_corrected";
   nh.setParam("/loop/private/sensors", sensors);
   emtc::TfCorrectionNode ok(loop_nh, ros::NodeHandle("/loop/private"));
-  EXPECT_FALSE(ok.corrector().config().republish_others);
+  ASSERT_NE(ok.corrector(), nullptr);
+  EXPECT_FALSE(ok.corrector()->config().republish_others);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <geometry_msgs/PoseStamped.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
@@ -29,7 +30,8 @@ class TfCorrectionNode {
   /// Reads the private parameters; throws emtc::InputError naming the parameter when one is wrong.
   TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh);
 
-  const TfCorrector& corrector() const { return *corrector_; }
+  /// The tf corrector (null when only pose topics are configured).
+  const TfCorrector* corrector() const { return corrector_.get(); }
 
  private:
   void checkRobotModel();
@@ -45,7 +47,17 @@ class TfCorrectionNode {
   diagnostic_updater::Updater updater_;
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
+  /// geometry_msgs/PoseStamped topics (vrpn-style drivers): one single-sensor corrector each,
+  /// keyed by the input topic, so the same rules apply as for tf.
+  struct PoseTopic {
+    std::unique_ptr<TfCorrector> corrector;
+    ros::Subscriber sub;
+    ros::Publisher pub;
+  };
+  std::vector<std::unique_ptr<PoseTopic>> pose_topics_;
+  void onPose(PoseTopic& topic, const geometry_msgs::PoseStamped::ConstPtr& msg);
   std::vector<std::string> calibration_locations_;  ///< per sensor, for ~reload
+  std::vector<std::string> pose_locations_;         ///< per pose topic, for ~reload
   std::vector<SensorCounters> last_counters_;       ///< at the previous diagnostics update
   ros::WallTime last_diag_;
 };
