@@ -1,0 +1,125 @@
+// rostest: collect_node against a real roscore, driven through its ~capture service, killed with
+// SIGKILL between stations and started again.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <signal.h>
+#include <std_srvs/Trigger.h>
+#include <sys/wait.h>
+#include <tf2_msgs/TFMessage.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "emtc/io/table_csv.hpp"
+
+namespace {
+
+const std::string kDir = "/tmp/emtc_collect_rostest";
+const Eigen::Vector3d kOffset(0.01, -0.005, 0.002);  // what the "tracker" adds to every reading
+
+std::string slurp(const std::string& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+pid_t startCollector() {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl(EMTC_COLLECT_NODE_EXE, EMTC_COLLECT_NODE_EXE, "__name:=collect", "_tracker_frame:=tracker",
+            "_sensor_frame:=sensor_1", ("_table:=" + kDir + "/table.csv").c_str(),
+            ("_stations:=" + kDir + "/stations.csv").c_str(), "_interactive:=false", "_samples:=20", nullptr);
+    ::_exit(127);
+  }
+  return pid;
+}
+
+TEST(Collect, RecordsRefusesMovingAndResumesAfterAKill) {
+  std::filesystem::remove_all(kDir);
+  std::filesystem::create_directories(kDir);
+  { std::ofstream(kDir + "/stations.csv") << "# three stations\ntrue_x,true_y,true_z\n0,0,0.5\n0.1,0,0.5\n0.2,0,0.5\n"; }
+  ros::NodeHandle nh;
+  ros::Publisher raw = nh.advertise<tf2_msgs::TFMessage>("tf_raw", 100);
+  std::atomic<int> station{0};
+  std::atomic<bool> moving{false}, stop{false};
+  std::thread tracker([&] {
+    std::mt19937 rng(1);
+    std::normal_distribution<double> n(0, 1);
+    const Eigen::Vector3d stations[] = {{0, 0, 0.5}, {0.1, 0, 0.5}, {0.2, 0, 0.5}};
+    while (!stop) {
+      tf2_msgs::TFMessage m;
+      geometry_msgs::TransformStamped t;
+      t.header.stamp = ros::Time::now();
+      t.header.frame_id = "tracker";
+      t.child_frame_id = "sensor_1";
+      const double jitter = moving ? 0.02 : 1e-5;
+      const Eigen::Vector3d p = stations[station] + kOffset + jitter * Eigen::Vector3d(n(rng), n(rng), n(rng));
+      t.transform.translation.x = p.x();
+      t.transform.translation.y = p.y();
+      t.transform.translation.z = p.z();
+      t.transform.rotation.w = 1;
+      m.transforms.push_back(t);
+      raw.publish(m);
+      ros::WallDuration(0.005).sleep();
+    }
+  });
+  auto capture = [&](std_srvs::Trigger& call) {
+    ros::ServiceClient c = nh.serviceClient<std_srvs::Trigger>("/collect/capture");
+    EXPECT_TRUE(c.waitForExistence(ros::Duration(10.0)));
+    return c.call(call);
+  };
+  const std::string table = kDir + "/table.csv";
+
+  pid_t pid = startCollector();
+  std_srvs::Trigger call;
+  ASSERT_TRUE(capture(call));
+  EXPECT_TRUE(call.response.success) << call.response.message;
+  const std::string after_first = slurp(table);
+
+  moving = true;
+  ASSERT_TRUE(capture(call));
+  EXPECT_FALSE(call.response.success);
+  EXPECT_NE(call.response.message.find("is the sensor moving"), std::string::npos) << call.response.message;
+  EXPECT_EQ(slurp(table), after_first);  // nothing written for a refused station
+  moving = false;
+
+  // Kill -9: nothing recorded may be lost; started again, it resumes at station 2.
+  ::kill(pid, SIGKILL);
+  ::waitpid(pid, nullptr, 0);
+  EXPECT_EQ(slurp(table), after_first);
+  station = 1;
+  pid = startCollector();
+  ros::WallDuration(1.0).sleep();  // let the old service registration go
+  ASSERT_TRUE(capture(call));
+  EXPECT_TRUE(call.response.success) << call.response.message;
+  EXPECT_NE(call.response.message.find("station 2 of 3"), std::string::npos) << call.response.message;
+  ::kill(pid, SIGINT);
+  ::waitpid(pid, nullptr, 0);
+  stop = true;
+  tracker.join();
+
+  const std::string all = slurp(table);
+  EXPECT_EQ(all.substr(0, after_first.size()), after_first);  // the first row untouched
+  const auto t = emtc::io::readCalibrationTable<double>(table);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_LT((t.stations[0].true_pose.position - Eigen::Vector3d(0, 0, 0.5)).norm(), 1e-12);
+  EXPECT_LT((t.stations[1].true_pose.position - Eigen::Vector3d(0.1, 0, 0.5)).norm(), 1e-12);
+  EXPECT_LT((t.stations[1].measured.position - (Eigen::Vector3d(0.1, 0, 0.5) + kOffset)).norm(), 1e-4);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ::testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "test_collect_ros");
+  ros::NodeHandle nh;
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
