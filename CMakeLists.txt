@@ -47,7 +47,7 @@ if(yaml-cpp_FOUND)
 endif()
 
 if(EMTC_CATKIN)
-  set(EMTC_ROS_COMPONENTS roscpp roslib nodelet pluginlib tf2_msgs geometry_msgs std_srvs diagnostic_updater)
+  set(EMTC_ROS_COMPONENTS roscpp roslib nodelet pluginlib tf2_msgs tf2_ros geometry_msgs std_srvs diagnostic_updater)
   find_package(catkin REQUIRED COMPONENTS ${EMTC_ROS_COMPONENTS})
   catkin_package(INCLUDE_DIRS include LIBRARIES emtc_ros CATKIN_DEPENDS ${EMTC_ROS_COMPONENTS} DEPENDS EIGEN3)
 endif()

@@ -20,6 +20,7 @@
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
   <depend>tf2_msgs</depend>
+  <depend>tf2_ros</depend>
   <depend>geometry_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_updater</depend>
@@ -27,7 +28,6 @@
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>
-  <test_depend>tf2_ros</test_depend>
 
   <export>
     <build_type>catkin</build_type>

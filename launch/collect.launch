@@ -1,7 +1,8 @@
 <!-- Recording a calibration table with the tracker driver running (its tf on tf_raw, or set input:=tf).
      roslaunch emtc collect.launch table:=$HOME/cave_table.csv stations:=$HOME/stations.csv \
        tracker_frame:=polhemus_base sensor_frame:=polhemus_station_1
-     Press Enter in this terminal (or: rosservice call /collect/capture) at each station. Started
+     At each station: rosservice call /collect/capture (roslaunch gives nodes no terminal input; for
+     Enter on stdin run it with rosrun emtc collect_node _table:=... instead). Started
      again with the same table, it resumes after the last recorded station. -->
 <launch>
   <arg name="table"/>

@@ -3,6 +3,7 @@
 #include <urdf_parser/urdf_parser.h>
 
 #include "emtc/error.hpp"
+#include "emtc/tf_correction.hpp"
 
 namespace emtc {
 
@@ -40,6 +41,34 @@ std::vector<std::string> checkOutputFramesAgainstUrdf(const std::string& urdf_xm
     }
   }
   return unknown;
+}
+
+std::optional<Posed> fixedTransformFromUrdf(const std::string& urdf_xml, const std::string& source_name,
+                                            const std::string& target, const std::string& source) {
+  const urdf::ModelInterfaceSharedPtr model = urdf::parseURDF(urdf_xml);
+  if (!model) throw InputError(source_name + ": not a valid URDF robot model (urdfdom could not parse it)");
+  // Pose of a link in its highest ancestor reached through fixed joints only.
+  auto inAncestor = [&](const std::string& name, std::string* ancestor) -> std::optional<Posed> {
+    urdf::LinkConstSharedPtr link = model->getLink(name);
+    if (!link) return std::nullopt;
+    Posed pose;  // identity
+    while (link->parent_joint && link->parent_joint->type == urdf::Joint::FIXED) {
+      const urdf::Pose& o = link->parent_joint->parent_to_joint_origin_transform;
+      Posed joint;
+      joint.position = {o.position.x, o.position.y, o.position.z};
+      joint.orientation = Eigen::Quaterniond(o.rotation.w, o.rotation.x, o.rotation.y, o.rotation.z).normalized();
+      pose = TfCorrector::compose(joint, pose);
+      link = model->getLink(link->parent_joint->parent_link_name);
+      if (!link) return std::nullopt;
+    }
+    *ancestor = link->name;
+    return pose;
+  };
+  std::string a_target, a_source;
+  const auto t = inAncestor(target, &a_target);
+  const auto s = inAncestor(source, &a_source);
+  if (!t || !s || a_target != a_source) return std::nullopt;
+  return TfCorrector::compose(TfCorrector::inverse(*t), *s);
 }
 
 }  // namespace emtc

@@ -1,6 +1,8 @@
 #include "emtc/ros/tf_correction_node.h"
 
 #include <ros/package.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 #include <fstream>
 #include <map>
@@ -140,6 +142,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
     reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
     return;
   }
+  config.calibration_from_tracker = calibrationFrameTransform(config.tracker_frame);
   corrector_ = std::make_unique<TfCorrector>(std::move(config));
   checkRobotModel();
   last_counters_ = corrector_->counters();
@@ -158,6 +161,35 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
            corrector_->config().tracker_frame.c_str(), nh_.resolveName("tf_raw").c_str(), nh_.resolveName("tf").c_str(),
            corrector_->config().republish_others ? "republishing all other frames" : "corrected frames only",
            policy.c_str());
+}
+
+std::optional<Posed> TfCorrectionNode::calibrationFrameTransform(const std::string& tracker_frame) {
+  std::string calibration_frame;
+  pnh_.param<std::string>("calibration_frame", calibration_frame, tracker_frame);
+  if (calibration_frame.empty() || calibration_frame == tracker_frame) return std::nullopt;
+  double timeout = 5.0;
+  pnh_.param("calibration_frame_timeout", timeout, 5.0);
+  // From tf first (a static transform, a robot_state_publisher), then from the URDF's fixed joints.
+  tf2_ros::Buffer buffer;
+  tf2_ros::TransformListener listener(buffer, nh_);
+  std::string err;
+  if (buffer.canTransform(calibration_frame, tracker_frame, ros::Time(0), ros::Duration(timeout), &err)) {
+    const auto t = buffer.lookupTransform(calibration_frame, tracker_frame, ros::Time(0));
+    Posed x;
+    x.position = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
+    x.orientation = Eigen::Quaterniond(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z).normalized();
+    ROS_INFO("emtc: correcting in calibration frame '%s' (transform from tf)", calibration_frame.c_str());
+    return x;
+  }
+  std::string xml;
+  if (nh_.getParam("robot_description", xml)) {
+    if (const auto x = fixedTransformFromUrdf(xml, "parameter '" + nh_.resolveName("robot_description") + "'", calibration_frame, tracker_frame)) {
+      ROS_INFO("emtc: correcting in calibration frame '%s' (transform from the URDF's fixed joints)", calibration_frame.c_str());
+      return x;
+    }
+  }
+  throw InputError("parameter '" + pnh_.resolveName("calibration_frame") + "': no fixed transform from '" + tracker_frame + "' to '" +
+                   calibration_frame + "' in tf within " + std::to_string(timeout) + " s, nor through fixed joints of robot_description");
 }
 
 void TfCorrectionNode::checkRobotModel() {

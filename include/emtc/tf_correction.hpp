@@ -55,6 +55,10 @@ class TfCorrector {
     /// frames corrected. false: the node listens on its own output topic and publishes only the
     /// corrected frames, under new names (the loop guard then matters).
     bool republish_others = true;
+    /// When the calibration table was recorded in another frame than the tracker frame: the fixed
+    /// transform taking tracker-frame coordinates to calibration-frame coordinates (metres). The
+    /// correction is applied there and the result mapped back into the tracker frame.
+    std::optional<Posed> calibration_from_tracker;
   };
 
   /// What process() did with a transform.
@@ -133,10 +137,11 @@ class TfCorrector {
       ++c.dropped_stale;
       return Outcome::DroppedStale;
     }
-    // Metres to the calibration's unit and back.
+    // Into the calibration frame, and metres to the calibration's unit; back after correcting.
     const Calibrationd& cal = *s.calibration;
     const double to_cal = 1.0 / metresPer(cal.lengthUnit());
     Posed m_cal = measured;
+    if (config_.calibration_from_tracker) m_cal = compose(*config_.calibration_from_tracker, measured);
     m_cal.position *= to_cal;
     Posed corrected;
     bool inside = true;
@@ -147,6 +152,7 @@ class TfCorrector {
     }
     if (!inside) ++c.out_of_volume;
     corrected.position /= to_cal;
+    if (config_.calibration_from_tracker) corrected = compose(inverse(*config_.calibration_from_tracker), corrected);
     out->parent = in.parent;
     out->child = s.output_frame;
     out->stamp = in.stamp;
@@ -155,6 +161,20 @@ class TfCorrector {
     ++c.published;
     c.correction_sum += (corrected.position - measured.position).norm();
     return Outcome::Corrected;
+  }
+
+  /// a * b: the pose b expressed through the transform a.
+  static Posed compose(const Posed& a, const Posed& b) {
+    Posed out;
+    out.position = a.position + a.orientation * b.position;
+    out.orientation = (a.orientation * b.orientation).normalized();
+    return out;
+  }
+  static Posed inverse(const Posed& a) {
+    Posed out;
+    out.orientation = a.orientation.conjugate();
+    out.position = -(out.orientation * a.position);
+    return out;
   }
 
   /// Finite position, finite quaternion within 1e-3 of unit norm.

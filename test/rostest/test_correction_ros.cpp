@@ -5,6 +5,7 @@
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
+#include <tf2_ros/static_transform_broadcaster.h>
 #include <tf2_ros/transform_listener.h>
 
 #include <filesystem>
@@ -202,6 +203,93 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   EXPECT_LT(q.angularDistance(want.orientation), 1e-9);
   EXPECT_EQ(got[0].header.stamp, p.header.stamp);
   EXPECT_EQ(got[0].header.frame_id, "tracker");
+}
+
+// Runs a node of the class in `ns` with calibration_frame set, feeds one reading, returns the output.
+geometry_msgs::TransformStamped throughCalibrationFrame(ros::NodeHandle& nh, const std::string& ns, const std::string& tracker,
+                                                        const std::string& calibration_frame, const Eigen::Vector3d& p,
+                                                        const Eigen::Quaterniond& q) {
+  nh.setParam(ns + "/private/tracker_frame", tracker);
+  nh.setParam(ns + "/private/calibration_frame", calibration_frame);
+  nh.setParam(ns + "/private/calibration_frame_timeout", 1.0);
+  nh.setParam(ns + "/private/calibration", bundledCalibration());
+  XmlRpc::XmlRpcValue sensors;
+  sensors[0] = "sensor_1";
+  nh.setParam(ns + "/private/sensors", sensors);
+  emtc::TfCorrectionNode node(ros::NodeHandle(ns), ros::NodeHandle(ns + "/private"));
+  ros::Publisher raw = nh.advertise<tf2_msgs::TFMessage>(ns + "/tf_raw", 10);
+  std::vector<geometry_msgs::TransformStamped> got;
+  std::mutex m;
+  ros::Subscriber sub = nh.subscribe<tf2_msgs::TFMessage>(ns + "/tf", 10, [&](const tf2_msgs::TFMessage::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    got.insert(got.end(), msg->transforms.begin(), msg->transforms.end());
+  });
+  for (int i = 0; i < 100 && (raw.getNumSubscribers() == 0 || sub.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
+  tf2_msgs::TFMessage msg;
+  msg.transforms.push_back(transform(tracker, "sensor_1", ros::Time::now(), p, q));
+  raw.publish(msg);
+  for (int i = 0; i < 500; ++i) {
+    ros::WallDuration(0.01).sleep();
+    std::lock_guard<std::mutex> lock(m);
+    if (!got.empty()) return got.back();
+  }
+  ADD_FAILURE() << "no output in " << ns;
+  return {};
+}
+
+TEST_F(CorrectionRos, CalibrationFrameFromTfAndFromTheUrdf) {
+  // The table was recorded in a room frame; the tracker frame sits in it at x_room_tracker.
+  emtc::Posed x;
+  x.position = {0.1, 1.5, -0.2};
+  x.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()));
+  const Eigen::Vector3d p(0.2, 0.1, 0.3);
+  // Expected: into the room, correct there (metres <-> feet), back into the tracker frame.
+  const emtc::Posed in_room = emtc::TfCorrector::compose(x, {p, kRotation});
+  const emtc::Posed want = emtc::TfCorrector::compose(emtc::TfCorrector::inverse(x), libraryCorrection(in_room));
+  auto check = [&](const geometry_msgs::TransformStamped& t) {
+    EXPECT_NEAR(t.transform.translation.x, want.position.x(), 1e-9);
+    EXPECT_NEAR(t.transform.translation.y, want.position.y(), 1e-9);
+    EXPECT_NEAR(t.transform.translation.z, want.position.z(), 1e-9);
+    const Eigen::Quaterniond q(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z);
+    EXPECT_LT(q.angularDistance(want.orientation), 1e-9);
+    EXPECT_EQ(t.header.frame_id.empty(), false);
+  };
+  EXPECT_GT((want.position - libraryCorrection({p, kRotation}).position).norm(), 1e-4);  // the frame matters
+
+  // From tf: a real static broadcaster publishes room -> tracker.
+  tf2_ros::StaticTransformBroadcaster broadcaster;
+  broadcaster.sendTransform(transform("room", "tracker_in_room", ros::Time::now(), x.position, x.orientation));
+  check(throughCalibrationFrame(nh_, "/calframe_tf", "tracker_in_room", "room", p, kRotation));
+
+  // From the URDF's fixed joints (no tf for these frames): room2 -> mount -> tracker2.
+  const Eigen::Vector3d rpy = x.orientation.toRotationMatrix().eulerAngles(2, 1, 0);  // yaw, pitch, roll
+  std::ostringstream urdf;
+  urdf.precision(17);
+  urdf << "<robot name='cave'><link name='room2'/><link name='mount'/><link name='tracker2'/>"
+       << "<joint name='a' type='fixed'><parent link='room2'/><child link='mount'/><origin xyz='" << x.position.x() << " "
+       << x.position.y() << " " << x.position.z() << "' rpy='0 0 0'/></joint>"
+       << "<joint name='b' type='fixed'><parent link='mount'/><child link='tracker2'/><origin xyz='0 0 0' rpy='" << rpy[2] << " "
+       << rpy[1] << " " << rpy[0] << "'/></joint></robot>";
+  nh_.setParam("/calframe_urdf/robot_description", urdf.str());
+  check(throughCalibrationFrame(nh_, "/calframe_urdf", "tracker2", "room2", p, kRotation));
+
+  // Neither: refused, naming the parameter.
+  const std::string err = [&] {
+    try {
+      nh_.setParam("/calframe_none/private/tracker_frame", "tracker3");
+      nh_.setParam("/calframe_none/private/calibration_frame", "nowhere");
+      nh_.setParam("/calframe_none/private/calibration_frame_timeout", 0.2);
+      nh_.setParam("/calframe_none/private/calibration", bundledCalibration());
+      XmlRpc::XmlRpcValue sensors;
+      sensors[0] = "sensor_1";
+      nh_.setParam("/calframe_none/private/sensors", sensors);
+      emtc::TfCorrectionNode node(ros::NodeHandle("/calframe_none"), ros::NodeHandle("/calframe_none/private"));
+    } catch (const emtc::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  EXPECT_NE(err.find("'/calframe_none/private/calibration_frame': no fixed transform from 'tracker3' to 'nowhere'"), std::string::npos) << err;
 }
 
 TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {

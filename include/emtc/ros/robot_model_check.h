@@ -1,8 +1,11 @@
 // emtc ROS layer: checking the frames the node publishes against the robot model (urdfdom).
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "emtc/calibration_table.hpp"
 
 namespace emtc {
 
@@ -12,5 +15,10 @@ namespace emtc {
 std::vector<std::string> checkOutputFramesAgainstUrdf(const std::string& urdf_xml, const std::string& source,
                                                       const std::vector<std::string>& output_frames,
                                                       const std::string& tracker_frame);
+
+/// The fixed transform taking `source` coordinates to `target` coordinates, from the model's fixed
+/// joints alone; nullopt when the two links are not joined by fixed joints.
+std::optional<Posed> fixedTransformFromUrdf(const std::string& urdf_xml, const std::string& source_name,
+                                            const std::string& target, const std::string& source);
 
 }  // namespace emtc

@@ -14,6 +14,7 @@
 #include <tf2_msgs/TFMessage.h>
 
 #include <memory>
+#include <optional>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -35,6 +36,7 @@ class TfCorrectionNode {
 
  private:
   void checkRobotModel();
+  std::optional<Posed> calibrationFrameTransform(const std::string& tracker_frame);
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg);
   bool onReload(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
