@@ -81,6 +81,8 @@ if(EMTC_CATKIN)
     target_link_libraries(${node} PRIVATE emtc_ros)
     target_compile_options(${node} PRIVATE ${EMTC_WARNINGS})
   endforeach()
+  add_executable(emtc_ros_bench bench/ros_bench.cpp)  # bench/run_ros_bench.sh; not a test
+  target_link_libraries(emtc_ros_bench PRIVATE emtc_ros)
 endif()
 
 # --- tests -------------------------------------------------------------------------------------
