@@ -2,7 +2,11 @@
 // moving on smooth paths through the calibrated volume, and their true poses as <frame>_truth.
 //
 // Parameters (private): scenario (cave | aurora, default cave), sensors (default 2), rate (Hz,
-// default 240), tracker_frame (default "tracker"), frame_prefix (default "sensor_"), seed.
+// default 240), tracker_frame (default "tracker"), frame_prefix (default "sensor_"), seed, and
+// metal: a list of extra distorters in room coordinates (scenario units), each either
+// {type: dipole, position: [x, y, z], polarisability: chi or [9 numbers]} or
+// {type: plane, normal: [x, y, z], offset: c, strength: s, material: permeable | conductive};
+// metal_replace: true drops the scenario's own metal first.
 // Publishes tf2_msgs/TFMessage on `tf` (remap it to tf_raw to put the correction node in between).
 #include <ros/ros.h>
 #include <tf2_msgs/TFMessage.h>
@@ -30,6 +34,77 @@ geometry_msgs::TransformStamped toMsg(const emtc::Posed& p, const std::string& p
   return t;
 }
 
+std::vector<double> numbers(XmlRpc::XmlRpcValue& v, const std::string& where) {
+  std::vector<double> out;
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble || v.getType() == XmlRpc::XmlRpcValue::TypeInt) {
+    out.push_back(v.getType() == XmlRpc::XmlRpcValue::TypeInt ? double(int(v)) : double(v));
+    return out;
+  }
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeArray) throw std::runtime_error(where + ": expected a number or a list of numbers");
+  for (int i = 0; i < v.size(); ++i) {
+    if (v[i].getType() == XmlRpc::XmlRpcValue::TypeInt) out.push_back(double(int(v[i])));
+    else if (v[i].getType() == XmlRpc::XmlRpcValue::TypeDouble) out.push_back(double(v[i]));
+    else throw std::runtime_error(where + "[" + std::to_string(i) + "]: not a number");
+  }
+  return out;
+}
+
+// ~metal: extra distorters, in room coordinates, converted into the transmitter frame.
+void addMetal(ros::NodeHandle& pnh, emtc::sim::Scenario* sc) {
+  bool replace = false;
+  pnh.param("metal_replace", replace, false);
+  if (replace) sc->tracker.metal = {};
+  XmlRpc::XmlRpcValue metal;
+  if (!pnh.getParam("metal", metal)) return;
+  if (metal.getType() != XmlRpc::XmlRpcValue::TypeArray) throw std::runtime_error("parameter '~metal' must be a list");
+  const Eigen::Quaterniond to_tx = sc->transmitter.orientation.conjugate();
+  for (int i = 0; i < metal.size(); ++i) {
+    const std::string where = "parameter '~metal[" + std::to_string(i) + "]'";
+    XmlRpc::XmlRpcValue& m = metal[i];
+    if (m.getType() != XmlRpc::XmlRpcValue::TypeStruct || !m.hasMember("type")) throw std::runtime_error(where + ": needs a 'type'");
+    const std::string type = static_cast<std::string>(m["type"]);
+    auto vec3 = [&](const char* key) {
+      if (!m.hasMember(key)) throw std::runtime_error(where + ": missing '" + key + "'");
+      const auto v = numbers(m[key], where + "." + key);
+      if (v.size() != 3) throw std::runtime_error(where + "." + key + ": expected 3 numbers");
+      return Eigen::Vector3d(v[0], v[1], v[2]);
+    };
+    auto scalar = [&](const char* key) {
+      if (!m.hasMember(key)) throw std::runtime_error(where + ": missing '" + key + "'");
+      const auto v = numbers(m[key], where + "." + key);
+      if (v.size() != 1) throw std::runtime_error(where + "." + key + ": expected a number");
+      return v[0];
+    };
+    if (type == "dipole") {
+      emtc::sim::InducedDipole<double> d;
+      d.position = to_tx * (vec3("position") - sc->transmitter.position);
+      if (!m.hasMember("polarisability")) throw std::runtime_error(where + ": missing 'polarisability'");
+      const auto chi = numbers(m["polarisability"], where + ".polarisability");
+      Eigen::Matrix3d c;
+      if (chi.size() == 1) c = chi[0] * Eigen::Matrix3d::Identity();
+      else if (chi.size() == 9) c = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(chi.data());
+      else throw std::runtime_error(where + ".polarisability: expected 1 or 9 numbers");
+      const Eigen::Matrix3d r = to_tx.toRotationMatrix();
+      d.polarisability = r * c * r.transpose();
+      sc->tracker.metal.dipoles.push_back(d);
+    } else if (type == "plane") {
+      emtc::sim::ImagePlane<double> p;
+      const Eigen::Vector3d n_room = vec3("normal").normalized();
+      // n.x = c in the room is n_tx.x_tx = c - n.t in the transmitter frame.
+      p.normal = to_tx * n_room;
+      p.offset = scalar("offset") - n_room.dot(sc->transmitter.position);
+      p.strength = scalar("strength");
+      const std::string material = m.hasMember("material") ? static_cast<std::string>(m["material"]) : "permeable";
+      if (material == "conductive") p.material = emtc::sim::ImagePlane<double>::Material::Conductive;
+      else if (material != "permeable") throw std::runtime_error(where + ".material: '" + material + "' is not permeable or conductive");
+      sc->tracker.metal.planes.push_back(p);
+    } else {
+      throw std::runtime_error(where + ".type: '" + type + "' is not dipole or plane");
+    }
+  }
+  ROS_INFO("simulated_tracker: %zu induced dipoles and %zu image planes", sc->tracker.metal.dipoles.size(), sc->tracker.metal.planes.size());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -52,7 +127,13 @@ int main(int argc, char** argv) {
     ROS_FATAL("simulated_tracker: parameters '~sensors' and '~rate' must be positive");
     return 2;
   }
-  const emtc::sim::Scenario sc = emtc::sim::makeScenario(scenario_name, unsigned(seed));
+  emtc::sim::Scenario sc = emtc::sim::makeScenario(scenario_name, unsigned(seed));
+  try {
+    addMetal(pnh, &sc);
+  } catch (const std::exception& e) {
+    ROS_FATAL("simulated_tracker: %s", e.what());
+    return 2;
+  }
   const double to_m = emtc::metresPer(sc.unit);
   // The calibrated volume: the box of the calibration stations, shrunk by 15% so paths stay inside.
   Eigen::AlignedBox3d box;

@@ -45,6 +45,18 @@ FrameTransform fromMsg(const geometry_msgs::TransformStamped& t) {
   return f;
 }
 
+// Writes a pose into a message's translation/position and rotation/orientation fields.
+template <typename Xyz>
+void toMsg(const Posed& p, Xyz* xyz, geometry_msgs::Quaternion* q) {
+  xyz->x = p.position.x();
+  xyz->y = p.position.y();
+  xyz->z = p.position.z();
+  q->w = p.orientation.w();
+  q->x = p.orientation.x();
+  q->y = p.orientation.y();
+  q->z = p.orientation.z();
+}
+
 }  // namespace
 
 TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), updater_(nh, pnh) {
@@ -234,13 +246,7 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   if (o != TfCorrector::Outcome::Corrected) return;
   geometry_msgs::PoseStamped c;
   c.header = msg->header;
-  c.pose.position.x = out.pose.position.x();
-  c.pose.position.y = out.pose.position.y();
-  c.pose.position.z = out.pose.position.z();
-  c.pose.orientation.w = out.pose.orientation.w();
-  c.pose.orientation.x = out.pose.orientation.x();
-  c.pose.orientation.y = out.pose.orientation.y();
-  c.pose.orientation.z = out.pose.orientation.z();
+  toMsg(out.pose, &c.pose.position, &c.pose.orientation);
   topic.pub.publish(c);
 }
 
@@ -258,13 +264,7 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
         geometry_msgs::TransformStamped c;
         c.header = t.header;  // the input stamp
         c.child_frame_id = result.child;
-        c.transform.translation.x = result.pose.position.x();
-        c.transform.translation.y = result.pose.position.y();
-        c.transform.translation.z = result.pose.position.z();
-        c.transform.rotation.w = result.pose.orientation.w();
-        c.transform.rotation.x = result.pose.orientation.x();
-        c.transform.rotation.y = result.pose.orientation.y();
-        c.transform.rotation.z = result.pose.orientation.z();
+        toMsg(result.pose, &c.transform.translation, &c.transform.rotation);
         out.transforms.push_back(c);
       } else if (o == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",

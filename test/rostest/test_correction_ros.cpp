@@ -44,6 +44,19 @@ geometry_msgs::TransformStamped transform(const std::string& parent, const std::
   return t;
 }
 
+// Polls `done` (under `m`) every 10 ms for up to 5 s.
+template <typename Done>
+bool waitUntil(std::mutex& m, Done done) {
+  for (int i = 0; i < 500; ++i) {
+    {
+      std::lock_guard<std::mutex> lock(m);
+      if (done()) return true;
+    }
+    ros::WallDuration(0.01).sleep();
+  }
+  return false;
+}
+
 class CorrectionRos : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -66,15 +79,8 @@ class CorrectionRos : public ::testing::Test {
   }
 
   // Waits until `child` has arrived `count` times on tf.
-  bool waitFor(const std::string& child, std::size_t count, double seconds = 5) {
-    for (int i = 0; i < int(seconds * 100); ++i) {
-      {
-        std::lock_guard<std::mutex> lock(mutex_);
-        if (received_[child].size() >= count) return true;
-      }
-      ros::WallDuration(0.01).sleep();
-    }
-    return false;
+  bool waitFor(const std::string& child, std::size_t count) {
+    return waitUntil(mutex_, [&] { return received_[child].size() >= count; });
   }
 
   std::size_t count(const std::string& child) {
@@ -185,13 +191,7 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   nan.header.stamp += ros::Duration(0.01);
   nan.pose.position.y = std::nan("");
   in.publish(nan);
-  bool arrived = false;
-  for (int i = 0; i < 500 && !arrived; ++i) {
-    ros::WallDuration(0.01).sleep();
-    std::lock_guard<std::mutex> lock(m);
-    arrived = !got.empty();
-  }
-  ASSERT_TRUE(arrived);
+  ASSERT_TRUE(waitUntil(m, [&] { return !got.empty(); }));
   ros::WallDuration(0.2).sleep();
   std::lock_guard<std::mutex> lock(m);
   ASSERT_EQ(got.size(), 1u);  // the NaN pose was dropped
@@ -228,11 +228,7 @@ geometry_msgs::TransformStamped throughCalibrationFrame(ros::NodeHandle& nh, con
   tf2_msgs::TFMessage msg;
   msg.transforms.push_back(transform(tracker, "sensor_1", ros::Time::now(), p, q));
   raw.publish(msg);
-  for (int i = 0; i < 500; ++i) {
-    ros::WallDuration(0.01).sleep();
-    std::lock_guard<std::mutex> lock(m);
-    if (!got.empty()) return got.back();
-  }
+  if (waitUntil(m, [&] { return !got.empty(); })) return got.back();
   ADD_FAILURE() << "no output in " << ns;
   return {};
 }
@@ -321,13 +317,7 @@ TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {
   tf2_msgs::TFMessage msg;
   msg.transforms.push_back(transform("tracker", "sensor_1", ros::Time::now(), kReading, kRotation));
   raw.publish(msg);
-  bool arrived = false;
-  for (int i = 0; i < 500 && !arrived; ++i) {
-    ros::WallDuration(0.01).sleep();
-    std::lock_guard<std::mutex> lock(m);
-    arrived = !got.empty();
-  }
-  ASSERT_TRUE(arrived);
+  ASSERT_TRUE(waitUntil(m, [&] { return !got.empty(); }));
   EXPECT_NEAR(got.back().transform.translation.x, libraryCorrection({kReading, kRotation}).position.x(), 1e-9);
   // A good file again: reload succeeds.
   std::filesystem::copy_file(bundledCalibration(), kCalibrationPath, std::filesystem::copy_options::overwrite_existing);
