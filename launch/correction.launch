@@ -11,6 +11,8 @@
   <arg name="standalone" default="false"/>
   <arg name="input" default="tf_raw"/>
   <arg name="output" default="tf"/>
+  <!-- $(eval) must be a whole attribute in this roslaunch -->
+  <arg name="manager_name" value="$(eval 'emtc_manager' if manager == '' else manager)"/>
 
   <group if="$(arg standalone)">
     <node pkg="emtc" type="correction_node" name="emtc_correction" output="screen" required="true">
@@ -25,7 +27,7 @@
   <group unless="$(arg standalone)">
     <node if="$(eval manager == '')" pkg="nodelet" type="nodelet" name="emtc_manager" args="manager" output="screen"/>
     <node pkg="nodelet" type="nodelet" name="emtc_correction" output="screen" required="true"
-          args="load emtc/CorrectionNodelet $(eval 'emtc_manager' if manager == '' else manager)">
+          args="load emtc/CorrectionNodelet $(arg manager_name)">
       <remap from="tf_raw" to="$(arg input)"/>
       <remap from="tf" to="$(arg output)"/>
       <param name="calibration" value="$(arg calibration)"/>

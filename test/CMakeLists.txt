@@ -39,6 +39,15 @@ if(EMTC_CATKIN)
   target_include_directories(test_correction_ros SYSTEM PRIVATE ${tf2_ros_INCLUDE_DIRS})
   target_link_libraries(test_correction_ros emtc_ros ${tf2_ros_LIBRARIES})
   add_dependencies(test_correction_ros correction_node)
+  # Every launch file loads (substitutions, args, packages), in both modes of correction.launch.
+  find_package(roslaunch REQUIRED)
+  roslaunch_add_file_check(${PROJECT_SOURCE_DIR}/launch/demo.launch)
+  foreach(standalone true false)
+    roslaunch_add_file_check(${PROJECT_SOURCE_DIR}/launch/correction.launch calibration:=x.yaml
+      sensors:=${PROJECT_SOURCE_DIR}/test/rostest/sensors.yaml tracker_frame:=tracker standalone:=${standalone})
+  endforeach()
+  roslaunch_add_file_check(${PROJECT_SOURCE_DIR}/launch/collect.launch table:=t.csv stations:=s.csv
+    tracker_frame:=tracker sensor_frame:=sensor_1)
   add_rostest_gtest(test_collect_ros rostest/collect.test rostest/test_collect_ros.cpp)
   target_link_libraries(test_collect_ros emtc_ros)
   target_compile_definitions(test_collect_ros PRIVATE EMTC_COLLECT_NODE_EXE="$<TARGET_FILE:collect_node>")
