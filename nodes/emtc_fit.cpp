@@ -1,4 +1,5 @@
 // emtc_fit: fit a polynomial calibration to a calibration table and save it as YAML.
+#include <cmath>
 #include <ctime>
 #include <iostream>
 #include <sstream>
@@ -12,9 +13,12 @@
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_fit TABLE.csv -o CAL.yaml [--order N] [--rotation rotvec|euler|none]\n"
+    "usage: emtc_fit TABLE.csv -o CAL.yaml [--order N|auto] [--max-order N] [--rotation rotvec|euler|none]\n"
     "                [--length-unit m|mm|cm|ft|in] [--provenance TEXT]\n"
     "  --order N        total degree of the correction polynomials (default 3)\n"
+    "  --order auto     each output at the order (0..--max-order, default 6, and at least 3\n"
+    "                   stations per term) with the lowest leave-one-out error (PRESS);\n"
+    "                   prints the table it chose from\n"
     "  --rotation MODE  rotvec (default): error rotation as a rotation vector, any true orientation;\n"
     "                   euler: the seed's Euler-angle method (true orientation must be 0,0,0);\n"
     "                   none: position only (default for tables without orientation columns)\n"
@@ -46,9 +50,19 @@ int fitMain(int argc, char** argv) {
     } else if (a == "-o" || a == "--output") {
       out_path = args.value(a);
     } else if (a == "--order") {
-      options.order = cli::parseInt(a, args.value(a));
-      if (options.order < 0 || options.order > kMaxOrder) {
-        throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder));
+      const std::string v = args.value(a);
+      if (v == "auto") {
+        options.auto_order = true;
+      } else {
+        options.order = cli::parseInt(a, v);
+        if (options.order < 0 || options.order > kMaxOrder) {
+          throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder) + " or auto");
+        }
+      }
+    } else if (a == "--max-order") {
+      options.max_order = cli::parseInt(a, args.value(a));
+      if (options.max_order < 0 || options.max_order > kMaxOrder) {
+        throw cli::UsageError("--max-order must be 0.." + std::to_string(kMaxOrder));
       }
     } else if (a == "--rotation") {
       const std::string v = args.value(a);
@@ -93,6 +107,28 @@ int fitMain(int argc, char** argv) {
   std::cout << "model: polynomial of order " << cal.order() << " (" << f.design.terms
             << " terms per output, monomials on the normalised calibration box), rotation "
             << toString(cal.rotationMode()) << "\n";
+  if (!f.output_orders.empty()) {
+    // The cross-validation table: leave-one-out RMS per order and output; * marks the choice.
+    const bool euler = cal.rotationMode() == RotationMode::Euler;
+    const char* names[] = {"x", "y", "z", euler ? "azimuth" : "wx", euler ? "elevation" : "wy", euler ? "roll" : "wz"};
+    std::cout << "leave-one-out RMS error by order (PRESS; lengths in " << toString(unit) << ", rotations in deg):\n";
+    std::cout << "  order";
+    for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << "  " << std::string(11 - std::string(names[c]).size(), ' ') << names[c];
+    std::cout << "\n";
+    for (std::size_t o = 0; o < f.loo_rms.size(); ++o) {
+      std::cout << "  " << std::string(5 - std::to_string(o).size(), ' ') << o;
+      for (std::size_t c = 0; c < f.output_orders.size(); ++c) {
+        const double v = f.loo_rms[o][c] * (c >= 3 ? 180.0 / EIGEN_PI : 1.0);
+        std::string cell = std::isfinite(v) ? io::formatFixed(v, c >= 3 ? 3 : 4) : "-";
+        if (f.output_orders[c] == int(o)) cell += "*";
+        std::cout << "  " << std::string(11 - std::min<std::size_t>(11, cell.size()), ' ') << cell;
+      }
+      std::cout << "\n";
+    }
+    std::cout << "orders chosen:";
+    for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << " " << names[c] << " " << f.output_orders[c];
+    std::cout << "\n";
+  }
   std::cout << "design matrix: rank " << f.design.rank << " of " << f.design.terms << ", condition number "
             << io::formatFixed(f.design.condition, 1) << "\n";
   std::cout << "training residuals on the calibration table:\n";

@@ -314,3 +314,75 @@ TEST(Fit, StreamingQrMatchesADenseSolveOnManyBlocks) {
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a);
   EXPECT_NEAR(rep.condition, svd.singularValues()(0) / svd.singularValues()(cols - 1), 1e-9);
 }
+
+TEST(AutoOrder, PressEqualsBruteForceLeaveOneOut) {
+  // PRESS from one QR fit must equal refitting without each station in turn.
+  std::mt19937 rng(500);
+  const PositionDistortion e(3, rng);
+  CalibrationTabled t;
+  t.orientation = OrientationColumns::Quaternion;
+  std::normal_distribution<double> noise(0, 0.01);
+  for (int i = 0; i < 60; ++i) {
+    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
+    Stationd s;
+    s.measured.position = m;
+    s.true_pose.position = m + e(m) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    s.measured.orientation = test::angleAxis(Eigen::Vector3d(0.1 * std::sin(m.x()), 0.05 * m.y() / 8, noise(rng)));
+    t.stations.push_back(s);
+  }
+  FitOptions o;
+  o.rotation = RotationMode::RotVec;
+  for (int order : {1, 2, 3}) {
+    const auto press = leaveOneOutRms(t, order, o.rotation, o);
+    double sum[6] = {0};
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      CalibrationTabled rest = t;
+      rest.stations.erase(rest.stations.begin() + long(i));
+      o.order = order;
+      const auto err = fitCalibration(rest, o).errorAt(t.stations[i].measured.position);
+      double b[6];
+      detail::stationTargets(t, t.stations[i], o.rotation, o, b);
+      for (int k = 0; k < 6; ++k) sum[k] += (b[k] - err[k]) * (b[k] - err[k]);
+    }
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(press[std::size_t(k)], std::sqrt(sum[k] / double(t.size())), 1e-10 * (1 + press[std::size_t(k)])) << "order " << order << " output " << k;
+  }
+}
+
+TEST(AutoOrder, PicksEachOutputsOwnOrder) {
+  // dx of order 1, dy of order 3, dz of order 2, with a little noise: each output gets its order,
+  // and the calibration's output x is exactly the order-1 fit of x.
+  std::mt19937 rng(501);
+  const RawPolynomial px(1, 0.5, rng), py(3, 0.5, rng), pz(2, 0.5, rng);
+  CalibrationTabled t;
+  std::normal_distribution<double> noise(0, 1e-4);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
+    Stationd s;
+    s.measured.position = m;
+    s.true_pose.position = m + Eigen::Vector3d(px(m), py(m), pz(m)) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    t.stations.push_back(s);
+  }
+  FitOptions o;
+  o.rotation = RotationMode::None;
+  o.auto_order = true;
+  o.max_order = 5;
+  const Calibrationd cal = fitCalibration(t, o);
+  ASSERT_EQ(cal.fitSummary().output_orders, (std::vector<int>{1, 3, 2}));
+  EXPECT_EQ(cal.order(), 3);
+  EXPECT_EQ(cal.fitSummary().loo_rms.size(), 6u);
+  o.auto_order = false;
+  o.order = 1;
+  const Calibrationd x1 = fitCalibration(t, o);
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
+    EXPECT_NEAR(cal.errorAt(m)[0], x1.errorAt(m)[0], 1e-12);
+    EXPECT_NEAR(cal.errorAt(m)[1], py(m), 1e-3);
+  }
+  // Orders with fewer than 3 stations per term are not candidates.
+  CalibrationTabled small = t;
+  small.stations.resize(40);  // 40 < 3 * 20: order 3 and above excluded
+  o.auto_order = true;
+  const Calibrationd c_small = fitCalibration(small, o);
+  EXPECT_LE(c_small.order(), 2);
+  EXPECT_TRUE(std::isnan(c_small.fitSummary().loo_rms[3][0]));
+}

@@ -167,6 +167,38 @@ TEST(CsvTable, WriteThenReadIsExact) {
   }
 }
 
+TEST(CalibrationYaml, AutoOrderRoundTrip) {
+  std::mt19937 rng(9);
+  CalibrationTabled t;
+  for (int i = 0; i < 200; ++i) {
+    Stationd s;
+    s.measured.position = test::randomPoint(rng, {-4, 2, -4}, {4, 8, 4});
+    s.true_pose.position = s.measured.position + 0.05 * Eigen::Vector3d(s.measured.position.x(), std::sin(s.measured.position.y()), 1);
+    t.stations.push_back(s);
+  }
+  FitOptions o;
+  o.rotation = RotationMode::None;
+  o.auto_order = true;
+  o.max_order = 4;
+  const Calibrationd cal = fitCalibration(t, o);
+  const Calibrationd back = io::calibrationFromYaml(io::calibrationToYaml(cal), "auto.yaml");
+  EXPECT_EQ(back.fitSummary().output_orders, cal.fitSummary().output_orders);
+  ASSERT_EQ(back.fitSummary().loo_rms.size(), cal.fitSummary().loo_rms.size());
+  EXPECT_EQ(back.fitSummary().loo_rms[2][1], cal.fitSummary().loo_rms[2][1]);
+  EXPECT_EQ(back.coefficients(), cal.coefficients());
+  // An output order that does not fit its coefficients is refused.
+  std::string y = io::calibrationToYaml(cal);
+  const auto at = y.find("output_orders: {x: ");
+  ASSERT_NE(at, std::string::npos);
+  y.replace(at + 19, 1, "0");
+  try {
+    io::calibrationFromYaml(y, "auto.yaml");
+    if (cal.fitSummary().output_orders[0] != 0) FAIL() << "expected a refusal";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'fit.output_orders.x'"), std::string::npos) << e.what();
+  }
+}
+
 TEST(CalibrationYaml, RoundTripIsBitExact) {
   const fs::path dir = tempDir();
   for (RotationMode mode : {RotationMode::RotVec, RotationMode::Euler, RotationMode::None}) {

@@ -11,8 +11,10 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <optional>
 #include <string>
+#include <vector>
 #include <string_view>
 
 #include "emtc/calibration_table.hpp"
@@ -73,6 +75,12 @@ struct FitSummary {
   LeastSquaresReport design;
   ErrorStatistics residuals_before;  ///< measured vs true on the table
   ErrorStatistics residuals_after;   ///< corrected vs true on the table (training residuals)
+  /// --order auto: the order chosen per output (dx, dy, dz, r0, r1, r2); empty for a fixed order.
+  /// Output k uses the first termCount(order[k]) terms (the basis is graded); the rest are zero.
+  std::vector<int> output_orders;
+  /// --order auto: leave-one-out RMS error (PRESS) per candidate order (rows, from order 0) and
+  /// output (columns); NaN where the order could not be fitted.
+  std::vector<std::array<double, 6>> loo_rms;
 };
 
 template <typename Scalar>

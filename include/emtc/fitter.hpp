@@ -1,7 +1,9 @@
 // emtc: fitting a polynomial calibration to a calibration table.
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -22,6 +24,13 @@ struct FitOptions {
   /// Euler mode: the seed assumes true orientation (0, 0, 0) at every station; a station whose
   /// true orientation is further than this from identity (radians) is refused.
   double euler_identity_tolerance = 1e-9;
+  // (New fields go last, so that FitOptions{order, rotation} keeps working.)
+  /// Choose each output's order by leave-one-out cross-validation (PRESS) among 0..max_order.
+  bool auto_order = false;
+  int max_order = 6;
+  /// --order auto only considers orders with at least this many stations per term: on a grid,
+  /// leave-one-out cannot see a high-order fit oscillating between the nodes.
+  int min_stations_per_term = 3;
 };
 
 /// Applies `calibration` to every measured pose of `table`.
@@ -63,12 +72,97 @@ ErrorStatistics correctedStatistics(const Calibration<Scalar>& calibration, cons
   });
 }
 
+namespace detail {
+
+/// The fitted quantities of one station: true - measured position, and the orientation error
+/// (rotation vector of R_true R_meas^T, or the seed's negated measured angles).
+template <typename Scalar>
+void stationTargets(const CalibrationTable<Scalar>& table, const Station<Scalar>& s, RotationMode mode,
+                    const FitOptions& options, Scalar* b) {
+  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+  const Vector3 dp = s.true_pose.position - s.measured.position;
+  b[0] = dp.x();
+  b[1] = dp.y();
+  b[2] = dp.z();
+  if (mode == RotationMode::RotVec) {
+    // Error rotation on the tracker side: R_true = E R_meas.
+    const Vector3 w = logRotation(Eigen::Quaternion<Scalar>(s.true_pose.orientation * s.measured.orientation.conjugate()));
+    b[3] = w.x();
+    b[4] = w.y();
+    b[5] = w.z();
+  } else if (mode == RotationMode::Euler) {
+    if (double(rotationAngle(s.true_pose.orientation, Eigen::Quaternion<Scalar>::Identity())) >
+        options.euler_identity_tolerance) {
+      throw FitError(table.source + ":" + std::to_string(s.line) +
+                     ": rotation mode 'euler' is the seed's method and needs true orientation (0,0,0) "
+                     "at every station; use --rotation rotvec for other true orientations");
+    }
+    // Seed: fit the angle errors true - measured = -measured angles.
+    const Vector3 a = seedAnglesFromRotation(s.measured.orientation);
+    b[3] = -a.x();
+    b[4] = -a.y();
+    b[5] = -a.z();
+  }
+}
+
+}  // namespace detail
+
 /// Fits position and orientation correction polynomials of options.order to the table.
 /// Throws FitError for a table the order cannot be fitted to (too few stations, rank-deficient,
 /// orientation asked for but absent, non-identity true orientation in Euler mode).
 template <typename Scalar>
-Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const FitOptions& options = {}) {
-  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const FitOptions& options = {});
+
+/// Leave-one-out RMS error of each output for a fit of `order`, by the PRESS statistic: residual
+/// e_i / (1 - h_i) with leverage h_i = |R^-T phi_i|^2, from one QR fit, no refits. NaN when the
+/// order cannot be fitted (too few stations, rank-deficient) or a station has leverage 1.
+template <typename Scalar>
+std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int order, RotationMode mode,
+                                     const FitOptions& options) {
+  std::array<double, 6> out;
+  out.fill(std::numeric_limits<double>::quiet_NaN());
+  const MonomialBasis basis(order);
+  const int n = basis.size(), k = mode == RotationMode::None ? 3 : 6;
+  if (long(table.size()) <= n) return out;
+  Eigen::AlignedBox<Scalar, 3> box;
+  for (const auto& s : table.stations) box.extend(s.measured.position);
+  const auto normalization = BoxNormalization<Scalar>::fromBox(box.min(), box.max());
+  StreamingLeastSquares<Scalar> ls(n, k);
+  BasisVector<Scalar> phi(n);
+  Scalar b[6];
+  for (const auto& s : table.stations) {
+    basis.evaluate(normalization.normalise(s.measured.position), phi.data());
+    detail::stationTargets(table, s, mode, options, b);
+    ls.addRow(phi.data(), b);
+  }
+  typename StreamingLeastSquares<Scalar>::Matrix coef;
+  try {
+    coef = ls.solve(nullptr, "order " + std::to_string(order));
+  } catch (const FitError&) {
+    return out;
+  }
+  const auto r = ls.triangularFactor();
+  std::array<double, 6> press{};
+  for (const auto& s : table.stations) {
+    basis.evaluate(normalization.normalise(s.measured.position), phi.data());
+    detail::stationTargets(table, s, mode, options, b);
+    const Eigen::Matrix<Scalar, Eigen::Dynamic, 1> z =
+        r.transpose().template triangularView<Eigen::Lower>().solve(phi.head(n).template cast<Scalar>().eval());
+    const double h = double(z.squaredNorm());
+    if (!(h < 1 - 1e-12)) return out;
+    for (int c = 0; c < k; ++c) {
+      const double e = double(b[c] - phi.head(n).dot(coef.col(c)));
+      press[std::size_t(c)] += (e / (1 - h)) * (e / (1 - h));
+    }
+  }
+  for (int c = 0; c < k; ++c) out[std::size_t(c)] = std::sqrt(press[std::size_t(c)] / double(table.size()));
+  return out;
+}
+
+/// Fits a fixed order (options.order), or with options.auto_order each output at the order in
+/// 0..max_order with the lowest leave-one-out error.
+template <typename Scalar>
+Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const FitOptions& options) {
   const MonomialBasis basis(options.order);
   const RotationMode mode = options.rotation;
   const std::string model = "a polynomial of order " + std::to_string(options.order);
@@ -95,29 +189,7 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
     for (std::size_t i = task * kRowsPerTask; i < end; ++i) {
       const Station<Scalar>& s = table.stations[i];
       basis.evaluate(normalization.normalise(s.measured.position), phi.data());
-      const Vector3 dp = s.true_pose.position - s.measured.position;
-      b[0] = dp.x();
-      b[1] = dp.y();
-      b[2] = dp.z();
-      if (mode == RotationMode::RotVec) {
-        // Error rotation on the tracker side: R_true = E R_meas.
-        const Vector3 w = logRotation(Eigen::Quaternion<Scalar>(s.true_pose.orientation * s.measured.orientation.conjugate()));
-        b[3] = w.x();
-        b[4] = w.y();
-        b[5] = w.z();
-      } else if (mode == RotationMode::Euler) {
-        if (double(rotationAngle(s.true_pose.orientation, Eigen::Quaternion<Scalar>::Identity())) >
-            options.euler_identity_tolerance) {
-          throw FitError(table.source + ":" + std::to_string(s.line) +
-                         ": rotation mode 'euler' is the seed's method and needs true orientation (0,0,0) "
-                         "at every station; use --rotation rotvec for other true orientations");
-        }
-        // Seed: fit the angle errors true - measured = -measured angles.
-        const Vector3 a = seedAnglesFromRotation(s.measured.orientation);
-        b[3] = -a.x();
-        b[4] = -a.y();
-        b[5] = -a.z();
-      }
+      detail::stationTargets(table, s, mode, options, b);
       parts[task].addRow(phi.data(), b);
     }
   });
@@ -132,6 +204,67 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
   cal.setVolume(box);
   summary.residuals_before = uncorrectedStatistics(table);
   summary.residuals_after = correctedStatistics(cal, table);
+  cal.setFitSummary(summary);
+  return cal;
+}
+
+template <typename Scalar>
+Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const FitOptions& options) {
+  if (!options.auto_order) return fitFixedOrder(table, options);
+  const RotationMode mode = options.rotation;
+  if (mode != RotationMode::None && !table.hasOrientation()) {
+    throw FitError(table.source + ": rotation mode '" + std::string(toString(mode)) +
+                   "' needs orientation columns (quaternions or seed angles); use --rotation none");
+  }
+  if (table.size() == 0) throw FitError(table.source + ": the calibration table has no stations");
+  const int k = mode == RotationMode::None ? 3 : 6;
+  FitSummary cv;
+  for (int order = 0; order <= std::min(options.max_order, kMaxOrder); ++order) {
+    std::array<double, 6> none;
+    none.fill(std::numeric_limits<double>::quiet_NaN());
+    const bool enough = long(table.size()) >= long(options.min_stations_per_term) * termCount(order);
+    cv.loo_rms.push_back(enough ? leaveOneOutRms(table, order, mode, options) : none);
+  }
+  cv.output_orders.assign(6, 0);
+  int top = 0;
+  for (int c = 0; c < k; ++c) {
+    double best = std::numeric_limits<double>::infinity();
+    for (int order = 0; order < int(cv.loo_rms.size()); ++order) {
+      const double v = cv.loo_rms[std::size_t(order)][std::size_t(c)];
+      if (v < best) {  // NaN never wins
+        best = v;
+        cv.output_orders[std::size_t(c)] = order;
+      }
+    }
+    if (!std::isfinite(best)) throw FitError(table.source + ": no polynomial order can be cross-validated on " + std::to_string(table.size()) + " stations");
+    top = std::max(top, cv.output_orders[std::size_t(c)]);
+  }
+  // One fit per order in use; output c takes the first termCount(order_c) coefficients of its own
+  // order's fit (the graded basis of a lower order is a prefix of the higher one's).
+  FitOptions fixed = options;
+  fixed.auto_order = false;
+  fixed.order = top;
+  Calibration<Scalar> result = fitFixedOrder(table, fixed);
+  typename Calibration<Scalar>::Coefficients c = result.coefficients();
+  for (int order = 0; order < top; ++order) {
+    bool used = false;
+    for (int o = 0; o < k; ++o) used |= cv.output_orders[std::size_t(o)] == order;
+    if (!used) continue;
+    fixed.order = order;
+    const Calibration<Scalar> lower = fitFixedOrder(table, fixed);
+    for (int o = 0; o < k; ++o) {
+      if (cv.output_orders[std::size_t(o)] != order) continue;
+      c.col(o).setZero();
+      c.col(o).head(termCount(order)) = lower.coefficients().col(o);
+    }
+  }
+  Calibration<Scalar> cal(top, mode, table.length_unit, result.normalization(), c);
+  cal.setVolume(result.volume());
+  FitSummary summary = result.fitSummary();
+  summary.residuals_after = correctedStatistics(cal, table);
+  summary.output_orders = cv.output_orders;
+  summary.output_orders.resize(std::size_t(k));
+  summary.loo_rms = cv.loo_rms;
   cal.setFitSummary(summary);
   return cal;
 }

@@ -43,6 +43,12 @@ class StreamingLeastSquares {
 
   long rows() const { return rows_; }
 
+  /// The n x n upper-triangular factor R of A (A = Q R), for leverages h_i = |R^-T phi_i|^2.
+  Matrix triangularFactor() {
+    reduce();
+    return work_.topLeftCorner(n_, n_).template triangularView<Eigen::Upper>();
+  }
+
   /// Adds the rows another accumulator has seen (its triangular state stands for them all).
   void merge(StreamingLeastSquares& other) {
     other.reduce();

@@ -188,6 +188,17 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
   emitStatistics(out, fit.residuals_before);
   out << YAML::Key << "residuals_after" << YAML::Value;
   emitStatistics(out, fit.residuals_after);
+  if (!fit.output_orders.empty()) {
+    // --order auto: the order of each output, and the leave-one-out table it was chosen from.
+    out << YAML::Key << "output_orders" << YAML::Value << YAML::Flow << YAML::BeginMap;
+    for (std::size_t c = 0; c < fit.output_orders.size(); ++c) {
+      out << YAML::Key << (c < 3 ? position_keys[c] : rot_keys[c - 3]) << YAML::Value << fit.output_orders[c];
+    }
+    out << YAML::EndMap;
+    out << YAML::Key << "leave_one_out_rms" << YAML::Value << YAML::BeginSeq;
+    for (const auto& row : fit.loo_rms) emitNumbers(out, row.data(), int(fit.output_orders.size()));
+    out << YAML::EndSeq;
+  }
   out << YAML::EndMap;
 
   out << YAML::Key << "provenance" << YAML::Value << YAML::Literal << cal.provenance();
@@ -279,6 +290,32 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
   const bool orientation = before.IsMap() && before["angle"].IsDefined();
   f.residuals_before = r.statistics(before, "fit.residuals_before", orientation);
   f.residuals_after = r.statistics(r.child(fit, "fit", "residuals_after"), "fit.residuals_after", orientation);
+  if (fit["output_orders"].IsDefined()) {
+    const YAML::Node oo = fit["output_orders"];
+    for (int col = 0; col < k; ++col) {
+      const char* name = col < 3 ? position_keys[col] : rot_keys[col - 3];
+      const std::string key = std::string("fit.output_orders.") + name;
+      const long o = r.integer(r.child(oo, "fit.output_orders", name), key);
+      if (o < 0 || o > order) r.fail(key, oo, "order " + std::to_string(o) + " is outside 0.." + std::to_string(order));
+      for (std::size_t j = std::size_t(termCount(int(o))); j < n; ++j) {
+        if (c(long(j), col) != 0) r.fail(key, oo, "coefficients beyond order " + std::to_string(o) + " are not zero");
+      }
+      f.output_orders.push_back(int(o));
+    }
+    const YAML::Node loo = r.child(fit, "fit", "leave_one_out_rms");
+    if (!loo.IsSequence()) r.fail("fit.leave_one_out_rms", loo, "expected a list of rows");
+    for (std::size_t i = 0; i < loo.size(); ++i) {
+      const std::string key = "fit.leave_one_out_rms[" + std::to_string(i) + "]";
+      if (!loo[i].IsSequence() || loo[i].size() != std::size_t(k)) r.fail(key, loo[i], "expected " + std::to_string(k) + " numbers");
+      std::array<double, 6> row;
+      row.fill(std::numeric_limits<double>::quiet_NaN());
+      for (int col = 0; col < k; ++col) {
+        const auto v = parseFinite(loo[i][col].Scalar());
+        row[std::size_t(col)] = v ? *v : std::numeric_limits<double>::quiet_NaN();  // "nan": order not fittable
+      }
+      f.loo_rms.push_back(row);
+    }
+  }
   cal.setFitSummary(f);
   const YAML::Node prov = root["provenance"];
   if (prov.IsDefined() && !prov.IsNull()) cal.setProvenance(r.text(prov, "provenance"));
