@@ -14,7 +14,7 @@ namespace {
 
 const char* const kUsage =
     "usage: emtc_fit TABLE.csv -o CAL.yaml [--order N|auto] [--max-order N] [--rotation rotvec|euler|none]\n"
-    "                [--length-unit m|mm|cm|ft|in] [--provenance TEXT]\n"
+    "                [--basis monomial|legendre] [--length-unit m|mm|cm|ft|in] [--provenance TEXT]\n"
     "  --order N        total degree of the correction polynomials (default 3)\n"
     "  --order auto     each output at the order (0..--max-order, default 6, and at least 3\n"
     "                   stations per term) with the lowest leave-one-out error (PRESS);\n"
@@ -22,6 +22,7 @@ const char* const kUsage =
     "  --rotation MODE  rotvec (default): error rotation as a rotation vector, any true orientation;\n"
     "                   euler: the seed's Euler-angle method (true orientation must be 0,0,0);\n"
     "                   none: position only (default for tables without orientation columns)\n"
+    "  --basis B        monomial (the seed's, default) or legendre (same fits, better conditioned)\n"
     "  --length-unit U  unit of the table's lengths, stored in the calibration (default m)\n"
     "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
 
@@ -75,6 +76,11 @@ int fitMain(int argc, char** argv) {
       const auto u = parseLengthUnit(v);
       if (!u) throw cli::UsageError("--length-unit: unknown unit '" + v + "' (m, mm, cm, ft, in)");
       unit = *u;
+    } else if (a == "--basis") {
+      const std::string v = args.value(a);
+      if (v == "monomial") options.basis = BasisType::Monomial;
+      else if (v == "legendre") options.basis = BasisType::Legendre;
+      else throw cli::UsageError("--basis: unknown basis '" + v + "' (monomial, legendre)");
     } else if (a == "--provenance") {
       provenance = args.value(a);
     } else if (!a.empty() && a[0] == '-') {
@@ -105,7 +111,8 @@ int fitMain(int argc, char** argv) {
                     : table.orientation == OrientationColumns::SeedAngles ? "as seed angles" : "absent")
             << "\n";
   std::cout << "model: polynomial of order " << cal.order() << " (" << f.design.terms
-            << " terms per output, monomials on the normalised calibration box), rotation "
+            << " terms per output, " << (cal.basis().type() == BasisType::Legendre ? "Legendre polynomials" : "monomials")
+            << " on the normalised calibration box), rotation "
             << toString(cal.rotationMode()) << "\n";
   if (!f.output_orders.empty()) {
     // The cross-validation table: leave-one-out RMS per order and output; * marks the choice.

@@ -71,3 +71,29 @@ TEST(Statistics, SummaryMatchesHandComputedValues) {
   EXPECT_EQ(one.p95, 0.5);
   EXPECT_EQ(one.std, 0.0);
 }
+
+TEST(LegendreBasis, TermsAreProductsOfLegendrePolynomials) {
+  // P0 = 1, P1 = u, P2 = (3u^2 - 1)/2, P3 = (5u^3 - 3u)/2, P4 = (35u^4 - 30u^2 + 3)/8, written out.
+  auto legendre = [](int k, double u) {
+    switch (k) {
+      case 0: return 1.0;
+      case 1: return u;
+      case 2: return (3 * u * u - 1) / 2;
+      case 3: return (5 * u * u * u - 3 * u) / 2;
+      default: return (35 * std::pow(u, 4) - 30 * u * u + 3) / 8;
+    }
+  };
+  MonomialBasis b(4, emtc::BasisType::Legendre);
+  EXPECT_EQ(b.type(), emtc::BasisType::Legendre);
+  EXPECT_EQ(b.size(), 35);
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    const auto phi = b.evaluate(x);
+    for (int j = 0; j < b.size(); ++j) {
+      const auto& e = b.exponents()[j];
+      EXPECT_NEAR(phi[j], legendre(e[0], x.x()) * legendre(e[1], x.y()) * legendre(e[2], x.z()), 1e-14);
+    }
+  }
+}

@@ -386,3 +386,21 @@ TEST(AutoOrder, PicksEachOutputsOwnOrder) {
   EXPECT_LE(c_small.order(), 2);
   EXPECT_TRUE(std::isnan(c_small.fitSummary().loo_rms[3][0]));
 }
+
+TEST(LegendreBasis, SameFitsAsMonomialsAndBetterConditioned) {
+  std::mt19937 rng(600);
+  const PositionDistortion e(5, rng);
+  const auto table = positionTable<double>(e, 400, rng);
+  FitOptions mono{4, RotationMode::None};
+  FitOptions leg = mono;
+  leg.basis = BasisType::Legendre;
+  const Calibrationd cm = fitCalibration(table, mono), cl = fitCalibration(table, leg);
+  for (int i = 0; i < 50; ++i) {
+    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
+    EXPECT_LT((cm.correctPosition(m) - cl.correctPosition(m)).norm(), 1e-9);
+  }
+  mono.order = leg.order = 7;
+  const double cond_m = fitCalibration(table, mono).fitSummary().design.condition;
+  const double cond_l = fitCalibration(table, leg).fitSummary().design.condition;
+  EXPECT_LT(cond_l * 5, cond_m) << "legendre " << cond_l << " monomial " << cond_m;
+}

@@ -167,6 +167,34 @@ TEST(CsvTable, WriteThenReadIsExact) {
   }
 }
 
+TEST(CalibrationYaml, LegendreRoundTrip) {
+  std::mt19937 rng(10);
+  CalibrationTabled t;
+  for (int i = 0; i < 100; ++i) {
+    Stationd s;
+    s.measured.position = test::randomPoint(rng, {-4, 2, -4}, {4, 8, 4});
+    s.true_pose.position = s.measured.position + 0.05 * Eigen::Vector3d(std::cos(s.measured.position.x()), 1, 0);
+    t.stations.push_back(s);
+  }
+  FitOptions o{4, RotationMode::None};
+  o.basis = BasisType::Legendre;
+  const Calibrationd cal = fitCalibration(t, o);
+  const std::string y = io::calibrationToYaml(cal);
+  EXPECT_NE(y.find("type: legendre"), std::string::npos);
+  const Calibrationd back = io::calibrationFromYaml(y, "leg.yaml");
+  EXPECT_EQ(back.basis().type(), BasisType::Legendre);
+  EXPECT_EQ(back.coefficients(), cal.coefficients());
+  EXPECT_EQ(back.correctPosition({1, 5, 2}), cal.correctPosition({1, 5, 2}));
+  std::string bad = y;
+  bad.replace(bad.find("type: legendre"), 14, "type: chebyshev");
+  try {
+    io::calibrationFromYaml(bad, "leg.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'basis.type': unknown basis 'chebyshev' (monomial, legendre)"), std::string::npos) << e.what();
+  }
+}
+
 TEST(CalibrationYaml, AutoOrderRoundTrip) {
   std::mt19937 rng(9);
   CalibrationTabled t;

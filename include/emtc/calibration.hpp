@@ -94,8 +94,9 @@ class Calibration {
 
   Calibration() = default;
   Calibration(int order, RotationMode rotation, LengthUnit unit,
-              const BoxNormalization<Scalar>& normalization, const Coefficients& coefficients)
-      : basis_(order), rotation_(rotation), length_unit_(unit), normalization_(normalization),
+              const BoxNormalization<Scalar>& normalization, const Coefficients& coefficients,
+              BasisType basis_type = BasisType::Monomial)
+      : basis_(order, basis_type), rotation_(rotation), length_unit_(unit), normalization_(normalization),
         coefficients_(coefficients) {
     if (coefficients_.rows() != basis_.size()) {
       throw InputError("calibration: order " + std::to_string(order) + " needs " +
@@ -197,7 +198,7 @@ class Calibration {
   template <typename Other>
   Calibration<Other> cast() const {
     Calibration<Other> c(order(), rotation_, length_unit_, normalization_.template cast<Other>(),
-                         coefficients_.template cast<Other>());
+                         coefficients_.template cast<Other>(), basis_.type());
     c.setVolume(volume_.template cast<Other>());
     c.setFitSummary(fit_);
     c.setProvenance(provenance_);

@@ -31,6 +31,7 @@ struct FitOptions {
   /// --order auto only considers orders with at least this many stations per term: on a grid,
   /// leave-one-out cannot see a high-order fit oscillating between the nodes.
   int min_stations_per_term = 3;
+  BasisType basis = BasisType::Monomial;  ///< monomials (the seed's) or tensor Legendre polynomials
 };
 
 /// Applies `calibration` to every measured pose of `table`.
@@ -121,7 +122,7 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
                                      const FitOptions& options) {
   std::array<double, 6> out;
   out.fill(std::numeric_limits<double>::quiet_NaN());
-  const MonomialBasis basis(order);
+  const MonomialBasis basis(order, options.basis);
   const int n = basis.size(), k = mode == RotationMode::None ? 3 : 6;
   if (long(table.size()) <= n) return out;
   Eigen::AlignedBox<Scalar, 3> box;
@@ -163,7 +164,7 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
 /// 0..max_order with the lowest leave-one-out error.
 template <typename Scalar>
 Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const FitOptions& options) {
-  const MonomialBasis basis(options.order);
+  const MonomialBasis basis(options.order, options.basis);
   const RotationMode mode = options.rotation;
   const std::string model = "a polynomial of order " + std::to_string(options.order);
   if (mode != RotationMode::None && !table.hasOrientation()) {
@@ -200,7 +201,7 @@ Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const F
   const auto solution = ls.solve(&summary.design, model);
   typename Calibration<Scalar>::Coefficients c = Calibration<Scalar>::Coefficients::Zero(n, 6);
   c.leftCols(k) = solution;
-  Calibration<Scalar> cal(options.order, mode, table.length_unit, normalization, c);
+  Calibration<Scalar> cal(options.order, mode, table.length_unit, normalization, c, options.basis);
   cal.setVolume(box);
   summary.residuals_before = uncorrectedStatistics(table);
   summary.residuals_after = correctedStatistics(cal, table);
@@ -258,7 +259,7 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
       c.col(o).head(termCount(order)) = lower.coefficients().col(o);
     }
   }
-  Calibration<Scalar> cal(top, mode, table.length_unit, result.normalization(), c);
+  Calibration<Scalar> cal(top, mode, table.length_unit, result.normalization(), c, options.basis);
   cal.setVolume(result.volume());
   FitSummary summary = result.fitSummary();
   summary.residuals_after = correctedStatistics(cal, table);

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstdint>
+#include <string_view>
 #include <vector>
 
 #include "emtc/error.hpp"
@@ -27,12 +28,21 @@ using BasisVector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, Eigen::ColMajor, kM
 /// Exponents (p, q, r) of one term x^p y^q z^r.
 using Exponents = std::array<std::uint8_t, 3>;
 
-/// The monomials of total degree <= order, in graded order: degree 0, then 1 (x, y, z),
-/// then 2 (x^2, xy, xz, y^2, yz, z^2), ...; within a degree by descending p, then q.
+/// The functions of each term: the seed's monomials x^p y^q z^r, or tensor Legendre polynomials
+/// P_p(x) P_q(y) P_r(z). Both span the polynomials of total degree <= order (the same fits), but
+/// Legendre polynomials are nearly orthogonal on the normalised box, so high orders stay well
+/// conditioned.
+enum class BasisType { Monomial, Legendre };
+
+inline std::string_view toString(BasisType t) { return t == BasisType::Legendre ? "legendre" : "monomial"; }
+
+/// The terms of total degree <= order, in graded order: degree 0, then 1 (x, y, z),
+/// then 2 (x^2, xy, xz, y^2, yz, z^2), ...; within a degree by descending p, then q. A lower
+/// order's basis is a prefix of a higher one's.
 class MonomialBasis {
  public:
   MonomialBasis() : MonomialBasis(0) {}
-  explicit MonomialBasis(int order) : order_(order) {
+  explicit MonomialBasis(int order, BasisType type = BasisType::Monomial) : order_(order), type_(type) {
     if (order < 0 || order > kMaxOrder) {
       throw FitError("polynomial order " + std::to_string(order) + " is outside 0.." +
                      std::to_string(kMaxOrder));
@@ -48,6 +58,7 @@ class MonomialBasis {
   }
 
   int order() const { return order_; }
+  BasisType type() const { return type_; }
   int size() const { return static_cast<int>(exponents_.size()); }
   const std::vector<Exponents>& exponents() const { return exponents_; }
 
@@ -57,10 +68,23 @@ class MonomialBasis {
     // Powers per axis, then one product per term: 2 multiplications a term, no std::pow.
     Scalar px[kMaxOrder + 1], py[kMaxOrder + 1], pz[kMaxOrder + 1];
     px[0] = py[0] = pz[0] = Scalar(1);
-    for (int k = 1; k <= order_; ++k) {
-      px[k] = px[k - 1] * u.x();
-      py[k] = py[k - 1] * u.y();
-      pz[k] = pz[k - 1] * u.z();
+    if (order_ >= 1) {
+      px[1] = u.x();
+      py[1] = u.y();
+      pz[1] = u.z();
+    }
+    for (int k = 1; k < order_; ++k) {
+      if (type_ == BasisType::Legendre) {
+        // Bonnet: (k+1) P_{k+1} = (2k+1) u P_k - k P_{k-1}.
+        const Scalar a = Scalar(2 * k + 1) / Scalar(k + 1), b = Scalar(k) / Scalar(k + 1);
+        px[k + 1] = a * u.x() * px[k] - b * px[k - 1];
+        py[k + 1] = a * u.y() * py[k] - b * py[k - 1];
+        pz[k + 1] = a * u.z() * pz[k] - b * pz[k - 1];
+      } else {
+        px[k + 1] = px[k] * u.x();
+        py[k + 1] = py[k] * u.y();
+        pz[k + 1] = pz[k] * u.z();
+      }
     }
     const Exponents* e = exponents_.data();
     const int n = size();
@@ -76,6 +100,7 @@ class MonomialBasis {
 
  private:
   int order_;
+  BasisType type_ = BasisType::Monomial;
   std::vector<Exponents> exponents_;
 };
 

@@ -146,7 +146,7 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
   out << YAML::Key << "order" << YAML::Value << cal.order();
   out << YAML::Key << "rotation" << YAML::Value << std::string(toString(mode));
   out << YAML::Key << "basis" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "type" << YAML::Value << "monomial";
+  out << YAML::Key << "type" << YAML::Value << std::string(toString(cal.basis().type()));
   out << YAML::Key << "normalization" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "center" << YAML::Value;
   emitNumbers(out, cal.normalization().center.data(), 3);
@@ -238,11 +238,12 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
   const auto mode = parseRotationMode(mode_text);
   if (!mode) r.fail("rotation", root["rotation"], "unknown rotation mode '" + mode_text + "' (rotvec, euler, none)");
 
-  const MonomialBasis basis{int(order)};
-  const std::size_t n = std::size_t(basis.size());
   const YAML::Node b = r.child(root, "", "basis");
   const std::string type = r.text(r.child(b, "basis", "type"), "basis.type");
-  if (type != "monomial") r.fail("basis.type", b["type"], "unknown basis '" + type + "'");
+  if (type != "monomial" && type != "legendre") r.fail("basis.type", b["type"], "unknown basis '" + type + "' (monomial, legendre)");
+  const BasisType basis_type = type == "legendre" ? BasisType::Legendre : BasisType::Monomial;
+  const MonomialBasis basis{int(order), basis_type};
+  const std::size_t n = std::size_t(basis.size());
   const YAML::Node norm = r.child(b, "basis", "normalization");
   BoxNormalization<double> normalization;
   normalization.center = r.vector3(norm, "basis.normalization", "center");
@@ -275,7 +276,7 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
     for (std::size_t j = 0; j < n; ++j) c(long(j), col) = v[j];
   }
 
-  Calibrationd cal(int(order), *mode, *unit, normalization, c);
+  Calibrationd cal(int(order), *mode, *unit, normalization, c, basis_type);
   const YAML::Node vol = r.child(root, "", "volume");
   cal.setVolume(Eigen::AlignedBox3d(r.vector3(vol, "volume", "min"), r.vector3(vol, "volume", "max")));
 
