@@ -148,13 +148,7 @@ class Calibration {
   }
 
   /// Corrected pose for a measured one (tracker frame, calibration length unit). No heap use.
-  Pose<Scalar> correct(const Pose<Scalar>& measured) const {
-    const Eigen::Matrix<Scalar, 6, 1> e = errorAt(measured.position);
-    Pose<Scalar> out;
-    out.position = measured.position + e.template head<3>();
-    out.orientation = correctOrientation(measured.orientation, e.template tail<3>());
-    return out;
-  }
+  Pose<Scalar> correct(const Pose<Scalar>& measured) const { return applyError(measured, errorAt(measured.position)); }
 
   /// Correction under an out-of-volume policy: false when the reading was outside the volume and
   /// the policy is Drop (then `corrected` is untouched). `inside` tells where the reading was.
@@ -172,9 +166,7 @@ class Calibration {
     }
     // Clamp: the error of the nearest calibrated point, applied to the reading itself.
     const Vector3 nearest = measured.position.cwiseMax(volume_.min()).cwiseMin(volume_.max());
-    const Eigen::Matrix<Scalar, 6, 1> e = errorAt(nearest);
-    corrected->position = measured.position + e.template head<3>();
-    corrected->orientation = correctOrientation(measured.orientation, e.template tail<3>());
+    *corrected = applyError(measured, errorAt(nearest));
     return true;
   }
 
@@ -206,6 +198,14 @@ class Calibration {
   }
 
  private:
+  /// The reading with the six fitted errors e applied.
+  Pose<Scalar> applyError(const Pose<Scalar>& measured, const Eigen::Matrix<Scalar, 6, 1>& e) const {
+    Pose<Scalar> out;
+    out.position = measured.position + e.template head<3>();
+    out.orientation = correctOrientation(measured.orientation, e.template tail<3>());
+    return out;
+  }
+
   Quaternion correctOrientation(const Quaternion& measured, const Vector3& r) const {
     switch (rotation_) {
       case RotationMode::RotVec: return (expRotation(r) * measured).normalized();

@@ -75,6 +75,24 @@ ErrorStatistics correctedStatistics(const Calibration<Scalar>& calibration, cons
 
 namespace detail {
 
+/// Refuses a table that no fit in `mode` can use.
+template <typename Scalar>
+void checkTable(const CalibrationTable<Scalar>& table, RotationMode mode) {
+  if (mode != RotationMode::None && !table.hasOrientation()) {
+    throw FitError(table.source + ": rotation mode '" + std::string(toString(mode)) +
+                   "' needs orientation columns (quaternions or seed angles); use --rotation none");
+  }
+  if (table.size() == 0) throw FitError(table.source + ": the calibration table has no stations");
+}
+
+/// The calibrated volume: bounding box of the measured station positions.
+template <typename Scalar>
+Eigen::AlignedBox<Scalar, 3> measuredBox(const CalibrationTable<Scalar>& table) {
+  Eigen::AlignedBox<Scalar, 3> box;
+  for (const auto& s : table.stations) box.extend(s.measured.position);
+  return box;
+}
+
 /// The fitted quantities of one station: true - measured position, and the orientation error
 /// (rotation vector of R_true R_meas^T, or the seed's negated measured angles).
 template <typename Scalar>
@@ -125,8 +143,7 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
   const MonomialBasis basis(order, options.basis);
   const int n = basis.size(), k = mode == RotationMode::None ? 3 : 6;
   if (long(table.size()) <= n) return out;
-  Eigen::AlignedBox<Scalar, 3> box;
-  for (const auto& s : table.stations) box.extend(s.measured.position);
+  const Eigen::AlignedBox<Scalar, 3> box = detail::measuredBox(table);
   const auto normalization = BoxNormalization<Scalar>::fromBox(box.min(), box.max());
   StreamingLeastSquares<Scalar> ls(n, k);
   BasisVector<Scalar> phi(n);
@@ -160,21 +177,15 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
   return out;
 }
 
-/// Fits a fixed order (options.order), or with options.auto_order each output at the order in
-/// 0..max_order with the lowest leave-one-out error.
+/// Fits all outputs at options.order (options.auto_order is ignored; see fitCalibration).
 template <typename Scalar>
 Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const FitOptions& options) {
   const MonomialBasis basis(options.order, options.basis);
   const RotationMode mode = options.rotation;
   const std::string model = "a polynomial of order " + std::to_string(options.order);
-  if (mode != RotationMode::None && !table.hasOrientation()) {
-    throw FitError(table.source + ": rotation mode '" + std::string(toString(mode)) +
-                   "' needs orientation columns (quaternions or seed angles); use --rotation none");
-  }
-  if (table.size() == 0) throw FitError(table.source + ": the calibration table has no stations");
+  detail::checkTable(table, mode);
 
-  Eigen::AlignedBox<Scalar, 3> box;
-  for (const auto& s : table.stations) box.extend(s.measured.position);
+  const Eigen::AlignedBox<Scalar, 3> box = detail::measuredBox(table);
   const auto normalization = BoxNormalization<Scalar>::fromBox(box.min(), box.max());
 
   const int n = basis.size();
@@ -213,11 +224,7 @@ template <typename Scalar>
 Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const FitOptions& options) {
   if (!options.auto_order) return fitFixedOrder(table, options);
   const RotationMode mode = options.rotation;
-  if (mode != RotationMode::None && !table.hasOrientation()) {
-    throw FitError(table.source + ": rotation mode '" + std::string(toString(mode)) +
-                   "' needs orientation columns (quaternions or seed angles); use --rotation none");
-  }
-  if (table.size() == 0) throw FitError(table.source + ": the calibration table has no stations");
+  detail::checkTable(table, mode);
   const int k = mode == RotationMode::None ? 3 : 6;
   FitSummary cv;
   for (int order = 0; order <= std::min(options.max_order, kMaxOrder); ++order) {
