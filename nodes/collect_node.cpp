@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "emtc/io/table_csv.hpp"
+#include "emtc/ros/msg_conversions.h"
 
 namespace {
 
@@ -64,20 +65,6 @@ std::vector<Posed> readStations(const std::string& path) {
   }
   if (out.empty()) throw InputError(path + ": no stations");
   return out;
-}
-
-std::string row(const Posed& truth, const Posed& meas) {
-  using emtc::io::formatExact;
-  std::string s;
-  for (const Posed* p : {&truth, &meas}) {
-    for (int k = 0; k < 3; ++k) s += formatExact(p->position[k]) + ",";
-  }
-  for (const Posed* p : {&truth, &meas}) {
-    const auto& q = p->orientation;
-    s += formatExact(q.w()) + "," + formatExact(q.x()) + "," + formatExact(q.y()) + "," + formatExact(q.z()) + ",";
-  }
-  s.back() = '\n';
-  return s;
 }
 
 /// Appends text with one write() and syncs it: a kill never leaves half a row.
@@ -159,7 +146,10 @@ class Collector {
                          std::to_string(scatter_deg) + " deg (limits " + std::to_string(max_scatter_) + " m / " +
                          std::to_string(max_scatter_deg_) + " deg); is the sensor moving? Capture again"};
     }
-    appendDurably(table_, row(stations_[next_], avg));
+    emtc::Stationd station;
+    station.true_pose = stations_[next_];
+    station.measured = avg;
+    appendDurably(table_, emtc::io::tableRow(station, emtc::OrientationColumns::Quaternion));
     ++next_;
     const std::string msg = "station " + std::to_string(next_) + " of " + std::to_string(stations_.size()) + " recorded in " + table_;
     lock.unlock();
@@ -171,8 +161,8 @@ class Collector {
  private:
   void resume() {
     if (!std::filesystem::exists(table_) || std::filesystem::file_size(table_) == 0) {
-      appendDurably(table_, "# recorded by emtc collect_node; lengths in m, orientation as quaternions\n"
-                            "true_x,true_y,true_z,meas_x,meas_y,meas_z,true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,meas_qz\n");
+      appendDurably(table_, "# recorded by emtc collect_node; lengths in m, orientation as quaternions\n" +
+                                emtc::io::tableHeader(emtc::OrientationColumns::Quaternion));
       return;
     }
     std::ifstream in(table_);
@@ -208,9 +198,7 @@ class Collector {
     if (!collecting_) return;
     for (const auto& t : msg->transforms) {
       if (t.child_frame_id != sensor_frame_ || t.header.frame_id != tracker_frame_) continue;
-      Posed p;
-      p.position = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
-      p.orientation = Eigen::Quaterniond(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z);
+      Posed p = emtc::poseFromMsg(t.transform);
       if (!p.position.allFinite() || !p.orientation.coeffs().allFinite()) continue;
       p.orientation.normalize();
       samples_seen_.push_back(p);

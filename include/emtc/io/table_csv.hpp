@@ -191,6 +191,35 @@ CalibrationTable<Scalar> readCalibrationTable(const std::string& path, LengthUni
   return parseCalibrationTable<Scalar>(in, path, unit);
 }
 
+/// The header line of a table with `orientation` columns (quaternions, or seed angles).
+inline std::string tableHeader(OrientationColumns orientation) {
+  std::string h = "true_x,true_y,true_z,meas_x,meas_y,meas_z";
+  if (orientation == OrientationColumns::Quaternion) h += ",true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,meas_qz";
+  if (orientation == OrientationColumns::SeedAngles) h += ",true_azimuth,true_elevation,true_roll,meas_azimuth,meas_elevation,meas_roll";
+  return h + "\n";
+}
+
+/// One station as a line under tableHeader(orientation); numbers exact to the bit, angles in degrees.
+template <typename Scalar>
+std::string tableRow(const Station<Scalar>& s, OrientationColumns orientation) {
+  constexpr double kDeg = 180.0 / EIGEN_PI;
+  std::string out;
+  for (const auto* p : {&s.true_pose.position, &s.measured.position}) {
+    for (int k = 0; k < 3; ++k) out += formatExact(double((*p)[k])) + ",";
+  }
+  for (const auto* o : {&s.true_pose.orientation, &s.measured.orientation}) {
+    if (orientation == OrientationColumns::Quaternion) {
+      out += formatExact(o->w()) + "," + formatExact(o->x()) + "," + formatExact(o->y()) + "," + formatExact(o->z()) + ",";
+    } else if (orientation == OrientationColumns::SeedAngles) {
+      const Eigen::Vector3d ang = seedAnglesFromRotation(*o).template cast<double>() * kDeg +
+                                  Eigen::Vector3d::Zero();  // + 0 turns -0 into 0
+      out += formatExact(ang.x()) + "," + formatExact(ang.y()) + "," + formatExact(ang.z()) + ",";
+    }
+  }
+  out.back() = '\n';
+  return out;
+}
+
 /// Writes a table atomically: orientation as quaternions, or as seed angles in degrees when the
 /// table's orientation came from seed angles; numbers exact to the bit.
 template <typename Scalar>
@@ -201,31 +230,8 @@ void writeCalibrationTable(const std::string& path, const CalibrationTable<Scala
     std::istringstream lines(comment);
     for (std::string l; std::getline(lines, l);) out << "# " << l << "\n";
   }
-  const bool q = table.orientation == OrientationColumns::Quaternion;
-  const bool a = table.orientation == OrientationColumns::SeedAngles;
-  out << "true_x,true_y,true_z,meas_x,meas_y,meas_z";
-  if (q) out << ",true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,meas_qz";
-  if (a) out << ",true_azimuth,true_elevation,true_roll,meas_azimuth,meas_elevation,meas_roll";
-  out << "\n";
-  constexpr double kDeg = 180.0 / EIGEN_PI;
-  for (const auto& s : table.stations) {
-    const auto& t = s.true_pose;
-    const auto& m = s.measured;
-    out << formatExact(t.position.x()) << ',' << formatExact(t.position.y()) << ',' << formatExact(t.position.z())
-        << ',' << formatExact(m.position.x()) << ',' << formatExact(m.position.y()) << ','
-        << formatExact(m.position.z());
-    for (const auto* o : {&t.orientation, &m.orientation}) {
-      if (q) {
-        out << ',' << formatExact(o->w()) << ',' << formatExact(o->x()) << ',' << formatExact(o->y()) << ','
-            << formatExact(o->z());
-      } else if (a) {
-        const Eigen::Vector3d ang = seedAnglesFromRotation(*o).template cast<double>() * kDeg +
-                                    Eigen::Vector3d::Zero();  // + 0 turns -0 into 0
-        out << ',' << formatExact(ang.x()) << ',' << formatExact(ang.y()) << ',' << formatExact(ang.z());
-      }
-    }
-    out << "\n";
-  }
+  out << tableHeader(table.orientation);
+  for (const auto& s : table.stations) out << tableRow(s, table.orientation);
   writeFileAtomically(path, out.str());
 }
 
