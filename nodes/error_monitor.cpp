@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "emtc/ros/msg_conversions.h"
+
 namespace {
 
 struct Accumulator {
@@ -26,16 +28,6 @@ struct Accumulator {
     ++n;
   }
 };
-
-struct Pose {
-  Eigen::Vector3d p;
-  Eigen::Quaterniond q;
-};
-
-Pose fromMsg(const geometry_msgs::TransformStamped& t) {
-  return {{t.transform.translation.x, t.transform.translation.y, t.transform.translation.z},
-          Eigen::Quaterniond(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z)};
-}
 
 class Monitor {
  public:
@@ -62,14 +54,14 @@ class Monitor {
 
  private:
   void take(const tf2_msgs::TFMessage& m, const std::string& suffix, Accumulator& now, Accumulator& all) {
-    std::map<std::string, Pose> by_child;
-    for (const auto& t : m.transforms) by_child[t.child_frame_id] = fromMsg(t);
+    std::map<std::string, emtc::Posed> by_child;
+    for (const auto& t : m.transforms) by_child[t.child_frame_id] = emtc::poseFromMsg(t.transform);
     for (const std::string& s : sensors_) {
       const auto est = by_child.find(s + suffix);
       const auto truth = by_child.find(s + "_truth");
       if (est == by_child.end() || truth == by_child.end()) continue;
-      const double d = (est->second.p - truth->second.p).norm();
-      const double a = est->second.q.angularDistance(truth->second.q) * 180 / EIGEN_PI;
+      const double d = (est->second.position - truth->second.position).norm();
+      const double a = est->second.orientation.angularDistance(truth->second.orientation) * 180 / EIGEN_PI;
       now.add(d, a);
       all.add(d, a);
     }

@@ -14,25 +14,10 @@
 #include <cmath>
 #include <random>
 
+#include "emtc/ros/msg_conversions.h"
 #include "emtc/sim/scenarios.hpp"
 
 namespace {
-
-geometry_msgs::TransformStamped toMsg(const emtc::Posed& p, const std::string& parent, const std::string& child,
-                                      const ros::Time& stamp) {
-  geometry_msgs::TransformStamped t;
-  t.header.stamp = stamp;
-  t.header.frame_id = parent;
-  t.child_frame_id = child;
-  t.transform.translation.x = p.position.x();
-  t.transform.translation.y = p.position.y();
-  t.transform.translation.z = p.position.z();
-  t.transform.rotation.w = p.orientation.w();
-  t.transform.rotation.x = p.orientation.x();
-  t.transform.rotation.y = p.orientation.y();
-  t.transform.rotation.z = p.orientation.z();
-  return t;
-}
 
 std::vector<double> numbers(XmlRpc::XmlRpcValue& v, const std::string& where) {
   std::vector<double> out;
@@ -173,8 +158,8 @@ int main(int argc, char** argv) {
       truth.position *= to_m;
       reported.position *= to_m;
       const std::string frame = prefix + std::to_string(i + 1);
-      msg.transforms.push_back(toMsg(reported, tracker_frame, frame, stamp));
-      msg.transforms.push_back(toMsg(truth, tracker_frame, frame + "_truth", stamp));
+      msg.transforms.push_back(emtc::transformToMsg(reported, tracker_frame, frame, stamp));
+      msg.transforms.push_back(emtc::transformToMsg(truth, tracker_frame, frame + "_truth", stamp));
     }
     pub.publish(msg);
     ros::spinOnce();

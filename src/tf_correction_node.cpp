@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "emtc/io/calibration_yaml.hpp"
+#include "emtc/ros/msg_conversions.h"
 #include "emtc/ros/robot_model_check.h"
 
 namespace emtc {
@@ -39,22 +40,8 @@ FrameTransform fromMsg(const geometry_msgs::TransformStamped& t) {
   f.parent = t.header.frame_id;
   f.child = t.child_frame_id;
   f.stamp = t.header.stamp.toSec();
-  f.pose.position = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
-  f.pose.orientation = Eigen::Quaterniond(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y,
-                                          t.transform.rotation.z);
+  f.pose = poseFromMsg(t.transform);
   return f;
-}
-
-// Writes a pose into a message's translation/position and rotation/orientation fields.
-template <typename Xyz>
-void toMsg(const Posed& p, Xyz* xyz, geometry_msgs::Quaternion* q) {
-  xyz->x = p.position.x();
-  xyz->y = p.position.y();
-  xyz->z = p.position.z();
-  q->w = p.orientation.w();
-  q->x = p.orientation.x();
-  q->y = p.orientation.y();
-  q->z = p.orientation.z();
 }
 
 }  // namespace
@@ -187,9 +174,8 @@ std::optional<Posed> TfCorrectionNode::calibrationFrameTransform(const std::stri
   std::string err;
   if (buffer.canTransform(calibration_frame, tracker_frame, ros::Time(0), ros::Duration(timeout), &err)) {
     const auto t = buffer.lookupTransform(calibration_frame, tracker_frame, ros::Time(0));
-    Posed x;
-    x.position = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
-    x.orientation = Eigen::Quaterniond(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z).normalized();
+    Posed x = poseFromMsg(t.transform);
+    x.orientation.normalize();
     ROS_INFO("emtc: correcting in calibration frame '%s' (transform from tf)", calibration_frame.c_str());
     return x;
   }
@@ -231,9 +217,7 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   in.parent = msg->header.frame_id.empty() ? topic.corrector->config().tracker_frame : msg->header.frame_id;
   in.child = topic.corrector->config().sensors[0].frame;
   in.stamp = msg->header.stamp.toSec();
-  in.pose.position = {msg->pose.position.x, msg->pose.position.y, msg->pose.position.z};
-  in.pose.orientation = Eigen::Quaterniond(msg->pose.orientation.w, msg->pose.orientation.x, msg->pose.orientation.y,
-                                           msg->pose.orientation.z);
+  in.pose = poseFromMsg(msg->pose);
   TfCorrector::Outcome o;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -246,7 +230,7 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   if (o != TfCorrector::Outcome::Corrected) return;
   geometry_msgs::PoseStamped c;
   c.header = msg->header;
-  toMsg(out.pose, &c.pose.position, &c.pose.orientation);
+  poseToMsg(out.pose, &c.pose.position, &c.pose.orientation);
   topic.pub.publish(c);
 }
 
@@ -264,7 +248,7 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
         geometry_msgs::TransformStamped c;
         c.header = t.header;  // the input stamp
         c.child_frame_id = result.child;
-        toMsg(result.pose, &c.transform.translation, &c.transform.rotation);
+        poseToMsg(result.pose, &c.transform.translation, &c.transform.rotation);
         out.transforms.push_back(c);
       } else if (o == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",

@@ -14,6 +14,7 @@
 #include <mutex>
 
 #include "emtc/io/calibration_yaml.hpp"
+#include "emtc/ros/msg_conversions.h"
 #include "emtc/ros/tf_correction_node.h"
 
 namespace {
@@ -30,18 +31,7 @@ std::string bundledCalibration() {
 
 geometry_msgs::TransformStamped transform(const std::string& parent, const std::string& child, const ros::Time& stamp,
                                           const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
-  geometry_msgs::TransformStamped t;
-  t.header.stamp = stamp;
-  t.header.frame_id = parent;
-  t.child_frame_id = child;
-  t.transform.translation.x = p.x();
-  t.transform.translation.y = p.y();
-  t.transform.translation.z = p.z();
-  t.transform.rotation.w = q.w();
-  t.transform.rotation.x = q.x();
-  t.transform.rotation.y = q.y();
-  t.transform.rotation.z = q.z();
-  return t;
+  return emtc::transformToMsg({p, q}, parent, child, stamp);
 }
 
 // Polls `done` (under `m`) every 10 ms for up to 5 s.
@@ -179,13 +169,7 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   geometry_msgs::PoseStamped p;
   p.header.stamp = ros::Time::now();
   p.header.frame_id = "tracker";
-  p.pose.position.x = kReading.x();
-  p.pose.position.y = kReading.y();
-  p.pose.position.z = kReading.z();
-  p.pose.orientation.w = kRotation.w();
-  p.pose.orientation.x = kRotation.x();
-  p.pose.orientation.y = kRotation.y();
-  p.pose.orientation.z = kRotation.z();
+  emtc::poseToMsg({kReading, kRotation}, &p.pose.position, &p.pose.orientation);
   in.publish(p);
   geometry_msgs::PoseStamped nan = p;
   nan.header.stamp += ros::Duration(0.01);
