@@ -239,8 +239,8 @@ TEST(CalibrationYaml, RoundTripIsBitExact) {
     EXPECT_EQ(back.lengthUnit(), LengthUnit::Foot);
     EXPECT_EQ(back.normalization().center, cal.normalization().center);
     EXPECT_EQ(back.normalization().half_extent, cal.normalization().half_extent);
-    EXPECT_EQ(back.volume().min(), cal.volume().min());
-    EXPECT_EQ(back.volume().max(), cal.volume().max());
+    EXPECT_EQ(back.volume().box.min(), cal.volume().box.min());
+    EXPECT_EQ(back.volume().box.max(), cal.volume().box.max());
     EXPECT_EQ(back.fitSummary().design.condition, cal.fitSummary().design.condition);
     EXPECT_EQ(back.fitSummary().residuals_after.d.p95, cal.fitSummary().residuals_after.d.p95);
     EXPECT_EQ(back.provenance(), cal.provenance());

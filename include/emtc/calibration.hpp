@@ -1,4 +1,9 @@
-// emtc: a fitted polynomial calibration, and the correction of measured poses with it.
+// emtc: a fitted calibration, and the correction of measured poses with it.
+//
+// Every model is a polynomial part plus an optional field added to it (ModelType): the seed's
+// polynomial (and ridge) alone; a trilinear grid, Bryson's look-up or polyharmonic RBFs (whose
+// low-order polynomial tail is the polynomial part); the physics model's tabulated inverse.
+// The error values e(u) = sum_j c_j phi_j(u) + field(u) are then applied as below.
 //
 // Position (seed, "Position correction"): p~ = p + sum_j c_j phi_j(u), u the measured position
 // normalised to the calibration box, phi_j the monomials of MonomialBasis.
@@ -16,8 +21,15 @@
 #include <string>
 #include <vector>
 #include <string_view>
+#include <type_traits>
+#include <variant>
 
 #include "emtc/calibration_table.hpp"
+#include "emtc/fields/grid_field.hpp"
+#include "emtc/fields/lookup_field.hpp"
+#include "emtc/fields/rbf_field.hpp"
+#include "emtc/registration.hpp"
+#include "emtc/volume.hpp"
 #include "emtc/least_squares.hpp"
 #include "emtc/monomial_basis.hpp"
 #include "emtc/rotation.hpp"
@@ -44,10 +56,31 @@ inline std::optional<RotationMode> parseRotationMode(std::string_view s) {
   return std::nullopt;
 }
 
-/// What a correction does with a reading outside the calibrated volume (bounding box of the
-/// measured stations), where a polynomial can run wild.
+/// Which model a calibration is (its `model` key in the file).
+enum class ModelType { Polynomial, Grid, Lookup, Rbf, Physics };
+
+inline std::string_view toString(ModelType m) {
+  switch (m) {
+    case ModelType::Polynomial: return "polynomial";
+    case ModelType::Grid: return "grid";
+    case ModelType::Lookup: return "lookup";
+    case ModelType::Rbf: return "rbf";
+    case ModelType::Physics: return "physics";
+  }
+  return "polynomial";
+}
+
+inline std::optional<ModelType> parseModelType(std::string_view s) {
+  for (ModelType m : {ModelType::Polynomial, ModelType::Grid, ModelType::Lookup, ModelType::Rbf, ModelType::Physics}) {
+    if (s == toString(m)) return m;
+  }
+  return std::nullopt;
+}
+
+/// What a correction does with a reading outside the calibrated volume (bounding box and convex
+/// hull of the measured stations, grown by the margin), where a fit can run wild.
 enum class OutOfVolume {
-  Clamp,        ///< evaluate the correction at the nearest point of the box (default)
+  Clamp,        ///< the correction of a near point of the volume, capped at the table's largest (default)
   Extrapolate,  ///< evaluate the polynomials where the reading is
   Passthrough,  ///< leave the reading uncorrected
   Drop,         ///< report no pose
@@ -81,6 +114,22 @@ struct FitSummary {
   /// --order auto: leave-one-out RMS error (PRESS) per candidate order (rows, from order 0) and
   /// output (columns); NaN where the order could not be fitted.
   std::vector<std::array<double, 6>> loo_rms;
+  /// Ridge: the penalty lambda (per station, on the normalised basis); 0 for plain least squares.
+  double ridge = 0;
+  /// Model selection by k-fold cross-validation (--model auto, or a model whose settings were
+  /// chosen): one row per candidate, in the order tried.
+  struct Candidate {
+    std::string label;         ///< model and settings, e.g. "rbf r3 smoothing 0.001"
+    double cv_mean_d = 0;      ///< mean |dd| of the held-out stations (NaN: could not be fitted)
+    double cv_rms_d = 0;
+    double cv_p95_d = 0;
+    double cv_mean_angle = 0;  ///< mean rotation error of the held-out stations (rad; NaN without orientation)
+  };
+  std::vector<Candidate> candidates;
+  int chosen = -1;   ///< index into candidates
+  int folds = 0;     ///< k of the k-fold cross-validation
+  /// The model's settings as text (kernel, radius, nodes, ...), for the report.
+  std::string settings;
 };
 
 template <typename Scalar>
@@ -91,6 +140,8 @@ class Calibration {
   /// Row j: coefficients of term j for (dx, dy, dz, r0, r1, r2); r = seed angles (rad) or
   /// rotation vector (rad) by mode. Row-major so one pass over the terms feeds all six.
   using Coefficients = Eigen::Matrix<Scalar, Eigen::Dynamic, 6, Eigen::RowMajor>;
+  /// The part added to the polynomial; monostate for a pure polynomial.
+  using Field = std::variant<std::monostate, GridField<Scalar>, LookupField<Scalar>, RbfField<Scalar>>;
 
   Calibration() = default;
   Calibration(int order, RotationMode rotation, LengthUnit unit,
@@ -112,10 +163,29 @@ class Calibration {
   const BoxNormalization<Scalar>& normalization() const { return normalization_; }
   const Coefficients& coefficients() const { return coefficients_; }
 
-  /// Calibrated volume: bounding box of the measured station positions.
-  const Eigen::AlignedBox<Scalar, 3>& volume() const { return volume_; }
-  void setVolume(const Eigen::AlignedBox<Scalar, 3>& v) { volume_ = v; }
+  ModelType modelType() const { return model_type_; }
+  const Field& field() const { return field_; }
+  /// Adds a field to the polynomial part; `type` names the model (Grid for a GridField, ...).
+  void setField(ModelType type, Field field) {
+    model_type_ = type;
+    field_ = std::move(field);
+  }
+
+  /// Calibrated volume: box and hull of the measured stations, margin, largest corrections.
+  const CalibratedVolume<Scalar>& volume() const { return volume_; }
+  void setVolume(const CalibratedVolume<Scalar>& v) { volume_ = v; }
+  /// A box only (no hull, no margin, no cap).
+  void setVolume(const Eigen::AlignedBox<Scalar, 3>& box) {
+    volume_ = CalibratedVolume<Scalar>();
+    volume_.box = box;
+    volume_.hull_center = box.center();
+  }
   bool inVolume(const Vector3& measured_position) const { return volume_.contains(measured_position); }
+
+  /// Reference frame registration (emtc_fit --register rigid), when the table's true poses were
+  /// in another frame; the correction itself always maps tracker readings to tracker frame.
+  const std::optional<Registration<Scalar>>& registration() const { return registration_; }
+  void setRegistration(const std::optional<Registration<Scalar>>& r) { registration_ = r; }
 
   const FitSummary& fitSummary() const { return fit_; }
   void setFitSummary(const FitSummary& f) { fit_ = f; }
@@ -142,9 +212,16 @@ class Calibration {
       a4 += f * c[4];
       a5 += f * c[5];
     }
-    Eigen::Matrix<Scalar, 6, 1> e;
-    e << a0, a1, a2, a3, a4, a5;
-    return e;
+    Scalar e[6] = {a0, a1, a2, a3, a4, a5};
+    if (field_.index() != 0) {
+      const Vector3 u = normalization_.normalise(measured_position);
+      std::visit([&](const auto& f) {
+        if constexpr (!std::is_same_v<std::decay_t<decltype(f)>, std::monostate>) f.addTo(u, e);
+      }, field_);
+    }
+    Eigen::Matrix<Scalar, 6, 1> out;
+    out << e[0], e[1], e[2], e[3], e[4], e[5];
+    return out;
   }
 
   /// Corrected pose for a measured one (tracker frame, calibration length unit). No heap use.
@@ -164,9 +241,13 @@ class Calibration {
       case OutOfVolume::Passthrough: *corrected = measured; return true;
       default: break;
     }
-    // Clamp: the error of the nearest calibrated point, applied to the reading itself.
-    const Vector3 nearest = measured.position.cwiseMax(volume_.min()).cwiseMin(volume_.max());
-    *corrected = applyError(measured, errorAt(nearest));
+    // Clamp: the error of a near calibrated point, no larger than the table's largest, applied
+    // to the reading itself.
+    Eigen::Matrix<Scalar, 6, 1> e = errorAt(volume_.nearestInside(measured.position));
+    const Scalar dp = e.template head<3>().norm(), dr = e.template tail<3>().norm();
+    if (double(dp) > volume_.max_position_correction) e.template head<3>() *= Scalar(volume_.max_position_correction) / dp;
+    if (double(dr) > volume_.max_rotation_correction) e.template tail<3>() *= Scalar(volume_.max_rotation_correction) / dr;
+    *corrected = applyError(measured, e);
     return true;
   }
 
@@ -192,6 +273,11 @@ class Calibration {
     Calibration<Other> c(order(), rotation_, length_unit_, normalization_.template cast<Other>(),
                          coefficients_.template cast<Other>(), basis_.type());
     c.setVolume(volume_.template cast<Other>());
+    std::visit([&](const auto& f) {
+      using F = std::decay_t<decltype(f)>;
+      if constexpr (!std::is_same_v<F, std::monostate>) c.setField(model_type_, f.template cast<Other>());
+    }, field_);
+    if (registration_) c.setRegistration(registration_->template cast<Other>());
     c.setFitSummary(fit_);
     c.setProvenance(provenance_);
     return c;
@@ -225,7 +311,10 @@ class Calibration {
   LengthUnit length_unit_ = LengthUnit::Metre;
   BoxNormalization<Scalar> normalization_;
   Coefficients coefficients_;
-  Eigen::AlignedBox<Scalar, 3> volume_;
+  ModelType model_type_ = ModelType::Polynomial;
+  Field field_;
+  CalibratedVolume<Scalar> volume_;
+  std::optional<Registration<Scalar>> registration_;
   FitSummary fit_;
   std::string provenance_;
 };

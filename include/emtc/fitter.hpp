@@ -32,6 +32,14 @@ struct FitOptions {
   /// leave-one-out cannot see a high-order fit oscillating between the nodes.
   int min_stations_per_term = 3;
   BasisType basis = BasisType::Monomial;  ///< monomials (the seed's) or tensor Legendre polynomials
+  /// Ridge penalty lambda on every coefficient but the constant: minimises
+  /// |A c - b|^2 / m + lambda |c|^2 (m stations), by QR of A stacked on sqrt(m lambda) I.
+  double ridge = 0;
+  /// The calibrated volume is the stations' box and hull grown by this (length unit).
+  double volume_margin = 0;
+  /// Under `clamp`, corrections outside the volume are capped at the table's largest times
+  /// (1 + this).
+  double correction_headroom = 0.1;
 };
 
 /// Applies `calibration` to every measured pose of `table`.
@@ -93,6 +101,20 @@ Eigen::AlignedBox<Scalar, 3> measuredBox(const CalibrationTable<Scalar>& table) 
   return box;
 }
 
+/// Appends the ridge rows sqrt(m lambda) e_j (j >= 1: the constant term is not penalised).
+template <typename Scalar>
+void addRidgeRows(StreamingLeastSquares<Scalar>& ls, int n, long m, double lambda) {
+  if (!(lambda > 0)) return;
+  const Scalar w = Scalar(std::sqrt(double(m) * lambda));
+  std::vector<Scalar> phi(std::size_t(n), Scalar(0));
+  const Scalar zero[6] = {0, 0, 0, 0, 0, 0};
+  for (int j = 1; j < n; ++j) {
+    phi[std::size_t(j)] = w;
+    ls.addRow(phi.data(), zero);
+    phi[std::size_t(j)] = 0;
+  }
+}
+
 /// The fitted quantities of one station: true - measured position, and the orientation error
 /// (rotation vector of R_true R_meas^T, or the seed's negated measured angles).
 template <typename Scalar>
@@ -124,6 +146,32 @@ void stationTargets(const CalibrationTable<Scalar>& table, const Station<Scalar>
   }
 }
 
+/// The calibrated volume of a table: box and hull of the measured positions, the margin, and the
+/// largest corrections its stations ask for (with options.correction_headroom).
+template <typename Scalar>
+CalibratedVolume<Scalar> calibratedVolume(const CalibrationTable<Scalar>& table, RotationMode mode, const FitOptions& options) {
+  CalibratedVolume<Scalar> v;
+  v.box = measuredBox(table);
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(table.size());
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double max_dp = 0, max_dr = 0;
+  Scalar b[6] = {0, 0, 0, 0, 0, 0};
+  for (const auto& s : table.stations) {
+    points.push_back(s.measured.position.template cast<double>());
+    center += points.back();
+    stationTargets(table, s, mode, options, b);
+    max_dp = std::max(max_dp, std::sqrt(double(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])));
+    max_dr = std::max(max_dr, std::sqrt(double(b[3] * b[3] + b[4] * b[4] + b[5] * b[5])));
+  }
+  v.hull = convexHullPlanes(points);
+  v.hull_center = (center / double(std::max<std::size_t>(1, table.size()))).template cast<Scalar>();
+  v.margin = options.volume_margin;
+  v.max_position_correction = max_dp * (1 + options.correction_headroom);
+  v.max_rotation_correction = max_dr * (1 + options.correction_headroom);
+  return v;
+}
+
 }  // namespace detail
 
 /// Fits position and orientation correction polynomials of options.order to the table.
@@ -153,6 +201,7 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
     detail::stationTargets(table, s, mode, options, b);
     ls.addRow(phi.data(), b);
   }
+  detail::addRidgeRows(ls, n, long(table.size()), options.ridge);
   typename StreamingLeastSquares<Scalar>::Matrix coef;
   try {
     coef = ls.solve(nullptr, "order " + std::to_string(order));
@@ -207,13 +256,16 @@ Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const F
   });
   StreamingLeastSquares<Scalar>& ls = parts[0];
   for (std::size_t t = 1; t < tasks; ++t) ls.merge(parts[t]);
+  detail::addRidgeRows(ls, n, long(table.size()), options.ridge);
 
   FitSummary summary;
+  summary.ridge = options.ridge;
   const auto solution = ls.solve(&summary.design, model);
+  summary.design.rows = long(table.size());  // not the ridge rows
   typename Calibration<Scalar>::Coefficients c = Calibration<Scalar>::Coefficients::Zero(n, 6);
   c.leftCols(k) = solution;
   Calibration<Scalar> cal(options.order, mode, table.length_unit, normalization, c, options.basis);
-  cal.setVolume(box);
+  cal.setVolume(detail::calibratedVolume(table, mode, options));
   summary.residuals_before = uncorrectedStatistics(table);
   summary.residuals_after = correctedStatistics(cal, table);
   cal.setFitSummary(summary);

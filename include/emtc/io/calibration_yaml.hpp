@@ -173,9 +173,9 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
 
   out << YAML::Key << "volume" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "min" << YAML::Value;
-  emitNumbers(out, cal.volume().min().data(), 3);
+  emitNumbers(out, cal.volume().box.min().data(), 3);
   out << YAML::Key << "max" << YAML::Value;
-  emitNumbers(out, cal.volume().max().data(), 3);
+  emitNumbers(out, cal.volume().box.max().data(), 3);
   out << YAML::EndMap;
 
   const FitSummary& fit = cal.fitSummary();
