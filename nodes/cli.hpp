@@ -3,6 +3,7 @@
 
 #include <cstdlib>
 #include <exception>
+#include <cmath>
 #include <functional>
 #include <iostream>
 #include <string>
@@ -57,6 +58,13 @@ inline int parseInt(const std::string& option, const std::string& text) {
   const long v = std::strtol(text.c_str(), &end, 10);
   if (text.empty() || *end != '\0') throw UsageError(option + ": '" + text + "' is not an integer");
   return int(v);
+}
+
+inline double parseDouble(const std::string& option, const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(v)) throw UsageError(option + ": '" + text + "' is not a finite number");
+  return v;
 }
 
 }  // namespace emtc::cli

@@ -1,4 +1,5 @@
-// emtc_fit: fit a polynomial calibration to a calibration table and save it as YAML.
+// emtc_fit: fit a calibration (any model) to a calibration table and save it as YAML.
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <iostream>
@@ -9,13 +10,21 @@
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/report.hpp"
 #include "emtc/io/table_csv.hpp"
+#include "emtc/model_selection.hpp"
+#include "emtc/physics_model.hpp"
 
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_fit TABLE.csv -o CAL.yaml [--order N|auto] [--max-order N] [--rotation rotvec|euler|none]\n"
-    "                [--basis monomial|legendre] [--length-unit m|mm|cm|ft|in] [--provenance TEXT]\n"
-    "  --order N        total degree of the correction polynomials (default 3)\n"
+    "usage: emtc_fit TABLE.csv -o CAL.yaml [--model M] [--order N|auto] [--max-order N]\n"
+    "                [--rotation rotvec|euler|none] [--basis monomial|legendre] [--length-unit m|mm|cm|ft|in]\n"
+    "                [model settings] [--register rigid] [--margin LEN] [--folds K] [--learning-curve]\n"
+    "                [--provenance TEXT]\n"
+    "  --model M        auto (default when neither --model nor --order is given): every model and\n"
+    "                   setting below, chosen by k-fold cross-validation on this table; or one of\n"
+    "                   polynomial, ridge, rbf, grid, lookup, physics, with the settings not given\n"
+    "                   chosen by cross-validation. Prints the table it chose from.\n"
+    "  --order N        total degree of the correction polynomials (alone: the seed's polynomial)\n"
     "  --order auto     each output at the order (0..--max-order, default 6, and at least 3\n"
     "                   stations per term) with the lowest leave-one-out error (PRESS);\n"
     "                   prints the table it chose from\n"
@@ -24,6 +33,17 @@ const char* const kUsage =
     "                   none: position only (default for tables without orientation columns)\n"
     "  --basis B        monomial (the seed's, default) or legendre (same fits, better conditioned)\n"
     "  --length-unit U  unit of the table's lengths, stored in the calibration (default m)\n"
+    "  model settings:  --ridge LAMBDA (ridge), --kernel r|r3 and --smoothing S (rbf),\n"
+    "                   --grid-nodes N and --smoothing S (grid), --weight linear|bump and --radius R\n"
+    "                   (lookup; R in normalised units, the box is [-1,1]^3), --distorters N and\n"
+    "                   --transmitter X,Y,Z[,QW,QX,QY,QZ] (physics: induced dipoles to fit, and the\n"
+    "                   transmitter's pose in the table's frame, default the origin)\n"
+    "  --register rigid true poses are in another frame (robot base, optical tracker): estimate the\n"
+    "                   rigid transform to the tracker frame (and the sensor mounting rotation), store\n"
+    "                   it, and fit the correction to the registered true poses\n"
+    "  --margin LEN     readings this far outside the stations' box and hull still count as inside\n"
+    "  --folds K        k of the k-fold cross-validation (default 10)\n"
+    "  --learning-curve print the cross-validated error against the number of stations per model\n"
     "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
 
 std::string utcNow() {
@@ -38,6 +58,15 @@ int fitMain(int argc, char** argv) {
   cli::Args args(argc, argv);
   std::string table_path, out_path, provenance;
   FitOptions options;
+  SelectionOptions sel;
+  std::optional<ModelType> model;
+  bool model_auto = false, order_given = false, register_rigid = false, learning_curve = false;
+  // Settings given on the command line; the others are chosen by cross-validation.
+  std::optional<double> ridge, smoothing, radius;
+  std::optional<int> grid_nodes, distorters;
+  std::optional<RbfKernel> kernel;
+  std::optional<LookupWeight> weight;
+  PhysicsFitOptions physics;
   bool rotation_given = false;
   LengthUnit unit = LengthUnit::Metre;
   std::ostringstream command;
@@ -50,7 +79,62 @@ int fitMain(int argc, char** argv) {
       return 0;
     } else if (a == "-o" || a == "--output") {
       out_path = args.value(a);
+    } else if (a == "--model") {
+      const std::string v = args.value(a);
+      if (v == "auto") {
+        model_auto = true;
+      } else if (v == "ridge") {
+        model = ModelType::Polynomial;
+        if (!ridge) ridge = std::numeric_limits<double>::quiet_NaN();  // ridge, strength by CV
+      } else {
+        model = parseModelType(v);
+        if (!model) throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
+      }
+    } else if (a == "--ridge") {
+      ridge = cli::parseDouble(a, args.value(a));
+      if (!(*ridge > 0)) throw cli::UsageError("--ridge must be positive");
+    } else if (a == "--smoothing") {
+      smoothing = cli::parseDouble(a, args.value(a));
+      if (!(*smoothing >= 0)) throw cli::UsageError("--smoothing must be 0 or positive");
+    } else if (a == "--radius") {
+      radius = cli::parseDouble(a, args.value(a));
+      if (!(*radius > 0)) throw cli::UsageError("--radius must be positive");
+    } else if (a == "--grid-nodes") {
+      grid_nodes = cli::parseInt(a, args.value(a));
+      if (*grid_nodes < 2 || *grid_nodes > 64) throw cli::UsageError("--grid-nodes must be 2..64");
+    } else if (a == "--distorters") {
+      distorters = cli::parseInt(a, args.value(a));
+      if (*distorters < 0 || *distorters > 8) throw cli::UsageError("--distorters must be 0..8");
+    } else if (a == "--transmitter") {
+      // X,Y,Z[,QW,QX,QY,QZ]: the transmitter's pose in the table's frame (physics model).
+      std::vector<double> v;
+      std::stringstream in(args.value(a));
+      for (std::string item; std::getline(in, item, ',');) v.push_back(cli::parseDouble(a, item));
+      if (v.size() != 3 && v.size() != 7) throw cli::UsageError("--transmitter: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ");
+      physics.transmitter_position = Eigen::Vector3d(v[0], v[1], v[2]);
+      if (v.size() == 7) physics.transmitter_orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
+    } else if (a == "--kernel") {
+      const std::string v = args.value(a);
+      kernel = parseRbfKernel(v);
+      if (!kernel) throw cli::UsageError("--kernel: unknown kernel '" + v + "' (r, r3)");
+    } else if (a == "--weight") {
+      const std::string v = args.value(a);
+      weight = parseLookupWeight(v);
+      if (!weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
+    } else if (a == "--register") {
+      const std::string v = args.value(a);
+      if (v != "rigid") throw cli::UsageError("--register: unknown registration '" + v + "' (rigid)");
+      register_rigid = true;
+    } else if (a == "--margin") {
+      options.volume_margin = cli::parseDouble(a, args.value(a));
+      if (!(options.volume_margin >= 0)) throw cli::UsageError("--margin must be 0 or positive");
+    } else if (a == "--folds") {
+      sel.folds = cli::parseInt(a, args.value(a));
+      if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
+    } else if (a == "--learning-curve") {
+      learning_curve = true;
     } else if (a == "--order") {
+      order_given = true;
       const std::string v = args.value(a);
       if (v == "auto") {
         options.auto_order = true;
@@ -94,9 +178,62 @@ int fitMain(int argc, char** argv) {
   if (table_path.empty()) throw cli::UsageError("no calibration table given");
   if (out_path.empty()) throw cli::UsageError("no output file given (-o CAL.yaml)");
 
-  const CalibrationTabled table = io::readCalibrationTable<double>(table_path, unit);
-  if (!rotation_given && !table.hasOrientation()) options.rotation = RotationMode::None;
-  Calibrationd cal = fitCalibration(table, options);
+  if (model_auto && (model || order_given)) throw cli::UsageError("--model auto chooses the model and order; drop --order / the other --model");
+  const CalibrationTabled recorded = io::readCalibrationTable<double>(table_path, unit);
+  if (!rotation_given && !recorded.hasOrientation()) options.rotation = RotationMode::None;
+  sel.max_order = std::max(options.max_order, 1);
+  std::optional<Registrationd> registration;
+  if (register_rigid) registration = estimateRegistration(recorded);
+  const CalibrationTabled table = registration ? registeredTable(recorded, *registration) : recorded;
+
+  // The candidates: the models asked for, with the settings given fixed and the rest open.
+  std::vector<ModelSpec> candidates;
+  if (!model && !order_given) model_auto = true;
+  if (model == ModelType::Physics) {
+    // Fitted by nonlinear least squares, not chosen among settings.
+  } else if (model_auto) {
+    candidates = candidateModels(table, sel);
+    // The physics model is far slower to fit; it joins --model auto only when asked for by name.
+  } else if (!model || (*model == ModelType::Polynomial && !ridge)) {
+    ModelSpec s;
+    s.order = options.order;
+    s.auto_order = options.auto_order;
+    s.basis = options.basis;
+    candidates.push_back(s);
+  } else {
+    for (ModelSpec s : candidateModels(table, sel, *model)) {
+      if (*model == ModelType::Polynomial) {
+        if (s.ridge == 0) continue;
+        if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
+        if (order_given && !options.auto_order) s.order = options.order;
+      }
+      if (smoothing) s.rbf_smoothing = s.grid_smoothing = *smoothing;
+      if (kernel) s.rbf_kernel = *kernel;
+      if (grid_nodes) s.grid_nodes = *grid_nodes;
+      if (weight) s.lookup_weight = *weight;
+      if (radius) s.lookup_radius = *radius;
+      if (std::none_of(candidates.begin(), candidates.end(), [&](const ModelSpec& c) { return c.label() == s.label(); })) {
+        candidates.push_back(s);
+      }
+    }
+    if (candidates.empty()) {
+      // Too few stations for the default setting grid: fit the settings given.
+      ModelSpec s;
+      s.type = *model;
+      if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
+      if (smoothing) s.rbf_smoothing = s.grid_smoothing = *smoothing;
+      if (grid_nodes) s.grid_nodes = *grid_nodes;
+      candidates.push_back(s);
+    }
+  }
+  Calibrationd cal;
+  if (model == ModelType::Physics) {
+    if (distorters) physics.distorters = *distorters;
+    cal = fitPhysicsModel(table, options, physics);
+  } else {
+    cal = candidates.size() == 1 ? fitModel(table, candidates[0], options) : fitSelected(table, candidates, options, sel);
+  }
+  if (registration) cal.setRegistration(registration);
   std::string prov = "fitted " + utcNow() + " by: " + command.str() + "\ntable: " + table_path + " (" +
                      std::to_string(table.size()) + " stations)\n";
   if (!provenance.empty()) prov += provenance + "\n";
@@ -110,10 +247,70 @@ int fitMain(int argc, char** argv) {
                     ? "as quaternions"
                     : table.orientation == OrientationColumns::SeedAngles ? "as seed angles" : "absent")
             << "\n";
-  std::cout << "model: polynomial of order " << cal.order() << " (" << f.design.terms
-            << " terms per output, " << (cal.basis().type() == BasisType::Legendre ? "Legendre polynomials" : "monomials")
-            << " on the normalised calibration box), rotation "
-            << toString(cal.rotationMode()) << "\n";
+  if (!f.candidates.empty()) {
+    // The cross-validation table the model was chosen from; * marks the choice.
+    const bool o = table.hasOrientation();
+    std::cout << f.folds << "-fold cross-validation on the calibration table (held-out stations corrected as the\n"
+              << "node would, out_of_volume clamp; lengths in " << toString(unit) << "):\n";
+    std::cout << "  " << io::detail::pad("model", 42, true) << io::detail::pad("mean |dd|", 11) << io::detail::pad("rms", 11) << io::detail::pad("p95", 11)
+              << (o ? io::detail::pad("mean deg", 10) : "") << "\n";
+    for (std::size_t i = 0; i < f.candidates.size(); ++i) {
+      const auto& c = f.candidates[i];
+      auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
+      std::cout << (int(i) == f.chosen ? "* " : "  ") << io::detail::pad(c.label, 42, true) << io::detail::pad(cell(c.cv_mean_d, 4), 11)
+                << io::detail::pad(cell(c.cv_rms_d, 4), 11) << io::detail::pad(cell(c.cv_p95_d, 4), 11)
+                << (o ? io::detail::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+    }
+  }
+  if (learning_curve) {
+    // One curve per model family: its setting chosen above (or its first candidate).
+    std::vector<ModelSpec> specs;
+    std::vector<std::string> seen;
+    for (const ModelSpec& s : candidates.empty() ? std::vector<ModelSpec>{} : candidates) {
+      const std::string family = s.type == ModelType::Polynomial ? (s.ridge > 0 ? "ridge" : s.auto_order ? "auto" : "polynomial") : std::string(toString(s.type));
+      if (std::find(seen.begin(), seen.end(), family) != seen.end()) continue;
+      // Best candidate of this family by its cross-validated error.
+      int best = -1;
+      for (std::size_t i = 0; i < candidates.size(); ++i) {
+        const ModelSpec& c = candidates[i];
+        const std::string fam = c.type == ModelType::Polynomial ? (c.ridge > 0 ? "ridge" : c.auto_order ? "auto" : "polynomial") : std::string(toString(c.type));
+        if (fam != family) continue;
+        const double v = i < f.candidates.size() ? f.candidates[i].cv_mean_d : 0;
+        if (best < 0 || (std::isfinite(v) && !(v >= f.candidates[std::size_t(best)].cv_mean_d))) best = int(i);
+        if (f.candidates.empty()) break;
+      }
+      seen.push_back(family);
+      specs.push_back(candidates[std::size_t(best)]);
+    }
+    const auto curve = learningCurve(table, specs, options, sel);
+    std::cout << "learning curve (" << sel.folds << "-fold cross-validated mean |dd| in " << toString(unit)
+              << " on nested random subsets):\n  " << io::detail::pad("model", 42, true) << io::detail::pad("stations", 10)
+              << io::detail::pad("mean |dd|", 11) << (table.hasOrientation() ? io::detail::pad("mean deg", 10) : "") << "\n";
+    for (const LearningPoint& p : curve) {
+      auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
+      std::cout << "  " << io::detail::pad(p.label, 42, true) << io::detail::pad(std::to_string(p.stations), 10) << io::detail::pad(cell(p.cv_mean_d, 4), 11)
+                << (table.hasOrientation() ? io::detail::pad(cell(p.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+    }
+  }
+  if (registration) {
+    const Eigen::Vector3d t = registration->translation;
+    const Eigen::Vector3d w = logRotation(registration->rotation) * 180 / EIGEN_PI;
+    std::cout << "registration (reference frame -> tracker frame): translation [" << io::formatFixed(t.x(), 4) << ", "
+              << io::formatFixed(t.y(), 4) << ", " << io::formatFixed(t.z(), 4) << "] " << toString(unit)
+              << ", rotation vector [" << io::formatFixed(w.x(), 3) << ", " << io::formatFixed(w.y(), 3) << ", "
+              << io::formatFixed(w.z(), 3) << "] deg, sensor offset "
+              << io::formatFixed(rotationAngle(registration->sensor_offset, Eigen::Quaterniond::Identity()) * 180 / EIGEN_PI, 3)
+              << " deg\n";
+  }
+  if (cal.modelType() == ModelType::Polynomial) {
+    std::cout << "model: " << (f.ridge > 0 ? "ridge " : "") << "polynomial of order " << cal.order() << " (" << f.design.terms
+              << " terms per output, " << (cal.basis().type() == BasisType::Legendre ? "Legendre polynomials" : "monomials")
+              << " on the normalised calibration box";
+    if (f.ridge > 0) std::cout << ", lambda " << f.ridge;
+    std::cout << "), rotation " << toString(cal.rotationMode()) << "\n";
+  } else {
+    std::cout << "model: " << f.settings << ", rotation " << toString(cal.rotationMode()) << "\n";
+  }
   if (!f.output_orders.empty()) {
     // The cross-validation table: leave-one-out RMS per order and output; * marks the choice.
     const bool euler = cal.rotationMode() == RotationMode::Euler;
@@ -136,8 +333,17 @@ int fitMain(int argc, char** argv) {
     for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << " " << names[c] << " " << f.output_orders[c];
     std::cout << "\n";
   }
-  std::cout << "design matrix: rank " << f.design.rank << " of " << f.design.terms << ", condition number "
-            << io::formatFixed(f.design.condition, 1) << "\n";
+  if (cal.modelType() == ModelType::Polynomial || cal.modelType() == ModelType::Rbf) {
+    std::cout << (cal.modelType() == ModelType::Rbf ? "interpolation system: size " : "design matrix: rank ")
+              << (cal.modelType() == ModelType::Rbf ? f.design.terms : f.design.rank)
+              << (cal.modelType() == ModelType::Rbf ? "" : " of " + std::to_string(f.design.terms)) << ", condition number "
+              << (cal.modelType() == ModelType::Rbf ? "about " : "") << io::formatFixed(f.design.condition, 1) << "\n";
+  }
+  std::cout << "calibrated volume: box and " << cal.volume().hull.size() << "-facet convex hull of the stations"
+            << (options.volume_margin > 0 ? " + " + io::formatFixed(options.volume_margin, 3) + " " + std::string(toString(unit)) : std::string())
+            << "; corrections outside capped at " << io::formatFixed(cal.volume().max_position_correction, 4) << " "
+            << toString(unit) << " and "
+            << io::formatFixed(cal.volume().max_rotation_correction * 180 / EIGEN_PI, 2) << " deg under clamp\n";
   std::cout << "training residuals on the calibration table:\n";
   io::printBeforeAfter(std::cout, f.residuals_before, f.residuals_after, unit, "fitted");
   std::cout << "wrote " << out_path << "\n";

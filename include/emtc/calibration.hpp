@@ -28,6 +28,7 @@
 #include "emtc/fields/grid_field.hpp"
 #include "emtc/fields/lookup_field.hpp"
 #include "emtc/fields/rbf_field.hpp"
+#include "emtc/physics_parameters.hpp"
 #include "emtc/registration.hpp"
 #include "emtc/volume.hpp"
 #include "emtc/least_squares.hpp"
@@ -171,6 +172,10 @@ class Calibration {
     field_ = std::move(field);
   }
 
+  /// The physics model's fitted metal (ModelType::Physics; the field is its tabulated inverse).
+  const std::optional<PhysicsParameters>& physics() const { return physics_; }
+  void setPhysics(const std::optional<PhysicsParameters>& p) { physics_ = p; }
+
   /// Calibrated volume: box and hull of the measured stations, margin, largest corrections.
   const CalibratedVolume<Scalar>& volume() const { return volume_; }
   void setVolume(const CalibratedVolume<Scalar>& v) { volume_ = v; }
@@ -278,6 +283,7 @@ class Calibration {
       if constexpr (!std::is_same_v<F, std::monostate>) c.setField(model_type_, f.template cast<Other>());
     }, field_);
     if (registration_) c.setRegistration(registration_->template cast<Other>());
+    c.setPhysics(physics_);
     c.setFitSummary(fit_);
     c.setProvenance(provenance_);
     return c;
@@ -315,6 +321,7 @@ class Calibration {
   Field field_;
   CalibratedVolume<Scalar> volume_;
   std::optional<Registration<Scalar>> registration_;
+  std::optional<PhysicsParameters> physics_;
   FitSummary fit_;
   std::string provenance_;
 };

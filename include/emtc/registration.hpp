@@ -43,6 +43,9 @@ struct Registration {
   }
 };
 
+using Registrationd = Registration<double>;
+using Registrationf = Registration<float>;
+
 /// Least-squares rigid registration (Umeyama 1991, no scale) of the table's true positions
 /// (reference frame) onto its measured positions (tracker frame), and the chordal mean of the
 /// mounting rotations. Throws FitError when the stations do not span a plane.

@@ -16,6 +16,7 @@
 #include "emtc/error.hpp"
 #include "emtc/io/atomic_file.hpp"
 #include "emtc/io/text.hpp"
+#include "emtc/physics_model.hpp"
 
 namespace emtc::io {
 
@@ -47,6 +48,36 @@ inline void emitNumbers(YAML::Emitter& out, const double* v, int n) {
   out << YAML::Flow << YAML::BeginSeq;
   for (int i = 0; i < n; ++i) out << formatExact(v[i]);
   out << YAML::EndSeq;
+}
+
+/// Columns of a k-column row-major matrix under the output names (x, y, z, then rotation keys).
+template <typename M>
+void emitOutputColumns(YAML::Emitter& out, const M& m, int k, RotationMode mode) {
+  const char* position_keys[] = {"x", "y", "z"};
+  const auto rot_keys = rotationKeys(mode);
+  out << YAML::BeginMap;
+  for (int c = 0; c < k; ++c) {
+    std::vector<double> col(std::size_t(m.rows()));
+    for (long j = 0; j < m.rows(); ++j) col[std::size_t(j)] = double(m(j, c));
+    out << YAML::Key << (c < 3 ? position_keys[c] : rot_keys[std::size_t(c - 3)]) << YAML::Value;
+    emitNumbers(out, col.data(), int(col.size()));
+  }
+  out << YAML::EndMap;
+}
+
+template <typename M>
+void emitRows3(YAML::Emitter& out, const M& m) {
+  out << YAML::Flow << YAML::BeginSeq;
+  for (long i = 0; i < m.rows(); ++i) {
+    const double v[] = {double(m(i, 0)), double(m(i, 1)), double(m(i, 2))};
+    emitNumbers(out, v, 3);
+  }
+  out << YAML::EndSeq;
+}
+
+inline void emitQuaternion(YAML::Emitter& out, const Eigen::Quaterniond& q) {
+  const double v[] = {q.w(), q.x(), q.y(), q.z()};
+  emitNumbers(out, v, 4);
 }
 
 inline void emitStatistics(YAML::Emitter& out, const ErrorStatistics& s) {
@@ -141,7 +172,7 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
   YAML::Emitter out;
   out << YAML::BeginMap;
   out << YAML::Key << "format_version" << YAML::Value << kCalibrationFormatVersion;
-  out << YAML::Key << "model" << YAML::Value << "polynomial";
+  out << YAML::Key << "model" << YAML::Value << std::string(toString(cal.modelType()));
   out << YAML::Key << "length_unit" << YAML::Value << std::string(toString(cal.lengthUnit()));
   out << YAML::Key << "order" << YAML::Value << cal.order();
   out << YAML::Key << "rotation" << YAML::Value << std::string(toString(mode));
@@ -171,12 +202,99 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
   }
   out << YAML::EndMap;
 
+  // The field added to the polynomial (grid, lookup, rbf), or the physics model's parameters
+  // (its tabulated inverse is recomputed on reading).
+  std::visit([&](const auto& f) {
+    using F = std::decay_t<decltype(f)>;
+    if constexpr (std::is_same_v<F, GridField<double>>) {
+      if (cal.modelType() == ModelType::Physics) return;
+      out << YAML::Key << "grid" << YAML::Value << YAML::BeginMap;
+      out << YAML::Key << "nodes" << YAML::Value << YAML::Flow << YAML::BeginSeq << f.nodes()[0] << f.nodes()[1] << f.nodes()[2] << YAML::EndSeq;
+      out << YAML::Key << "values" << YAML::Value;
+      emitOutputColumns(out, f.values(), k, mode);
+      out << YAML::EndMap;
+    } else if constexpr (std::is_same_v<F, LookupField<double>>) {
+      out << YAML::Key << "lookup" << YAML::Value << YAML::BeginMap;
+      out << YAML::Key << "weight" << YAML::Value << std::string(toString(f.weight()));
+      out << YAML::Key << "radius" << YAML::Value << formatExact(f.radius());
+      out << YAML::Key << "centers" << YAML::Value;
+      emitRows3(out, f.centers());
+      out << YAML::Key << "values" << YAML::Value;
+      emitOutputColumns(out, f.values(), k, mode);
+      out << YAML::EndMap;
+    } else if constexpr (std::is_same_v<F, RbfField<double>>) {
+      out << YAML::Key << "rbf" << YAML::Value << YAML::BeginMap;
+      out << YAML::Key << "kernel" << YAML::Value << std::string(toString(f.kernel()));
+      out << YAML::Key << "smoothing" << YAML::Value << formatExact(f.smoothing());
+      out << YAML::Key << "centers" << YAML::Value;
+      emitRows3(out, f.centers());
+      out << YAML::Key << "weights" << YAML::Value;
+      emitOutputColumns(out, f.weights(), k, mode);
+      out << YAML::EndMap;
+    }
+  }, cal.field());
+  if (cal.physics()) {
+    const PhysicsParameters& ph = *cal.physics();
+    out << YAML::Key << "physics" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "transmitter_position" << YAML::Value;
+    emitNumbers(out, ph.transmitter_position.data(), 3);
+    out << YAML::Key << "transmitter_orientation" << YAML::Value;
+    emitQuaternion(out, ph.transmitter_orientation);
+    out << YAML::Key << "hemisphere" << YAML::Value;
+    emitNumbers(out, ph.hemisphere.data(), 3);
+    out << YAML::Key << "dipoles" << YAML::Value << YAML::BeginSeq;
+    for (const auto& d : ph.dipoles) {
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "position" << YAML::Value;
+      emitNumbers(out, d.position.data(), 3);
+      out << YAML::Key << "polarisability" << YAML::Value << formatExact(d.polarisability) << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+    out << YAML::Key << "planes" << YAML::Value << YAML::BeginSeq;
+    for (const auto& pl : ph.planes) {
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "normal" << YAML::Value;
+      emitNumbers(out, pl.normal.data(), 3);
+      out << YAML::Key << "offset" << YAML::Value << formatExact(pl.offset);
+      out << YAML::Key << "strength" << YAML::Value << formatExact(pl.strength) << YAML::EndMap;
+    }
+    out << YAML::EndSeq;
+    out << YAML::Key << "grid_nodes" << YAML::Value << ph.grid_nodes;
+    out << YAML::Key << "grid_extension" << YAML::Value << formatExact(ph.grid_extension);
+    out << YAML::Key << "rms_residual" << YAML::Value << formatExact(ph.rms_residual);
+    out << YAML::EndMap;
+  }
+
+  const CalibratedVolume<double>& vol = cal.volume();
   out << YAML::Key << "volume" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "min" << YAML::Value;
-  emitNumbers(out, cal.volume().box.min().data(), 3);
+  emitNumbers(out, vol.box.min().data(), 3);
   out << YAML::Key << "max" << YAML::Value;
-  emitNumbers(out, cal.volume().box.max().data(), 3);
+  emitNumbers(out, vol.box.max().data(), 3);
+  out << YAML::Key << "margin" << YAML::Value << formatExact(vol.margin);
+  if (std::isfinite(vol.max_position_correction)) {
+    out << YAML::Key << "max_position_correction" << YAML::Value << formatExact(vol.max_position_correction);
+  }
+  if (std::isfinite(vol.max_rotation_correction)) {
+    out << YAML::Key << "max_rotation_correction" << YAML::Value << formatExact(vol.max_rotation_correction);
+  }
+  out << YAML::Key << "hull_center" << YAML::Value;
+  emitNumbers(out, vol.hull_center.data(), 3);
+  out << YAML::Key << "hull" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& h : vol.hull) emitNumbers(out, h.data(), 4);
+  out << YAML::EndSeq;
   out << YAML::EndMap;
+
+  if (cal.registration()) {
+    const Registrationd& reg = *cal.registration();
+    out << YAML::Key << "registration" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "type" << YAML::Value << "rigid";
+    out << YAML::Key << "rotation" << YAML::Value;
+    emitQuaternion(out, reg.rotation);
+    out << YAML::Key << "translation" << YAML::Value;
+    emitNumbers(out, reg.translation.data(), 3);
+    out << YAML::Key << "sensor_offset" << YAML::Value;
+    emitQuaternion(out, reg.sensor_offset);
+    out << YAML::EndMap;
+  }
 
   const FitSummary& fit = cal.fitSummary();
   out << YAML::Key << "fit" << YAML::Value << YAML::BeginMap;
@@ -198,6 +316,23 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
     out << YAML::Key << "leave_one_out_rms" << YAML::Value << YAML::BeginSeq;
     for (const auto& row : fit.loo_rms) emitNumbers(out, row.data(), int(fit.output_orders.size()));
     out << YAML::EndSeq;
+  }
+  if (fit.ridge > 0) out << YAML::Key << "ridge" << YAML::Value << formatExact(fit.ridge);
+  if (!fit.settings.empty()) out << YAML::Key << "settings" << YAML::Value << fit.settings;
+  if (!fit.candidates.empty()) {
+    // The cross-validation table the model was chosen from.
+    out << YAML::Key << "model_selection" << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "folds" << YAML::Value << fit.folds;
+    out << YAML::Key << "chosen" << YAML::Value << fit.chosen;
+    out << YAML::Key << "candidates" << YAML::Value << YAML::BeginSeq;
+    for (const auto& c : fit.candidates) {
+      out << YAML::Flow << YAML::BeginMap << YAML::Key << "model" << YAML::Value << c.label;
+      out << YAML::Key << "cv_mean_d" << YAML::Value << formatExact(c.cv_mean_d);
+      out << YAML::Key << "cv_rms_d" << YAML::Value << formatExact(c.cv_rms_d);
+      out << YAML::Key << "cv_p95_d" << YAML::Value << formatExact(c.cv_p95_d);
+      out << YAML::Key << "cv_mean_angle" << YAML::Value << formatExact(c.cv_mean_angle) << YAML::EndMap;
+    }
+    out << YAML::EndSeq << YAML::EndMap;
   }
   out << YAML::EndMap;
 
@@ -225,8 +360,9 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
            "version " + std::to_string(version) + " is not supported (this emtc reads " +
                std::to_string(kCalibrationFormatVersion) + ")");
   }
-  const std::string model = r.text(r.child(root, "", "model"), "model");
-  if (model != "polynomial") r.fail("model", root["model"], "unknown model '" + model + "'");
+  const std::string model_text = r.text(r.child(root, "", "model"), "model");
+  const auto model = parseModelType(model_text);
+  if (!model) r.fail("model", root["model"], "unknown model '" + model_text + "' (polynomial, grid, lookup, rbf, physics)");
   const std::string unit_text = r.text(r.child(root, "", "length_unit"), "length_unit");
   const auto unit = parseLengthUnit(unit_text);
   if (!unit) r.fail("length_unit", root["length_unit"], "unknown unit '" + unit_text + "' (m, mm, cm, ft, in)");
@@ -279,13 +415,147 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
   Calibrationd cal(int(order), *mode, *unit, normalization, c, basis_type);
   const YAML::Node vol = r.child(root, "", "volume");
   cal.setVolume(Eigen::AlignedBox3d(r.vector3(vol, "volume", "min"), r.vector3(vol, "volume", "max")));
+  {
+    CalibratedVolume<double> v = cal.volume();
+    if (vol["margin"].IsDefined()) v.margin = r.number(vol["margin"], "volume.margin");
+    if (vol["max_position_correction"].IsDefined()) v.max_position_correction = r.number(vol["max_position_correction"], "volume.max_position_correction");
+    if (vol["max_rotation_correction"].IsDefined()) v.max_rotation_correction = r.number(vol["max_rotation_correction"], "volume.max_rotation_correction");
+    if (vol["hull_center"].IsDefined()) v.hull_center = r.vector3(vol, "volume", "hull_center");
+    if (vol["hull"].IsDefined()) {
+      const YAML::Node h = vol["hull"];
+      if (!h.IsSequence()) r.fail("volume.hull", h, "expected a list of facets [nx, ny, nz, d]");
+      for (std::size_t i = 0; i < h.size(); ++i) {
+        const auto f = r.numbers(h[i], "volume.hull[" + std::to_string(i) + "]", 4);
+        v.hull.emplace_back(f[0], f[1], f[2], f[3]);
+      }
+      if (!v.hull.empty() && !v.contains(v.hull_center)) r.fail("volume.hull_center", vol, "is not inside the hull");
+    }
+    cal.setVolume(v);
+  }
+  auto columns = [&](const YAML::Node& parent, const std::string& key, long rows) {
+    Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> m = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>::Zero(rows, 6);
+    for (int col = 0; col < k; ++col) {
+      const char* name = col < 3 ? position_keys[col] : rot_keys[std::size_t(col - 3)];
+      const auto v = r.numbers(r.child(parent, key, name), key + "." + name, std::size_t(rows));
+      for (long j = 0; j < rows; ++j) m(j, col) = v[std::size_t(j)];
+    }
+    return m;
+  };
+  auto rows3 = [&](const YAML::Node& n, const std::string& key) {
+    if (!n.IsSequence() || n.size() == 0) r.fail(key, n, "expected a list of [x, y, z]");
+    Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> m(long(n.size()), 3);
+    for (std::size_t i = 0; i < n.size(); ++i) {
+      const auto v = r.numbers(n[i], key + "[" + std::to_string(i) + "]", 3);
+      m.row(long(i)) << v[0], v[1], v[2];
+    }
+    return m;
+  };
+  auto quaternion = [&](const YAML::Node& parent, const std::string& pk, const std::string& name) {
+    const auto v = r.numbers(r.child(parent, pk, name), pk + "." + name, 4);
+    const Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
+    if (std::abs(q.norm() - 1) > 1e-6) r.fail(pk + "." + name, parent[name], "is not a unit quaternion [w, x, y, z]");
+    return q.normalized();
+  };
+  try {
+    if (*model == ModelType::Grid) {
+      const YAML::Node g = r.child(root, "", "grid");
+      const auto nd = r.numbers(r.child(g, "grid", "nodes"), "grid.nodes", 3);
+      std::array<int, 3> nodes{};
+      for (int a = 0; a < 3; ++a) {
+        if (nd[std::size_t(a)] < 2 || nd[std::size_t(a)] > 256 || nd[std::size_t(a)] != double(int(nd[std::size_t(a)]))) {
+          r.fail("grid.nodes", g["nodes"], "nodes per axis must be integers 2..256");
+        }
+        nodes[std::size_t(a)] = int(nd[std::size_t(a)]);
+      }
+      cal.setField(ModelType::Grid, GridField<double>(nodes, columns(r.child(g, "grid", "values"), "grid.values", long(GridField<double>::nodeCount(nodes)))));
+    } else if (*model == ModelType::Lookup) {
+      const YAML::Node l = r.child(root, "", "lookup");
+      const std::string w = r.text(r.child(l, "lookup", "weight"), "lookup.weight");
+      const auto weight = parseLookupWeight(w);
+      if (!weight) r.fail("lookup.weight", l["weight"], "unknown weight '" + w + "' (linear, bump)");
+      const double radius = r.number(r.child(l, "lookup", "radius"), "lookup.radius");
+      if (!(radius > 0)) r.fail("lookup.radius", l["radius"], "must be positive");
+      const auto centers = rows3(r.child(l, "lookup", "centers"), "lookup.centers");
+      cal.setField(ModelType::Lookup, LookupField<double>(centers, columns(r.child(l, "lookup", "values"), "lookup.values", centers.rows()), *weight, radius));
+    } else if (*model == ModelType::Rbf) {
+      const YAML::Node b2 = r.child(root, "", "rbf");
+      const std::string kt = r.text(r.child(b2, "rbf", "kernel"), "rbf.kernel");
+      const auto kernel = parseRbfKernel(kt);
+      if (!kernel) r.fail("rbf.kernel", b2["kernel"], "unknown kernel '" + kt + "' (r, r3)");
+      const double smoothing = r.number(r.child(b2, "rbf", "smoothing"), "rbf.smoothing");
+      const auto centers = rows3(r.child(b2, "rbf", "centers"), "rbf.centers");
+      cal.setField(ModelType::Rbf, RbfField<double>(centers, columns(r.child(b2, "rbf", "weights"), "rbf.weights", centers.rows()), *kernel, smoothing));
+    } else if (*model == ModelType::Physics) {
+      const YAML::Node ph = r.child(root, "", "physics");
+      PhysicsParameters p;
+      p.transmitter_position = r.vector3(ph, "physics", "transmitter_position");
+      p.transmitter_orientation = quaternion(ph, "physics", "transmitter_orientation");
+      p.hemisphere = r.vector3(ph, "physics", "hemisphere");
+      const YAML::Node ds = r.child(ph, "physics", "dipoles");
+      if (!ds.IsSequence()) r.fail("physics.dipoles", ds, "expected a list");
+      for (std::size_t i = 0; i < ds.size(); ++i) {
+        const std::string key = "physics.dipoles[" + std::to_string(i) + "]";
+        PhysicsParameters::Dipole d;
+        d.position = r.vector3(ds[i], key, "position");
+        d.polarisability = r.number(r.child(ds[i], key, "polarisability"), key + ".polarisability");
+        p.dipoles.push_back(d);
+      }
+      const YAML::Node ps = r.child(ph, "physics", "planes");
+      if (!ps.IsSequence()) r.fail("physics.planes", ps, "expected a list");
+      for (std::size_t i = 0; i < ps.size(); ++i) {
+        const std::string key = "physics.planes[" + std::to_string(i) + "]";
+        PhysicsParameters::Plane pl;
+        pl.normal = r.vector3(ps[i], key, "normal");
+        if (std::abs(pl.normal.norm() - 1) > 1e-6) r.fail(key + ".normal", ps[i], "is not a unit vector");
+        pl.offset = r.number(r.child(ps[i], key, "offset"), key + ".offset");
+        pl.strength = r.number(r.child(ps[i], key, "strength"), key + ".strength");
+        p.planes.push_back(pl);
+      }
+      p.grid_nodes = int(r.integer(r.child(ph, "physics", "grid_nodes"), "physics.grid_nodes"));
+      if (p.grid_nodes < 2 || p.grid_nodes > 256) r.fail("physics.grid_nodes", ph["grid_nodes"], "must be 2..256");
+      p.grid_extension = r.number(r.child(ph, "physics", "grid_extension"), "physics.grid_extension");
+      if (ph["rms_residual"].IsDefined()) p.rms_residual = r.number(ph["rms_residual"], "physics.rms_residual");
+      // The inverse is recomputed from the parameters: deterministic, so it is the fitted one.
+      Calibrationd t = tabulatePhysics(p, *unit, cal.volume());
+      if (*mode == RotationMode::None) {
+        auto g = std::get<GridField<double>>(t.field());
+        GridField<double>::Values v = g.values();
+        v.rightCols<3>().setZero();
+        t.setField(ModelType::Physics, GridField<double>(g.nodes(), v));
+      }
+      Calibrationd pc(0, *mode, *unit, t.normalization(), t.coefficients());
+      pc.setField(ModelType::Physics, t.field());
+      pc.setVolume(cal.volume());
+      pc.setPhysics(p);
+      cal = pc;
+    }
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    if (what.rfind(source, 0) == 0) throw;
+    throw InputError(source + ": model '" + model_text + "': " + what);
+  }
+  if (root["registration"].IsDefined()) {
+    const YAML::Node rg = root["registration"];
+    const std::string type = r.text(r.child(rg, "registration", "type"), "registration.type");
+    if (type != "rigid") r.fail("registration.type", rg["type"], "unknown registration '" + type + "' (rigid)");
+    Registrationd reg;
+    reg.rotation = quaternion(rg, "registration", "rotation");
+    reg.translation = r.vector3(rg, "registration", "translation");
+    reg.sensor_offset = quaternion(rg, "registration", "sensor_offset");
+    cal.setRegistration(reg);
+  }
 
   const YAML::Node fit = r.child(root, "", "fit");
   FitSummary f;
   f.design.rows = r.integer(r.child(fit, "fit", "stations"), "fit.stations");
   f.design.terms = int(r.integer(r.child(fit, "fit", "terms"), "fit.terms"));
   f.design.rank = int(r.integer(r.child(fit, "fit", "rank"), "fit.rank"));
-  f.design.condition = r.number(r.child(fit, "fit", "condition"), "fit.condition");
+  {
+    // NaN: not estimated (sparse grid fits, look-up, physics).
+    const YAML::Node cn = r.child(fit, "fit", "condition");
+    const std::string ct = cn.IsScalar() ? cn.Scalar() : std::string();
+    f.design.condition = (ct == "nan" || ct == ".nan") ? std::numeric_limits<double>::quiet_NaN() : r.number(cn, "fit.condition");
+  }
   // Orientation statistics are there when the table had orientation (even if mode is none).
   const YAML::Node before = r.child(fit, "fit", "residuals_before");
   const bool orientation = before.IsMap() && before["angle"].IsDefined();
@@ -316,6 +586,30 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
       }
       f.loo_rms.push_back(row);
     }
+  }
+  if (fit["ridge"].IsDefined()) f.ridge = r.number(fit["ridge"], "fit.ridge");
+  if (fit["settings"].IsDefined()) f.settings = r.text(fit["settings"], "fit.settings");
+  if (fit["model_selection"].IsDefined()) {
+    const YAML::Node ms = fit["model_selection"];
+    f.folds = int(r.integer(r.child(ms, "fit.model_selection", "folds"), "fit.model_selection.folds"));
+    f.chosen = int(r.integer(r.child(ms, "fit.model_selection", "chosen"), "fit.model_selection.chosen"));
+    const YAML::Node cs = r.child(ms, "fit.model_selection", "candidates");
+    if (!cs.IsSequence()) r.fail("fit.model_selection.candidates", cs, "expected a list");
+    auto maybe = [&](const YAML::Node& n) {
+      const auto v = n.IsScalar() ? parseFinite(n.Scalar()) : std::nullopt;
+      return v ? *v : std::numeric_limits<double>::quiet_NaN();  // "nan": not fittable
+    };
+    for (std::size_t i = 0; i < cs.size(); ++i) {
+      const std::string key = "fit.model_selection.candidates[" + std::to_string(i) + "]";
+      FitSummary::Candidate c;
+      c.label = r.text(r.child(cs[i], key, "model"), key + ".model");
+      c.cv_mean_d = maybe(cs[i]["cv_mean_d"]);
+      c.cv_rms_d = maybe(cs[i]["cv_rms_d"]);
+      c.cv_p95_d = maybe(cs[i]["cv_p95_d"]);
+      c.cv_mean_angle = maybe(cs[i]["cv_mean_angle"]);
+      f.candidates.push_back(c);
+    }
+    if (f.chosen < 0 || f.chosen >= int(f.candidates.size())) r.fail("fit.model_selection.chosen", ms, "is not a candidate's index");
   }
   cal.setFitSummary(f);
   const YAML::Node prov = root["provenance"];
