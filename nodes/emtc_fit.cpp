@@ -25,9 +25,10 @@ const char* const kUsage =
     "                   polynomial, ridge, rbf, grid, lookup, physics, with the settings not given\n"
     "                   chosen by cross-validation. Prints the table it chose from.\n"
     "  --order N        total degree of the correction polynomials (alone: the seed's polynomial)\n"
-    "  --order auto     each output at the order (0..--max-order, default 6, and at least 3\n"
-    "                   stations per term) with the lowest leave-one-out error (PRESS);\n"
-    "                   prints the table it chose from\n"
+    "  --order auto     each output at the order (0..--max-order, default 7, and at least 2\n"
+    "                   stations per term) with the lowest cross-validated error (10-fold, held-out\n"
+    "                   stations corrected under clamp; leave-one-out by PRESS above 20000\n"
+    "                   stations); prints the table it chose from\n"
     "  --rotation MODE  rotvec (default): error rotation as a rotation vector, any true orientation;\n"
     "                   euler: the seed's Euler-angle method (true orientation must be 0,0,0);\n"
     "                   none: position only (default for tables without orientation columns)\n"
@@ -312,10 +313,12 @@ int fitMain(int argc, char** argv) {
     std::cout << "model: " << f.settings << ", rotation " << toString(cal.rotationMode()) << "\n";
   }
   if (!f.output_orders.empty()) {
-    // The cross-validation table: leave-one-out RMS per order and output; * marks the choice.
+    // The cross-validation table: RMS per order and output; * marks the choice.
     const bool euler = cal.rotationMode() == RotationMode::Euler;
     const char* names[] = {"x", "y", "z", euler ? "azimuth" : "wx", euler ? "elevation" : "wy", euler ? "roll" : "wz"};
-    std::cout << "leave-one-out RMS error by order (PRESS; lengths in " << toString(unit) << ", rotations in deg):\n";
+    std::cout << "cross-validated RMS error by order ("
+              << (f.order_cv == "press" ? std::string("leave-one-out by PRESS") : f.order_cv + ", held-out stations corrected under clamp")
+              << "; lengths in " << toString(unit) << ", rotations in deg):\n";
     std::cout << "  order";
     for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << "  " << std::string(11 - std::string(names[c]).size(), ' ') << names[c];
     std::cout << "\n";

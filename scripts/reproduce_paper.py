@@ -74,7 +74,7 @@ def main():
             y = os.path.join(work, "cave_%s_%d.yaml" % (mode, order))
             run([tool("emtc_fit"), cal, "-o", y, "--order", str(order), "--rotation", mode, "--length-unit", "ft"])
             res = os.path.join(work, "res_%s_%d.csv" % (mode, order))
-            results[(mode, order)] = json.loads(run([tool("emtc_eval"), y, val, "--json", "--residuals", res]))
+            results[(mode, order)] = json.loads(run([tool("emtc_eval"), y, val, "--json", "--residuals", res, "--out-of-volume", "extrapolate"]))
     before = results[("euler", 3)]["before"]
     res3 = os.path.join(work, "res_euler_3.csv")
     plots = run(["/usr/bin/python3", os.path.join(HERE, "plot_residuals.py"), res3,

@@ -23,6 +23,7 @@ emtc_add_gtest(test_io test_io.cpp)
 emtc_add_gtest(test_no_alloc test_no_alloc.cpp)
 emtc_add_gtest(test_sim test_sim.cpp)
 emtc_add_gtest(test_tf_correction test_tf_correction.cpp)
+emtc_add_gtest(test_models test_models.cpp)
 if(EMTC_BUILD_TOOLS)
   emtc_add_gtest(test_tools test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE

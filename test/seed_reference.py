@@ -6,7 +6,7 @@ coordinates (no normalisation), least squares by numpy (SVD), position x~ = x + 
 angle errors alpha* = -alpha (true orientation 0), M~ = M M*, angles by the paper's extraction.
 
 usage: seed_reference.py EMTC_FIT EMTC_EVAL CAL.csv VAL.csv UNIT ORDER WORKDIR
-Fits with emtc_fit --rotation euler, evaluates with emtc_eval --residuals, and compares every
+Fits with emtc_fit --rotation euler, evaluates with emtc_eval --residuals (raw polynomials: --out-of-volume extrapolate), and compares every
 corrected coordinate and angle with this implementation; exits 1 if any differs by more than 1e-6.
 """
 import csv
@@ -52,7 +52,7 @@ def main():
     cal_yaml, res_csv = work + "/ref_cal.yaml", work + "/ref_res.csv"
     subprocess.run([fit, cal_csv, "-o", cal_yaml, "--order", str(order), "--rotation", "euler",
                     "--length-unit", unit], check=True, stdout=subprocess.DEVNULL)
-    subprocess.run([evl, cal_yaml, val_csv, "--residuals", res_csv], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run([evl, cal_yaml, val_csv, "--residuals", res_csv, "--out-of-volume", "extrapolate"], check=True, stdout=subprocess.DEVNULL)
 
     meas, true, ang = read_table(cal_csv)
     a = design(meas, order)

@@ -378,9 +378,9 @@ TEST(AutoOrder, PicksEachOutputsOwnOrder) {
     EXPECT_NEAR(cal.errorAt(m)[0], x1.errorAt(m)[0], 1e-12);
     EXPECT_NEAR(cal.errorAt(m)[1], py(m), 1e-3);
   }
-  // Orders with fewer than 3 stations per term are not candidates.
+  // Orders with fewer than 2 stations per term are not candidates.
   CalibrationTabled small = t;
-  small.stations.resize(40);  // 40 < 3 * 20: order 3 and above excluded
+  small.stations.resize(39);  // 39 < 2 * 20: order 3 and above excluded
   o.auto_order = true;
   const Calibrationd c_small = fitCalibration(small, o);
   EXPECT_LE(c_small.order(), 2);

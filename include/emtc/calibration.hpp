@@ -112,9 +112,11 @@ struct FitSummary {
   /// --order auto: the order chosen per output (dx, dy, dz, r0, r1, r2); empty for a fixed order.
   /// Output k uses the first termCount(order[k]) terms (the basis is graded); the rest are zero.
   std::vector<int> output_orders;
-  /// --order auto: leave-one-out RMS error (PRESS) per candidate order (rows, from order 0) and
+  /// --order auto: cross-validated RMS error (k-fold under clamp, or leave-one-out by PRESS: see
+  /// order_cv) per candidate order (rows, from order 0) and
   /// output (columns); NaN where the order could not be fitted.
   std::vector<std::array<double, 6>> loo_rms;
+  std::string order_cv;  ///< "10-fold" or "press"
   /// Ridge: the penalty lambda (per station, on the normalised basis); 0 for plain least squares.
   double ridge = 0;
   /// Model selection by k-fold cross-validation (--model auto, or a model whose settings were
@@ -232,26 +234,40 @@ class Calibration {
   /// Corrected pose for a measured one (tracker frame, calibration length unit). No heap use.
   Pose<Scalar> correct(const Pose<Scalar>& measured) const { return applyError(measured, errorAt(measured.position)); }
 
-  /// Correction under an out-of-volume policy: false when the reading was outside the volume and
-  /// the policy is Drop (then `corrected` is untouched). `inside` tells where the reading was.
-  bool correct(const Pose<Scalar>& measured, OutOfVolume policy, Pose<Scalar>* corrected, bool* inside = nullptr) const {
-    const bool in = volume_.contains(measured.position);
+  /// The six error values applied to a reading under an out-of-volume policy: inside (or
+  /// Extrapolate), the fitted errors there; outside under Clamp, those of a near point of the
+  /// volume, capped at the table's largest; under Passthrough zero. False under Drop outside.
+  bool errorFor(const Vector3& measured_position, OutOfVolume policy, Eigen::Matrix<Scalar, 6, 1>* e, bool* inside = nullptr) const {
+    const bool in = volume_.contains(measured_position);
     if (inside) *inside = in;
     if (in || policy == OutOfVolume::Extrapolate) {
-      *corrected = correct(measured);
+      *e = errorAt(measured_position);
       return true;
     }
     switch (policy) {
       case OutOfVolume::Drop: return false;
-      case OutOfVolume::Passthrough: *corrected = measured; return true;
+      case OutOfVolume::Passthrough: e->setZero(); return true;
       default: break;
     }
-    // Clamp: the error of a near calibrated point, no larger than the table's largest, applied
-    // to the reading itself.
-    Eigen::Matrix<Scalar, 6, 1> e = errorAt(volume_.nearestInside(measured.position));
-    const Scalar dp = e.template head<3>().norm(), dr = e.template tail<3>().norm();
-    if (double(dp) > volume_.max_position_correction) e.template head<3>() *= Scalar(volume_.max_position_correction) / dp;
-    if (double(dr) > volume_.max_rotation_correction) e.template tail<3>() *= Scalar(volume_.max_rotation_correction) / dr;
+    *e = errorAt(volume_.nearestInside(measured_position));
+    const Scalar dp = e->template head<3>().norm(), dr = e->template tail<3>().norm();
+    if (double(dp) > volume_.max_position_correction) e->template head<3>() *= Scalar(volume_.max_position_correction) / dp;
+    if (double(dr) > volume_.max_rotation_correction) e->template tail<3>() *= Scalar(volume_.max_rotation_correction) / dr;
+    return true;
+  }
+
+  /// Correction under an out-of-volume policy: false when the reading was outside the volume and
+  /// the policy is Drop (then `corrected` is untouched). `inside` tells where the reading was.
+  bool correct(const Pose<Scalar>& measured, OutOfVolume policy, Pose<Scalar>* corrected, bool* inside = nullptr) const {
+    Eigen::Matrix<Scalar, 6, 1> e;
+    bool in = false;
+    const bool kept = errorFor(measured.position, policy, &e, &in);
+    if (inside) *inside = in;
+    if (!kept) return false;
+    if (policy == OutOfVolume::Passthrough && !in) {
+      *corrected = measured;  // bit for bit, not through the orientation code
+      return true;
+    }
     *corrected = applyError(measured, e);
     return true;
   }

@@ -10,6 +10,7 @@
 #include "emtc/calibration.hpp"
 #include "emtc/calibration_table.hpp"
 #include "emtc/error.hpp"
+#include "emtc/folds.hpp"
 #include "emtc/least_squares.hpp"
 #include "emtc/monomial_basis.hpp"
 #include "emtc/parallel.hpp"
@@ -27,11 +28,18 @@ struct FitOptions {
   // (New fields go last, so that FitOptions{order, rotation} keeps working.)
   /// Choose each output's order by leave-one-out cross-validation (PRESS) among 0..max_order.
   bool auto_order = false;
-  int max_order = 6;
+  int max_order = 7;
   /// --order auto only considers orders with at least this many stations per term: on a grid,
   /// leave-one-out cannot see a high-order fit oscillating between the nodes.
-  int min_stations_per_term = 3;
+  int min_stations_per_term = 2;
   BasisType basis = BasisType::Monomial;  ///< monomials (the seed's) or tensor Legendre polynomials
+  /// --order auto's cross-validation: k-fold (k = order_folds) with every held-out station
+  /// corrected as the node would (out_of_volume clamp), for tables up to order_kfold_stations;
+  /// above, or with order_folds = 0, leave-one-out by PRESS (closed form, no refits; it cannot
+  /// clamp, so on a coarse grid it judges orders by how they extrapolate to edge stations).
+  int order_folds = 10;
+  std::size_t order_kfold_stations = 20000;
+  double order_tie_tolerance = 0.02;
   /// Ridge penalty lambda on every coefficient but the constant: minimises
   /// |A c - b|^2 / m + lambda |c|^2 (m stations), by QR of A stacked on sqrt(m lambda) I.
   double ridge = 0;
@@ -226,6 +234,50 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
   return out;
 }
 
+template <typename Scalar>
+Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const FitOptions& options);
+
+/// k-fold cross-validated RMS error of each output for a fit of `order`: each held-out
+/// station's six errors predicted by the fit without its fold under out_of_volume clamp. NaN
+/// when a fold cannot be fitted.
+template <typename Scalar>
+std::array<double, 6> kFoldRms(const CalibrationTable<Scalar>& table, int order, RotationMode mode, const FitOptions& options) {
+  std::array<double, 6> out;
+  out.fill(std::numeric_limits<double>::quiet_NaN());
+  const int k = std::max(2, std::min<int>(options.order_folds, int(table.size())));
+  const std::vector<int> fold = foldAssignment(table.size(), k, 1);
+  FitOptions fixed = options;
+  fixed.auto_order = false;
+  fixed.order = order;
+  std::array<double, 6> sum{};
+  Scalar b[6];
+  for (int f = 0; f < k; ++f) {
+    CalibrationTable<Scalar> train;
+    train.source = table.source;
+    train.length_unit = table.length_unit;
+    train.orientation = table.orientation;
+    for (std::size_t i = 0; i < table.size(); ++i)
+      if (fold[i] != f) train.stations.push_back(table.stations[i]);
+    if (long(train.size()) <= long(termCount(order))) return out;
+    Calibration<Scalar> cal;
+    try {
+      cal = fitFixedOrder(train, fixed);
+    } catch (const FitError&) {
+      return out;
+    }
+    for (std::size_t i = 0; i < table.size(); ++i) {
+      if (fold[i] != f) continue;
+      Eigen::Matrix<Scalar, 6, 1> e;
+      cal.errorFor(table.stations[i].measured.position, OutOfVolume::Clamp, &e);
+      detail::stationTargets(table, table.stations[i], mode, options, b);
+      for (int c = 0; c < 6; ++c) sum[std::size_t(c)] += double((b[c] - e[c]) * (b[c] - e[c]));
+    }
+  }
+  const int outputs = mode == RotationMode::None ? 3 : 6;
+  for (int c = 0; c < outputs; ++c) out[std::size_t(c)] = std::sqrt(sum[std::size_t(c)] / double(table.size()));
+  return out;
+}
+
 /// Fits all outputs at options.order (options.auto_order is ignored; see fitCalibration).
 template <typename Scalar>
 Calibration<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const FitOptions& options) {
@@ -283,7 +335,9 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
     std::array<double, 6> none;
     none.fill(std::numeric_limits<double>::quiet_NaN());
     const bool enough = long(table.size()) >= long(options.min_stations_per_term) * termCount(order);
-    cv.loo_rms.push_back(enough ? leaveOneOutRms(table, order, mode, options) : none);
+    const bool kfold = options.order_folds >= 2 && table.size() <= options.order_kfold_stations;
+    cv.order_cv = kfold ? std::to_string(options.order_folds) + "-fold" : "press";
+    cv.loo_rms.push_back(!enough ? none : kfold ? kFoldRms(table, order, mode, options) : leaveOneOutRms(table, order, mode, options));
   }
   cv.output_orders.assign(6, 0);
   int top = 0;
@@ -297,6 +351,15 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
       }
     }
     if (!std::isfinite(best)) throw FitError(table.source + ": no polynomial order can be cross-validated on " + std::to_string(table.size()) + " stations");
+    // Parsimony: an order within order_tie_tolerance of the best is a tie, and the lowest tied
+    // order wins (the cross-validation of grid stations cannot see a high order oscillate
+    // between the nodes, and differences of a percent or two are within its noise).
+    for (int order = 0; order < cv.output_orders[std::size_t(c)]; ++order) {
+      if (cv.loo_rms[std::size_t(order)][std::size_t(c)] <= best * (1 + options.order_tie_tolerance)) {
+        cv.output_orders[std::size_t(c)] = order;
+        break;
+      }
+    }
     top = std::max(top, cv.output_orders[std::size_t(c)]);
   }
   // One fit per order in use; output c takes the first termCount(order_c) coefficients of its own
@@ -325,6 +388,7 @@ Calibration<Scalar> fitCalibration(const CalibrationTable<Scalar>& table, const 
   summary.output_orders = cv.output_orders;
   summary.output_orders.resize(std::size_t(k));
   summary.loo_rms = cv.loo_rms;
+  summary.order_cv = cv.order_cv;
   cal.setFitSummary(summary);
   return cal;
 }

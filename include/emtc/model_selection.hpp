@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "emtc/folds.hpp"
 #include "emtc/model_fit.hpp"
 
 namespace emtc {
@@ -20,17 +21,6 @@ struct SelectionOptions {
   unsigned seed = 1;       ///< fold assignment: a fixed shuffle, so a table always gives the same choice
   int max_order = 7;       ///< polynomial and ridge candidates up to this order
 };
-
-/// Fold of each station: a seeded shuffle dealt round-robin into k folds.
-inline std::vector<int> foldAssignment(std::size_t stations, int folds, unsigned seed) {
-  std::vector<std::size_t> order(stations);
-  std::iota(order.begin(), order.end(), 0);
-  std::mt19937 rng(seed);
-  std::shuffle(order.begin(), order.end(), rng);
-  std::vector<int> fold(stations);
-  for (std::size_t i = 0; i < stations; ++i) fold[order[i]] = int(i % std::size_t(folds));
-  return fold;
-}
 
 /// k-fold cross-validated errors of `spec`: each station corrected by the model fitted without
 /// its fold (the model as fitted, no out-of-volume policy). NaN statistics when a fold cannot be
@@ -148,8 +138,10 @@ std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, co
       }
   }
   if (want(ModelType::Grid)) {
-    for (int nodes : {3, 4, 5, 6, 8, 10}) {
-      if (long(nodes) * nodes * nodes > 8 * m) break;
+    // Up to 4 nodes per station (the smoothing fills the rest) and 8 per axis: the sparse QR's
+    // fill-in makes a 10^3 lattice about 7x slower than 8^3.
+    for (int nodes : {3, 4, 5, 6, 7, 8}) {
+      if (long(nodes) * nodes * nodes > 4 * m) break;
       for (double smoothing : {0.01, 0.1, 1.0}) {
         ModelSpec s;
         s.type = ModelType::Grid;

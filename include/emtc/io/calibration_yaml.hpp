@@ -313,7 +313,8 @@ inline std::string calibrationToYaml(const Calibrationd& cal) {
       out << YAML::Key << (c < 3 ? position_keys[c] : rot_keys[c - 3]) << YAML::Value << fit.output_orders[c];
     }
     out << YAML::EndMap;
-    out << YAML::Key << "leave_one_out_rms" << YAML::Value << YAML::BeginSeq;
+    out << YAML::Key << "order_cv" << YAML::Value << fit.order_cv;
+    out << YAML::Key << "cross_validated_rms" << YAML::Value << YAML::BeginSeq;
     for (const auto& row : fit.loo_rms) emitNumbers(out, row.data(), int(fit.output_orders.size()));
     out << YAML::EndSeq;
   }
@@ -573,10 +574,14 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
       }
       f.output_orders.push_back(int(o));
     }
-    const YAML::Node loo = r.child(fit, "fit", "leave_one_out_rms");
-    if (!loo.IsSequence()) r.fail("fit.leave_one_out_rms", loo, "expected a list of rows");
+    // (Files written before k-fold order selection call it leave_one_out_rms.)
+    const bool old_key = !fit["cross_validated_rms"].IsDefined() && fit["leave_one_out_rms"].IsDefined();
+    const std::string loo_key = old_key ? "leave_one_out_rms" : "cross_validated_rms";
+    f.order_cv = old_key ? "press" : r.text(r.child(fit, "fit", "order_cv"), "fit.order_cv");
+    const YAML::Node loo = r.child(fit, "fit", loo_key);
+    if (!loo.IsSequence()) r.fail("fit." + loo_key, loo, "expected a list of rows");
     for (std::size_t i = 0; i < loo.size(); ++i) {
-      const std::string key = "fit.leave_one_out_rms[" + std::to_string(i) + "]";
+      const std::string key = "fit." + loo_key + "[" + std::to_string(i) + "]";
       if (!loo[i].IsSequence() || loo[i].size() != std::size_t(k)) r.fail(key, loo[i], "expected " + std::to_string(k) + " numbers");
       std::array<double, 6> row;
       row.fill(std::numeric_limits<double>::quiet_NaN());
