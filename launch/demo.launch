@@ -1,8 +1,8 @@
 <!-- The main job: the simulated CAVE tracker (tf remapped to tf_raw), the correction nodelet in a
-     nodelet manager with the bundled order-3 calibration, and an error monitor printing raw and
+     nodelet manager with the bundled calibration (data/cave_auto.yaml: emtc_fit's automatic model choice), and an error monitor printing raw and
      corrected error against the simulated truth every second. -->
 <launch>
-  <arg name="calibration" default="$(find emtc)/data/cave_order3.yaml"/>
+  <arg name="calibration" default="$(find emtc)/data/cave_auto.yaml"/>
   <arg name="rate" default="240"/>
 
   <node pkg="emtc" type="simulated_tracker" name="simulated_tracker" output="screen">

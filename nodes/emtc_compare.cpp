@@ -10,16 +10,19 @@
 #include "emtc/io/report.hpp"
 #include "emtc/io/table_csv.hpp"
 #include "emtc/model_selection.hpp"
+#include "emtc/physics_model.hpp"
 
 namespace {
 
 const char* const kUsage =
     "usage: emtc_compare CAL_TABLE.csv VAL_TABLE.csv [--length-unit U] [--rotation rotvec|euler|none]\n"
-    "                    [--folds K] [--markdown]\n"
+    "                    [--folds K] [--physics [--transmitter X,Y,Z[,QW,QX,QY,QZ]]] [--markdown]\n"
     "  Fits the polynomials of orders 1-7 (where the table allows), --order auto, and ridge, RBF,\n"
     "  grid and look-up models with their settings chosen by k-fold cross-validation on the\n"
     "  calibration table, and --model auto; prints each one's errors on the validation table\n"
     "  (corrections as fitted, no out-of-volume policy), fit time and correction time per pose.\n"
+    "  --physics    also fit the physics model (the metal itself; slower), with the transmitter\n"
+    "               at --transmitter in the table's frame (default the origin)\n"
     "  --markdown   print the table as Markdown (for docs/)\n";
 
 struct Row {
@@ -36,7 +39,8 @@ int compareMain(int argc, char** argv) {
   std::string cal_path, val_path;
   LengthUnit unit = LengthUnit::Metre;
   FitOptions options;
-  bool rotation_given = false, markdown = false;
+  bool rotation_given = false, markdown = false, physics = false;
+  PhysicsFitOptions physics_options;
   SelectionOptions sel;
   while (!args.done()) {
     const std::string a = args.next();
@@ -57,6 +61,15 @@ int compareMain(int argc, char** argv) {
     } else if (a == "--folds") {
       sel.folds = cli::parseInt(a, args.value(a));
       if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
+    } else if (a == "--physics") {
+      physics = true;
+    } else if (a == "--transmitter") {
+      std::vector<double> v;
+      std::stringstream in(args.value(a));
+      for (std::string item; std::getline(in, item, ',');) v.push_back(cli::parseDouble(a, item));
+      if (v.size() != 3 && v.size() != 7) throw cli::UsageError("--transmitter: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ");
+      physics_options.transmitter_position = Eigen::Vector3d(v[0], v[1], v[2]);
+      if (v.size() == 7) physics_options.transmitter_orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
     } else if (a == "--markdown") {
       markdown = true;
     } else if (!a.empty() && a[0] == '-') {
@@ -84,11 +97,11 @@ int compareMain(int argc, char** argv) {
       const Calibrationd cal = fit();
       r.fit_s = std::chrono::duration<double>(Clock::now() - t0).count();
       // Correction time: the whole validation table, repeated to at least 20 ms.
-      std::vector<Posed> out;
+      std::vector<Posed> out(val.size());
       int reps = 0;
       const auto c0 = Clock::now();
       do {
-        out = correctTable(cal, val);
+        for (std::size_t i = 0; i < val.size(); ++i) out[i] = cal.correct(val.stations[i].measured);
         ++reps;
       } while (std::chrono::duration<double>(Clock::now() - c0).count() < 0.02);
       r.correct_ns = std::chrono::duration<double, std::nano>(Clock::now() - c0).count() / (double(reps) * double(val.size()));
@@ -97,6 +110,8 @@ int compareMain(int argc, char** argv) {
       if (f.chosen >= 0) {
         r.chosen = f.candidates[std::size_t(f.chosen)].label;
         r.cv = f.candidates[std::size_t(f.chosen)].cv_mean_d;
+      } else if (cal.modelType() == ModelType::Physics) {
+        r.chosen = f.settings.substr(f.settings.find(' ') + 1);  // dipoles, planes, residual, grid
       }
       r.ok = true;
     } catch (const FitError& e) {
@@ -131,6 +146,9 @@ int compareMain(int argc, char** argv) {
   family("grid", ModelType::Grid, false);
   family("lookup", ModelType::Lookup, false);
   evaluate("--model auto", [&] { return fitSelected(table, candidateModels(table, sel), options, sel); });
+  if (physics) {
+    evaluate("physics", [&] { return fitPhysicsModel(table, options, physics_options); });
+  }
 
   const CalibrationTabled& t = val;
   const ErrorStatistics before = uncorrectedStatistics(t);

@@ -13,7 +13,8 @@ emtc_source_ros
 OUT=$EMTC_BUILD/demo
 mkdir -p "$OUT"
 echo "== fitting the calibration table"
-rosrun emtc emtc_fit "$EMTC_ROOT/data/cave_calibration.csv" -o "$OUT/calibration.yaml" --order 3 --length-unit ft
+# No --model and no --order: --model auto, every model chosen among by cross-validation.
+rosrun emtc emtc_fit "$EMTC_ROOT/data/cave_calibration.csv" -o "$OUT/calibration.yaml" --length-unit ft
 echo
 echo "== the simulated tracker through the correction nodelet, ${SECONDS_TO_RUN} s"
 # roslaunch starts its own roscore; SIGINT after the time is a clean shutdown, and the monitor

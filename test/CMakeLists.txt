@@ -28,8 +28,9 @@ if(EMTC_BUILD_TOOLS)
   emtc_add_gtest(test_tools test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE
     EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"
-    EMTC_SIMULATE_EXE="$<TARGET_FILE:emtc_simulate>" EMTC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-  add_dependencies(test_tools emtc_fit emtc_eval emtc_simulate)
+    EMTC_SIMULATE_EXE="$<TARGET_FILE:emtc_simulate>" EMTC_COMPARE_EXE="$<TARGET_FILE:emtc_compare>"
+    EMTC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+  add_dependencies(test_tools emtc_fit emtc_eval emtc_simulate emtc_compare)
 endif()
 
 if(EMTC_CATKIN)
@@ -40,6 +41,8 @@ if(EMTC_CATKIN)
   target_include_directories(test_correction_ros SYSTEM PRIVATE ${tf2_ros_INCLUDE_DIRS})
   target_link_libraries(test_correction_ros emtc_ros ${tf2_ros_LIBRARIES})
   add_dependencies(test_correction_ros correction_node)
+  # The same test binary against the node running the bundled --model auto calibration (an RBF).
+  add_rostest(rostest/correction_rbf.test DEPENDENCIES test_correction_ros)
   # Every launch file loads (substitutions, args, packages), in both modes of correction.launch.
   find_package(roslaunch REQUIRED)
   roslaunch_add_file_check(${PROJECT_SOURCE_DIR}/launch/demo.launch)

@@ -216,4 +216,107 @@ TEST_F(Tools, HelpExitsZero) {
   EXPECT_EQ(runTool(kFit + " --help").code, 0);
   EXPECT_EQ(runTool(kEval + " --help").code, 0);
   EXPECT_EQ(runTool(kSimulate + " --help").code, 0);
+  EXPECT_EQ(runTool(std::string(EMTC_COMPARE_EXE) + " --help").code, 0);
+}
+
+TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
+  const std::string cal = std::string(EMTC_DATA_DIR) + "/cave_calibration.csv";
+  const ToolResult fit = runTool(kFit + " " + cal + " -o " + path("auto.yaml") + " --length-unit ft");
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("10-fold cross-validation on the calibration table"), std::string::npos) << fit.out;
+  // One starred row, and it is the model the file holds.
+  const std::size_t star = fit.out.find("\n* ");
+  ASSERT_NE(star, std::string::npos) << fit.out;
+  EXPECT_EQ(fit.out.find("\n* ", star + 1), std::string::npos);
+  const Calibrationd c = io::readCalibration(path("auto.yaml"));
+  const FitSummary& f = c.fitSummary();
+  ASSERT_GE(f.chosen, 0);
+  EXPECT_EQ(fit.out.substr(star + 3, f.candidates[std::size_t(f.chosen)].label.size()), f.candidates[std::size_t(f.chosen)].label);
+  for (const auto& row : f.candidates) {
+    if (std::isfinite(row.cv_mean_d)) EXPECT_GE(row.cv_mean_d, f.candidates[std::size_t(f.chosen)].cv_mean_d) << row.label;
+  }
+  // An explicit --order N keeps meaning the seed's polynomial, with no model selection.
+  ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("o3.yaml") + " --order 3 --length-unit ft").code, 0);
+  const Calibrationd o3 = io::readCalibration(path("o3.yaml"));
+  EXPECT_EQ(o3.modelType(), ModelType::Polynomial);
+  EXPECT_EQ(o3.order(), 3);
+  EXPECT_TRUE(o3.fitSummary().candidates.empty());
+  // --model with settings fixed fits exactly that; a bad setting is refused by name.
+  ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("g.yaml") + " --model grid --grid-nodes 4 --smoothing 0.1 --length-unit ft").code, 0);
+  const Calibrationd g = io::readCalibration(path("g.yaml"));
+  EXPECT_EQ(g.modelType(), ModelType::Grid);
+  EXPECT_EQ(std::get<GridField<double>>(g.field()).nodes()[0], 4);
+  const ToolResult bad = runTool(kFit + " " + cal + " -o " + path("b.yaml") + " --model rbf --kernel r5");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err, "emtc_fit: error: --kernel: unknown kernel 'r5' (r, r3) (see emtc_fit --help)\n");
+}
+
+TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
+  // The CAVE tables with their true positions in a robot's base frame (rotated, shifted). With
+  // --register rigid, the fitted order-3 correction gives the same validation errors as the
+  // original tables fitted directly: the polynomial space holds every rigid map, and least
+  // squares does not care in which orthonormal frame the residuals are measured.
+  const Eigen::Quaterniond q = test::angleAxis(Eigen::Vector3d(0.3, -1.1, 0.4));
+  const Eigen::Vector3d t(12.5, -3, 40);
+  for (const char* f : {"cave_calibration.csv", "cave_validation.csv"}) {
+    CalibrationTabled table = io::readCalibrationTable<double>(std::string(EMTC_DATA_DIR) + "/" + f, LengthUnit::Foot);
+    for (auto& s : table.stations) s.true_pose.position = q * s.true_pose.position + t;
+    io::writeCalibrationTable(path(std::string("robot_") + f), table);
+  }
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  ASSERT_EQ(runTool(kFit + " " + path("robot_cave_calibration.csv") + " -o " + path("r.yaml") +
+                    " --order 3 --rotation none --register rigid --length-unit ft").code, 0);
+  ASSERT_EQ(runTool(kFit + " " + data + "cave_calibration.csv -o " + path("d.yaml") + " --order 3 --rotation none --length-unit ft").code, 0);
+  const ToolResult er = runTool(kEval + " " + path("r.yaml") + " " + path("robot_cave_validation.csv") + " --json --out-of-volume extrapolate");
+  const ToolResult ed = runTool(kEval + " " + path("d.yaml") + " " + data + "cave_validation.csv --json --out-of-volume extrapolate");
+  ASSERT_EQ(er.code, 0) << er.err;
+  ASSERT_EQ(ed.code, 0) << ed.err;
+  const YAML::Node jr = YAML::Load(er.out), jd = YAML::Load(ed.out);
+  EXPECT_NEAR(jr["after"]["d"]["mean"].as<double>(), jd["after"]["d"]["mean"].as<double>(), 1e-9);
+  EXPECT_NEAR(jr["after"]["d"]["max"].as<double>(), jd["after"]["d"]["max"].as<double>(), 1e-9);
+  // Without registration the robot-frame table is hopeless; with it, the file carries the frame.
+  const Calibrationd r = io::readCalibration(path("r.yaml"));
+  ASSERT_TRUE(r.registration().has_value());
+  EXPECT_LT(rotationAngle(r.registration()->rotation, q.conjugate()), 0.1);  // tracker_from_robot, up to the distortion
+}
+
+TEST_F(Tools, EvalReportsInsideAndOutsideTheVolumeApart) {
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  ASSERT_EQ(runTool(kFit + " " + data + "cave_calibration.csv -o " + path("c.yaml") + " --order 3 --length-unit ft").code, 0);
+  for (const char* policy : {"clamp", "extrapolate", "passthrough", "drop"}) {
+    const ToolResult e = runTool(kEval + " " + path("c.yaml") + " " + data + "cave_calibration.csv --json --out-of-volume " + policy);
+    ASSERT_EQ(e.code, 0) << e.err;
+    const YAML::Node j = YAML::Load(e.out);
+    // The calibration table's own stations are all inside their volume.
+    EXPECT_EQ(j["inside"].as<int>(), 88) << policy;
+    EXPECT_EQ(j["outside"].as<int>(), 0);
+    EXPECT_TRUE(j["outside_points"].IsNull());
+  }
+  // A table of points well outside: under drop none is kept, under passthrough nothing changes.
+  CalibrationTabled far = io::readCalibrationTable<double>(data + "cave_validation.csv", LengthUnit::Foot);
+  for (auto& s : far.stations) {
+    s.measured.position.y() += 20;
+    s.true_pose.position.y() += 20;
+  }
+  io::writeCalibrationTable(path("far.csv"), far);
+  const YAML::Node pass = YAML::Load(runTool(kEval + " " + path("c.yaml") + " " + path("far.csv") + " --json --out-of-volume passthrough").out);
+  EXPECT_EQ(pass["outside"].as<int>(), 64);
+  EXPECT_EQ(pass["after"]["d"]["mean"].as<double>(), pass["before"]["d"]["mean"].as<double>());
+  const ToolResult drop = runTool(kEval + " " + path("c.yaml") + " " + path("far.csv") + " --out-of-volume drop");
+  EXPECT_NE(drop.out.find("64 dropped"), std::string::npos) << drop.out;
+}
+
+TEST_F(Tools, CompareAndLearningCurvePrintEveryModel) {
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  const ToolResult c = runTool(std::string(EMTC_COMPARE_EXE) + " " + data + "cave_calibration.csv " + data + "cave_validation.csv --length-unit ft --folds 5");
+  ASSERT_EQ(c.code, 0) << c.err;
+  for (const char* row : {"uncorrected", "polynomial order 1", "polynomial order 6", "--order auto", "ridge", "rbf", "grid", "lookup", "--model auto"}) {
+    EXPECT_NE(c.out.find("\n" + std::string(row)), std::string::npos) << row << "\n" << c.out;
+  }
+  // Order 7 needs 120 stations: said, not hidden.
+  EXPECT_NE(c.out.find("not fitted: a polynomial of order 7 has 120 terms and needs at least 120 stations; the table has 88"), std::string::npos) << c.out;
+  const ToolResult lc = runTool(kFit + " " + data + "cave_calibration.csv -o " + path("lc.yaml") + " --model rbf --length-unit ft --learning-curve --folds 5");
+  ASSERT_EQ(lc.code, 0) << lc.err;
+  EXPECT_NE(lc.out.find("learning curve"), std::string::npos) << lc.out;
+  EXPECT_NE(lc.out.find(" 88 "), std::string::npos) << lc.out;  // the whole table is the last point
 }

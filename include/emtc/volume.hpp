@@ -159,11 +159,13 @@ struct CalibratedVolume {
   double max_position_correction = std::numeric_limits<double>::infinity();
   double max_rotation_correction = std::numeric_limits<double>::infinity();  ///< radians
 
+  /// A station on a facet is inside: facets are tested with a tolerance of 1e-9 of the box.
   bool contains(const Vector3& p) const {
     const Scalar m = Scalar(margin);
     if (!((p.array() >= box.min().array() - m).all() && (p.array() <= box.max().array() + m).all())) return false;
+    const double slack = margin + 1e-9 * double(box.diagonal().norm());
     for (const auto& h : hull) {
-      if (h[0] * double(p.x()) + h[1] * double(p.y()) + h[2] * double(p.z()) > h[3] + margin) return false;
+      if (h[0] * double(p.x()) + h[1] * double(p.y()) + h[2] * double(p.z()) > h[3] + slack) return false;
     }
     return true;
   }

@@ -1,5 +1,6 @@
 // rostest: the correction node against a real roscore, real tf2 broadcasters and listeners.
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <ros/ros.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <std_srvs/Trigger.h>
@@ -20,8 +21,9 @@
 namespace {
 
 // The reload test's node reads its calibration from here, so the test can break it without
-// touching the package's file.
-const char* const kCalibrationPath = "/tmp/emtc_rostest_calibration.yaml";
+// touching the package's file (one per process: the rostests may run side by side).
+const std::string kCalibrationPath = "/tmp/emtc_rostest_calibration_" + std::to_string(::getpid()) + ".yaml";
+const std::string kBadPath = "/tmp/emtc_rostest_bad_" + std::to_string(::getpid()) + ".yaml";
 
 std::string bundledCalibration() {
   std::string path;
@@ -323,15 +325,15 @@ TEST(CorrectionStartup, RefusesBadParametersAndNamesThem) {
   ros::NodeHandle nh;
   const std::string bundled = bundledCalibration();
   // A bad calibration file.
-  { std::ofstream("/tmp/emtc_rostest_bad.yaml") << "format_version: 1\n"; }
+  { std::ofstream(kBadPath) << "format_version: 1\n"; }
   nh.setParam("/bad_file/private/tracker_frame", "tracker");
-  nh.setParam("/bad_file/private/calibration", "/tmp/emtc_rostest_bad.yaml");
+  nh.setParam("/bad_file/private/calibration", kBadPath);
   XmlRpc::XmlRpcValue one;
   one[0] = "sensor_1";
   nh.setParam("/bad_file/private/sensors", one);
   const std::string bad_file = startupError("/bad_file");
   EXPECT_NE(bad_file.find("/bad_file/private/sensors[0]"), std::string::npos) << bad_file;
-  EXPECT_NE(bad_file.find("/tmp/emtc_rostest_bad.yaml:1: key 'model': missing"), std::string::npos) << bad_file;
+  EXPECT_NE(bad_file.find(kBadPath + ":1: key 'model': missing"), std::string::npos) << bad_file;
   // No tracker frame.
   nh.setParam("/no_frame/private/calibration", bundled);
   nh.setParam("/no_frame/private/sensors", one);
