@@ -159,7 +159,7 @@ int compareMain(int argc, char** argv) {
   auto fmt = [](double v, int d) { return std::isfinite(v) ? emtc::io::formatFixed(v, d) : std::string("-"); };
   const int dig = unit == LengthUnit::Millimetre ? 3 : 4;
   if (markdown) {
-    std::cout << "| model | chosen setting | CV mean |dd| | mean |dd| | RMS |dd| | p95 |dd| | max |dd| |";
+    std::cout << "| model | chosen setting | CV mean \\|dd\\| | mean \\|dd\\| | RMS \\|dd\\| | p95 \\|dd\\| | max \\|dd\\| |";
     if (o) std::cout << " mean angle | p95 angle | max angle |";
     std::cout << " fit s | correct ns/pose |\n|---|---|---:|---:|---:|---:|---:|";
     if (o) std::cout << "---:|---:|---:|";
@@ -170,7 +170,9 @@ int compareMain(int argc, char** argv) {
     std::cout << " | |\n";
     for (const Row& r : rows) {
       if (!r.ok) {
-        std::cout << "| " << r.name << " | not fitted: " << r.error << " |" << std::string(o ? 10 : 7, ' ') << "\n";
+        std::cout << "| " << r.name << " | not fitted: " << r.error << " |";
+        for (int c = 0; c < (o ? 10 : 7); ++c) std::cout << " |";
+        std::cout << "\n";
         continue;
       }
       std::cout << "| " << r.name << " | " << r.chosen << " | " << fmt(r.cv, dig) << " | " << fmt(r.after.d.mean, dig) << " | "

@@ -12,7 +12,6 @@ import argparse
 import os
 import random
 import subprocess
-import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
@@ -41,6 +40,20 @@ def rows(markdown):
     return out
 
 
+def tidy(table):
+    """Markdown table of emtc_compare: |dd| escaped in the header, short rows padded."""
+    out = []
+    width = None
+    for line in table.splitlines():
+        if line.startswith("| model"):
+            line = line.replace(" |dd| ", " \\|dd\\| ").replace(" \\\\|dd\\\\| ", " \\|dd\\| ")
+            width = line.replace("\\|", "").count("|")
+        elif width and line.startswith("| ") and line.rstrip().count("|") < width:
+            line = line.rstrip() + " |" * (width - line.rstrip().count("|"))
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
 def mean_placement_offset(half_width):
     """Mean length of a uniform offset in the cube +-half_width (Monte Carlo, fixed seed)."""
     rng = random.Random(1)
@@ -53,9 +66,11 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default=os.path.join(ROOT, "build", "plain"))
     ap.add_argument("--out", default=os.path.join(ROOT, "docs", "comparing-models.md"))
+    ap.add_argument("--reuse", action="store_true", help="reuse emtc_compare outputs of an earlier run in build/compare")
     args = ap.parse_args()
     tool = lambda name: os.path.join(args.bin, name)
-    work = tempfile.mkdtemp(prefix="emtc_compare_")
+    work = os.path.join(ROOT, "build", "compare")
+    os.makedirs(work, exist_ok=True)
     lines = []
     w = lines.append
     w("# Comparing the models on the simulated scenarios")
@@ -72,11 +87,16 @@ def main():
     w("")
     summary = []
     for name, unit, transmitter, half_width in SCENARIOS:
-        run([tool("emtc_simulate"), name, "--seed", "1", "-o", work])
         cal = os.path.join(work, name + "_calibration.csv")
         val = os.path.join(work, name + "_validation.csv")
-        md = run([tool("emtc_compare"), cal, val, "--length-unit", unit, "--physics", "--transmitter", transmitter, "--markdown"])
-        table = md.split("\n", 1)[1]
+        saved = os.path.join(work, name + ".md")
+        if args.reuse and os.path.exists(saved):
+            md = open(saved).read()
+        else:
+            run([tool("emtc_simulate"), name, "--seed", "1", "-o", work])
+            md = run([tool("emtc_compare"), cal, val, "--length-unit", unit, "--physics", "--transmitter", transmitter, "--markdown"])
+            open(saved, "w").write(md)
+        table = tidy(md.split("\n", 1)[1])
         w("## `%s`" % name)
         w("")
         w(md.split("\n", 1)[0].replace("emtc_compare: ", "").replace(work + "/", ""))
@@ -84,7 +104,7 @@ def main():
         w(table.rstrip())
         w("")
         r = rows(table)
-        mean = lambda row: float(r[row][3]) if row in r and r[row][3] not in ("", "-") else float("nan")
+        mean = lambda row: float(r[row][3]) if row in r and len(r[row]) > 3 and r[row][3] not in ("", "-") else float("nan")
         fixed = {o: mean("polynomial order %d" % o) for o in range(1, 8)}
         fixed = {o: v for o, v in fixed.items() if v == v}
         best_order = min(fixed, key=fixed.get)
