@@ -9,7 +9,12 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
+#include <sstream>
+
+#include "emtc/calibration.hpp"
 #include "emtc/error.hpp"
+#include "emtc/units.hpp"
 
 namespace emtc::cli {
 
@@ -65,6 +70,31 @@ inline double parseDouble(const std::string& option, const std::string& text) {
   const double v = std::strtod(text.c_str(), &end);
   if (text.empty() || *end != '\0' || !std::isfinite(v)) throw UsageError(option + ": '" + text + "' is not a finite number");
   return v;
+}
+
+/// --length-unit's value.
+inline LengthUnit parseLengthUnitOption(const std::string& option, const std::string& text) {
+  const auto u = parseLengthUnit(text);
+  if (!u) throw UsageError(option + ": unknown unit '" + text + "' (m, mm, cm, ft, in)");
+  return *u;
+}
+
+/// --rotation's value.
+inline RotationMode parseRotationOption(const std::string& option, const std::string& text) {
+  const auto m = parseRotationMode(text);
+  if (!m) throw UsageError(option + ": unknown mode '" + text + "' (rotvec, euler, none)");
+  return *m;
+}
+
+/// --transmitter X,Y,Z[,QW,QX,QY,QZ]: a pose in the table's frame.
+inline void parseTransmitter(const std::string& option, const std::string& text, Eigen::Vector3d* position,
+                             Eigen::Quaterniond* orientation) {
+  std::vector<double> v;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) v.push_back(parseDouble(option, item));
+  if (v.size() != 3 && v.size() != 7) throw UsageError(option + ": expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ");
+  *position = Eigen::Vector3d(v[0], v[1], v[2]);
+  if (v.size() == 7) *orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
 }
 
 }  // namespace emtc::cli

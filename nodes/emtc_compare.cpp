@@ -48,15 +48,9 @@ int compareMain(int argc, char** argv) {
       std::cout << kUsage;
       return 0;
     } else if (a == "--length-unit") {
-      const std::string v = args.value(a);
-      const auto u = parseLengthUnit(v);
-      if (!u) throw cli::UsageError("--length-unit: unknown unit '" + v + "' (m, mm, cm, ft, in)");
-      unit = *u;
+      unit = cli::parseLengthUnitOption(a, args.value(a));
     } else if (a == "--rotation") {
-      const std::string v = args.value(a);
-      const auto m = parseRotationMode(v);
-      if (!m) throw cli::UsageError("--rotation: unknown mode '" + v + "' (rotvec, euler, none)");
-      options.rotation = *m;
+      options.rotation = cli::parseRotationOption(a, args.value(a));
       rotation_given = true;
     } else if (a == "--folds") {
       sel.folds = cli::parseInt(a, args.value(a));
@@ -64,12 +58,7 @@ int compareMain(int argc, char** argv) {
     } else if (a == "--physics") {
       physics = true;
     } else if (a == "--transmitter") {
-      std::vector<double> v;
-      std::stringstream in(args.value(a));
-      for (std::string item; std::getline(in, item, ',');) v.push_back(cli::parseDouble(a, item));
-      if (v.size() != 3 && v.size() != 7) throw cli::UsageError("--transmitter: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ");
-      physics_options.transmitter_position = Eigen::Vector3d(v[0], v[1], v[2]);
-      if (v.size() == 7) physics_options.transmitter_orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
+      cli::parseTransmitter(a, args.value(a), &physics_options.transmitter_position, &physics_options.transmitter_orientation);
     } else if (a == "--markdown") {
       markdown = true;
     } else if (!a.empty() && a[0] == '-') {

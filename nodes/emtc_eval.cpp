@@ -86,9 +86,7 @@ int evalMain(int argc, char** argv) {
     } else if (a == "--residuals") {
       residuals_path = args.value(a);
     } else if (a == "--length-unit") {
-      const std::string v = args.value(a);
-      unit = parseLengthUnit(v);
-      if (!unit) throw cli::UsageError("--length-unit: unknown unit '" + v + "' (m, mm, cm, ft, in)");
+      unit = cli::parseLengthUnitOption(a, args.value(a));
     } else if (!a.empty() && a[0] == '-') {
       throw cli::UsageError("unknown option " + a);
     } else if (cal_path.empty()) {

@@ -107,13 +107,7 @@ int fitMain(int argc, char** argv) {
       distorters = cli::parseInt(a, args.value(a));
       if (*distorters < 0 || *distorters > 8) throw cli::UsageError("--distorters must be 0..8");
     } else if (a == "--transmitter") {
-      // X,Y,Z[,QW,QX,QY,QZ]: the transmitter's pose in the table's frame (physics model).
-      std::vector<double> v;
-      std::stringstream in(args.value(a));
-      for (std::string item; std::getline(in, item, ',');) v.push_back(cli::parseDouble(a, item));
-      if (v.size() != 3 && v.size() != 7) throw cli::UsageError("--transmitter: expected X,Y,Z or X,Y,Z,QW,QX,QY,QZ");
-      physics.transmitter_position = Eigen::Vector3d(v[0], v[1], v[2]);
-      if (v.size() == 7) physics.transmitter_orientation = Eigen::Quaterniond(v[3], v[4], v[5], v[6]).normalized();
+      cli::parseTransmitter(a, args.value(a), &physics.transmitter_position, &physics.transmitter_orientation);
     } else if (a == "--kernel") {
       const std::string v = args.value(a);
       kernel = parseRbfKernel(v);
@@ -151,16 +145,10 @@ int fitMain(int argc, char** argv) {
         throw cli::UsageError("--max-order must be 0.." + std::to_string(kMaxOrder));
       }
     } else if (a == "--rotation") {
-      const std::string v = args.value(a);
-      const auto m = parseRotationMode(v);
-      if (!m) throw cli::UsageError("--rotation: unknown mode '" + v + "' (rotvec, euler, none)");
-      options.rotation = *m;
+      options.rotation = cli::parseRotationOption(a, args.value(a));
       rotation_given = true;
     } else if (a == "--length-unit") {
-      const std::string v = args.value(a);
-      const auto u = parseLengthUnit(v);
-      if (!u) throw cli::UsageError("--length-unit: unknown unit '" + v + "' (m, mm, cm, ft, in)");
-      unit = *u;
+      unit = cli::parseLengthUnitOption(a, args.value(a));
     } else if (a == "--basis") {
       const std::string v = args.value(a);
       if (v == "monomial") options.basis = BasisType::Monomial;

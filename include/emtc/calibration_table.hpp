@@ -46,6 +46,19 @@ struct CalibrationTable {
 
 using CalibrationTabled = CalibrationTable<double>;
 using CalibrationTablef = CalibrationTable<float>;
+/// The stations of `table` for which keep(index) is true, with the table's source, unit and
+/// orientation columns (folds of a cross-validation, subsets of a learning curve).
+template <typename Scalar, typename Keep>
+CalibrationTable<Scalar> selectStations(const CalibrationTable<Scalar>& table, Keep&& keep) {
+  CalibrationTable<Scalar> out;
+  out.source = table.source;
+  out.length_unit = table.length_unit;
+  out.orientation = table.orientation;
+  for (std::size_t i = 0; i < table.size(); ++i)
+    if (keep(i)) out.stations.push_back(table.stations[i]);
+  return out;
+}
+
 using Posed = Pose<double>;
 using Posef = Pose<float>;
 using Stationd = Station<double>;

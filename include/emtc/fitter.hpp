@@ -252,12 +252,7 @@ std::array<double, 6> kFoldRms(const CalibrationTable<Scalar>& table, int order,
   std::array<double, 6> sum{};
   Scalar b[6];
   for (int f = 0; f < k; ++f) {
-    CalibrationTable<Scalar> train;
-    train.source = table.source;
-    train.length_unit = table.length_unit;
-    train.orientation = table.orientation;
-    for (std::size_t i = 0; i < table.size(); ++i)
-      if (fold[i] != f) train.stations.push_back(table.stations[i]);
+    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
     if (long(train.size()) <= long(termCount(order))) return out;
     Calibration<Scalar> cal;
     try {

@@ -36,12 +36,7 @@ FitSummary::Candidate crossValidate(const CalibrationTable<Scalar>& table, const
   const std::vector<int> fold = foldAssignment(table.size(), k, sel.seed);
   std::vector<double> d(table.size(), nan), angle(table.size(), nan);
   for (int f = 0; f < k; ++f) {
-    CalibrationTable<Scalar> train;
-    train.source = table.source;
-    train.length_unit = table.length_unit;
-    train.orientation = table.orientation;
-    for (std::size_t i = 0; i < table.size(); ++i)
-      if (fold[i] != f) train.stations.push_back(table.stations[i]);
+    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
     try {
       const Calibration<Scalar> cal = fitModel(train, spec, options);
       for (std::size_t i = 0; i < table.size(); ++i) {
@@ -205,11 +200,9 @@ std::vector<LearningPoint> learningCurve(const CalibrationTable<Scalar>& table, 
     for (std::size_t n : sizes) jobs.emplace_back(i, n);
   std::vector<LearningPoint> out(jobs.size());
   parallelFor(jobs.size(), [&](std::size_t j) {
-    CalibrationTable<Scalar> sub;
-    sub.source = table.source;
-    sub.length_unit = table.length_unit;
-    sub.orientation = table.orientation;
-    for (std::size_t i = 0; i < jobs[j].second; ++i) sub.stations.push_back(table.stations[order[i]]);
+    std::vector<char> in(table.size(), 0);  // the first n of the fixed shuffle
+    for (std::size_t i = 0; i < jobs[j].second; ++i) in[order[i]] = 1;
+    const CalibrationTable<Scalar> sub = selectStations(table, [&](std::size_t i) { return in[i] != 0; });
     const auto row = crossValidate(sub, specs[jobs[j].first], options, sel);
     out[j] = {specs[jobs[j].first].label(), jobs[j].second, row.cv_mean_d, row.cv_mean_angle};
   });

@@ -214,6 +214,18 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
   return cost;
 }
 
+/// Fits every start (on all cores) and keeps the best in *p if it lowers *cost by at least 1%.
+inline bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
+                          int iterations, PhysicsParameters* p, double* cost) {
+  std::vector<double> costs(tries.size());
+  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt(table, &tries[i], rotation_weight, iterations); });
+  const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
+  if (!(costs[best] < 0.99 * *cost)) return false;
+  *p = tries[best];
+  *cost = costs[best];
+  return true;
+}
+
 }  // namespace detail
 
 /// The physics model's tabulated inverse over `box` (grown by p.grid_extension) as a
@@ -262,6 +274,18 @@ inline Calibrationd tabulatePhysics(const PhysicsParameters& p, LengthUnit unit,
   cal.setVolume(volume);
   cal.setPhysics(p);
   return cal;
+}
+
+/// The same physics calibration correcting position only (rotation mode none, zero rotations).
+inline Calibrationd positionOnlyPhysics(const Calibrationd& cal) {
+  const auto& g = std::get<GridField<double>>(cal.field());
+  GridField<double>::Values v = g.values();
+  v.rightCols<3>().setZero();
+  Calibrationd out(0, RotationMode::None, cal.lengthUnit(), cal.normalization(), cal.coefficients());
+  out.setField(ModelType::Physics, GridField<double>(g.nodes(), v));
+  out.setVolume(cal.volume());
+  out.setPhysics(cal.physics());
+  return out;
 }
 
 /// Fits the physics model to the table (rotvec; position only without orientation columns).
@@ -320,12 +344,7 @@ inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOpt
       pl.strength = 0.1;
       tries[i].planes.push_back(pl);
     }
-    std::vector<double> costs(tries.size());
-    parallelFor(tries.size(), [&](std::size_t i) { costs[i] = detail::levenbergMarquardt(table, &tries[i], rotation_weight, po.iterations); });
-    const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
-    if (!(costs[best] < 0.99 * cost)) break;  // another plane explains nothing more
-    p = tries[best];
-    cost = costs[best];
+    if (!detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another plane explains nothing more
   }
   // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
   // calibrated volume), the best fit kept.
@@ -344,27 +363,15 @@ inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOpt
       d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
       t.dipoles.push_back(d);
     }
-    std::vector<double> costs(tries.size());
-    parallelFor(tries.size(), [&](std::size_t i) { costs[i] = detail::levenbergMarquardt(table, &tries[i], rotation_weight, po.iterations); });
-    const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
-    if (!(costs[best] < 0.99 * cost)) break;  // another dipole explains nothing more
-    p = tries[best];
-    cost = costs[best];
+    if (!detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another dipole explains nothing more
   }
   // A last joint refinement of everything.
   cost = detail::levenbergMarquardt(table, &p, rotation_weight, 2 * po.iterations);
   p.rms_residual = std::sqrt(cost / double(per * long(table.size())));
   Calibrationd cal = tabulatePhysics(p, table.length_unit, detail::calibratedVolume(table, RotationMode::RotVec, options));
   if (options.rotation == RotationMode::None) {
-    // Position only: keep the rotation columns at zero.
-    auto g = std::get<GridField<double>>(cal.field());
-    GridField<double>::Values v = g.values();
-    v.rightCols<3>().setZero();
-    cal.setField(ModelType::Physics, GridField<double>(g.nodes(), v));
-    cal = Calibrationd(0, RotationMode::None, cal.lengthUnit(), cal.normalization(), cal.coefficients());
-    cal.setField(ModelType::Physics, GridField<double>(g.nodes(), v));
+    cal = positionOnlyPhysics(cal);
     cal.setVolume(detail::calibratedVolume(table, RotationMode::None, options));
-    cal.setPhysics(p);
   }
   FitSummary summary;
   summary.design.rows = long(table.size());

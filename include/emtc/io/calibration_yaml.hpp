@@ -517,18 +517,9 @@ inline Calibrationd calibrationFromYaml(const std::string& yaml_text, const std:
       p.grid_extension = r.number(r.child(ph, "physics", "grid_extension"), "physics.grid_extension");
       if (ph["rms_residual"].IsDefined()) p.rms_residual = r.number(ph["rms_residual"], "physics.rms_residual");
       // The inverse is recomputed from the parameters: deterministic, so it is the fitted one.
-      Calibrationd t = tabulatePhysics(p, *unit, cal.volume());
-      if (*mode == RotationMode::None) {
-        auto g = std::get<GridField<double>>(t.field());
-        GridField<double>::Values v = g.values();
-        v.rightCols<3>().setZero();
-        t.setField(ModelType::Physics, GridField<double>(g.nodes(), v));
-      }
-      Calibrationd pc(0, *mode, *unit, t.normalization(), t.coefficients());
-      pc.setField(ModelType::Physics, t.field());
-      pc.setVolume(cal.volume());
-      pc.setPhysics(p);
-      cal = pc;
+      if (*mode == RotationMode::Euler) r.fail("rotation", root["rotation"], "the physics model corrects orientation the rotvec way (rotvec or none)");
+      const Calibrationd t = tabulatePhysics(p, *unit, cal.volume());
+      cal = *mode == RotationMode::None ? positionOnlyPhysics(t) : t;
     }
   } catch (const InputError& e) {
     const std::string what = e.what();
