@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "emtc/fitter.hpp"
+#include "emtc/model_fit.hpp"
 
 namespace {
 
@@ -144,6 +145,36 @@ BENCHMARK_TEMPLATE(BM_Correct, double)->Apply(poseArgs);
 BENCHMARK_TEMPLATE(BM_Correct, float)->Apply(poseArgs);
 BENCHMARK(BM_CorrectSeedBaseline)->Apply(poseArgs);
 
+// --- the other models (one pose, double, rotvec; fitted to the same 500-station table) -----------
+const char* const kModelNames[] = {"grid 6^3", "rbf r3, 500 centres", "lookup bump", "ridge order 5"};
+
+const Calibrationd& modelCalibration(int which) {
+  static std::map<int, Calibrationd> cache;
+  auto it = cache.find(which);
+  if (it == cache.end()) {
+    ModelSpec spec;
+    switch (which) {
+      case 0: spec.type = ModelType::Grid; spec.grid_nodes = 6; break;
+      case 1: spec.type = ModelType::Rbf; spec.rbf_smoothing = 1e-3; break;
+      case 2: spec.type = ModelType::Lookup; spec.lookup_radius = 0.4; break;
+      default: spec.order = 5; spec.basis = BasisType::Legendre; spec.ridge = 1e-4; break;
+    }
+    it = cache.emplace(which, fitModel(makeTable(500, 1), spec, FitOptions{})).first;
+  }
+  return it->second;
+}
+
+void BM_CorrectModel(benchmark::State& state) {
+  const Calibrationd& cal = modelCalibration(int(state.range(0)));
+  const auto q = queries(1024);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    Posed c = cal.correct(q[i++ & 1023]);
+    benchmark::DoNotOptimize(c);
+  }
+}
+BENCHMARK(BM_CorrectModel)->ArgName("model")->DenseRange(0, 3);
+
 // --- a batch ---------------------------------------------------------------------------------
 void BM_CorrectBatch(benchmark::State& state) {
   const Calibrationd& cal = calibration(int(state.range(0)), RotationMode(state.range(1)));
@@ -215,6 +246,14 @@ class RatioReporter : public benchmark::ConsoleReporter {
           std::printf("%-34s %9.1f ns %12s %9.1f ns %8.1fx\n", name.c_str(), d, fs, b, b / d);
         }
       }
+    }
+    const double poly3 = ns_["BM_Correct<double>/order:3/mode:" + std::to_string(int(RotationMode::RotVec))];
+    const double seed3 = ns_["BM_CorrectSeedBaseline/order:3/mode:" + std::to_string(int(RotationMode::RotVec))];
+    for (int m = 0; m < 4; ++m) {
+      const std::string key = "BM_CorrectModel/model:" + std::to_string(m);
+      if (!ns_.count(key) || poly3 <= 0) continue;
+      std::printf("one pose, %-24s %9.1f ns: %5.2fx the order-3 polynomial, %6.1fx faster than the baseline\n",
+                  kModelNames[m], ns_[key], ns_[key] / poly3, seed3 / ns_[key]);
     }
     for (int order : {3, 5}) {
       for (long n : {100L, 10000L, 1000000L}) {
