@@ -142,11 +142,47 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
     return;
   }
   config.calibration_from_tracker = calibrationFrameTransform(config.tracker_frame);
+  // A calibration fitted with --register rigid knows where the tracker frame sits in the frame
+  // its table was recorded in (a robot base, the room): published once, latched, on tf_static.
+  std::string registration_frame;
+  pnh_.param<std::string>("registration_frame", registration_frame, "");
+  std::optional<geometry_msgs::TransformStamped> registration_tf;
+  if (!registration_frame.empty()) {
+    const std::string where = "parameter '" + pnh_.resolveName("registration_frame") + "'";
+    const auto& cal = *config.sensors.front().calibration;
+    if (!cal.registration()) {
+      throw InputError(where + ": the calibration '" + calibration_locations_.front() +
+                       "' has no registration (fit it with emtc_fit --register rigid)");
+    }
+    if (registration_frame == config.tracker_frame) throw InputError(where + ": is the tracker frame itself");
+    // reference_from_tracker = (tracker_from_reference)^-1, lengths to metres.
+    const Registrationd& r = *cal.registration();
+    const Eigen::Quaterniond q = r.rotation.conjugate();
+    const Eigen::Vector3d t = -(q * r.translation) * metresPer(cal.lengthUnit());
+    geometry_msgs::TransformStamped m;
+    m.header.stamp = ros::Time::now();
+    m.header.frame_id = registration_frame;
+    m.child_frame_id = config.tracker_frame;
+    m.transform.translation.x = t.x();
+    m.transform.translation.y = t.y();
+    m.transform.translation.z = t.z();
+    m.transform.rotation.w = q.w();
+    m.transform.rotation.x = q.x();
+    m.transform.rotation.y = q.y();
+    m.transform.rotation.z = q.z();
+    registration_tf = m;
+  }
   corrector_ = std::make_unique<TfCorrector>(std::move(config));
   checkRobotModel();
   last_counters_ = corrector_->counters();
   last_diag_ = ros::WallTime::now();
 
+  if (registration_tf) {
+    registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
+    registration_broadcaster_->sendTransform(*registration_tf);
+    ROS_INFO("emtc: tracker frame '%s' registered in '%s' (static tf from the calibration's registration)",
+             registration_tf->child_frame_id.c_str(), registration_tf->header.frame_id.c_str());
+  }
   pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
   sub_ = nh_.subscribe("tf_raw", 100, &TfCorrectionNode::onTf, this, ros::TransportHints().tcpNoDelay());
   reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);

@@ -311,6 +311,38 @@ TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {
   EXPECT_TRUE(call.response.success) << call.response.message;
 }
 
+TEST_F(CorrectionRos, RegistrationIsPublishedAsAStaticTransform) {
+  // The bundled calibration with a registration (as emtc_fit --register rigid stores it, feet).
+  emtc::Calibrationd cal = emtc::io::readCalibration(bundledCalibration());
+  emtc::Registrationd reg;
+  reg.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
+  reg.translation = {3.0, -1.0, 2.0};  // ft
+  cal.setRegistration(reg);
+  const std::string path = "/tmp/emtc_rostest_registered_" + std::to_string(::getpid()) + ".yaml";
+  emtc::io::writeCalibration(path, cal);
+  nh_.setParam("/registered/private/tracker_frame", "tracker_r");
+  nh_.setParam("/registered/private/calibration", path);
+  nh_.setParam("/registered/private/registration_frame", "robot_base");
+  XmlRpc::XmlRpcValue one;
+  one[0] = "sensor_r";
+  nh_.setParam("/registered/private/sensors", one);
+  emtc::TfCorrectionNode node(ros::NodeHandle("/registered"), ros::NodeHandle("/registered/private"));
+  // Looked up through a real tf2 listener on /tf_static: robot_base -> tracker_r is the inverse
+  // of the registration (tracker_from_reference), in metres.
+  tf2_ros::Buffer buffer;
+  tf2_ros::TransformListener listener(buffer);
+  std::string err;
+  ASSERT_TRUE(buffer.canTransform("robot_base", "tracker_r", ros::Time(0), ros::Duration(5.0), &err)) << err;
+  const auto t = buffer.lookupTransform("robot_base", "tracker_r", ros::Time(0));
+  const Eigen::Quaterniond want_q = reg.rotation.conjugate();
+  const Eigen::Vector3d want_t = -(want_q * reg.translation) * emtc::metresPer(emtc::LengthUnit::Foot);
+  EXPECT_NEAR(t.transform.translation.x, want_t.x(), 1e-9);
+  EXPECT_NEAR(t.transform.translation.y, want_t.y(), 1e-9);
+  EXPECT_NEAR(t.transform.translation.z, want_t.z(), 1e-9);
+  const Eigen::Quaterniond q(t.transform.rotation.w, t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z);
+  EXPECT_LT(q.angularDistance(want_q), 1e-9);
+}
+
 // Start-up refusals: the same class the node runs, constructed here against the real parameter server.
 std::string startupError(const std::string& ns) {
   try {
@@ -344,6 +376,14 @@ TEST(CorrectionStartup, RefusesBadParametersAndNamesThem) {
   nh.setParam("/bad_policy/private/sensors", one);
   nh.setParam("/bad_policy/private/out_of_volume", "wrap");
   EXPECT_NE(startupError("/bad_policy").find("'/bad_policy/private/out_of_volume': 'wrap'"), std::string::npos);
+  // A registration frame for a calibration that has no registration.
+  nh.setParam("/no_registration/private/tracker_frame", "tracker");
+  nh.setParam("/no_registration/private/calibration", bundled);
+  nh.setParam("/no_registration/private/sensors", one);
+  nh.setParam("/no_registration/private/registration_frame", "robot_base");
+  const std::string no_reg = startupError("/no_registration");
+  EXPECT_NE(no_reg.find("parameter '/no_registration/private/registration_frame': the calibration"), std::string::npos) << no_reg;
+  EXPECT_NE(no_reg.find("has no registration (fit it with emtc_fit --register rigid)"), std::string::npos) << no_reg;
 }
 
 TEST(CorrectionStartup, RobotModelConflictIsRefusedNamingBothFrames) {

@@ -12,6 +12,7 @@
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
+#include <tf2_ros/static_transform_broadcaster.h>
 
 #include <memory>
 #include <optional>
@@ -49,6 +50,8 @@ class TfCorrectionNode {
   diagnostic_updater::Updater updater_;
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
+  /// ~registration_frame: the calibration's registration as a static tf, reference -> tracker.
+  std::unique_ptr<tf2_ros::StaticTransformBroadcaster> registration_broadcaster_;
   /// geometry_msgs/PoseStamped topics (vrpn-style drivers): one single-sensor corrector each,
   /// keyed by the input topic, so the same rules apply as for tf.
   struct PoseTopic {
