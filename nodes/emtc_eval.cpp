@@ -120,15 +120,11 @@ int evalMain(int argc, char** argv) {
     inside[i] = in ? 1 : 0;
   }
   auto subset = [&](int where) {  // 1 inside, 0 outside, -1 all; dropped points are left out
-    CalibrationTabled t = table;
-    t.stations.clear();
+    auto keep = [&](std::size_t i) { return kept[i] && (where < 0 || inside[i] == where); };
     std::vector<Posed> c;
-    for (std::size_t i = 0; i < table.size(); ++i) {
-      if (!kept[i] || (where >= 0 && inside[i] != where)) continue;
-      t.stations.push_back(table.stations[i]);
-      c.push_back(corrected[i]);
-    }
-    return std::make_pair(t, c);
+    for (std::size_t i = 0; i < table.size(); ++i)
+      if (keep(i)) c.push_back(corrected[i]);
+    return std::make_pair(selectStations(table, keep), c);
   };
   const auto [kept_table, kept_corrected] = subset(-1);
   const ErrorStatistics before = uncorrectedStatistics(kept_table);

@@ -178,11 +178,11 @@ int fitMain(int argc, char** argv) {
   // The candidates: the models asked for, with the settings given fixed and the rest open.
   std::vector<ModelSpec> candidates;
   if (!model && !order_given) model_auto = true;
+  // The physics model is fitted by nonlinear least squares, not chosen among settings (and is no
+  // --model auto candidate: far slower to fit, and it needs the transmitter's position).
   if (model == ModelType::Physics) {
-    // Fitted by nonlinear least squares, not chosen among settings.
   } else if (model_auto) {
     candidates = candidateModels(table, sel);
-    // The physics model is far slower to fit; it joins --model auto only when asked for by name.
   } else if (!model || (*model == ModelType::Polynomial && !ridge)) {
     ModelSpec s;
     s.order = options.order;
@@ -190,17 +190,19 @@ int fitMain(int argc, char** argv) {
     s.basis = options.basis;
     candidates.push_back(s);
   } else {
-    for (ModelSpec s : candidateModels(table, sel, *model)) {
-      if (*model == ModelType::Polynomial) {
-        if (s.ridge == 0) continue;
-        if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
-        if (order_given && !options.auto_order) s.order = options.order;
-      }
+    // The settings given on the command line override the candidates' (the rest stay open).
+    auto applyGiven = [&](ModelSpec& s) {
+      if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
+      if (*model == ModelType::Polynomial && order_given && !options.auto_order) s.order = options.order;
       if (smoothing) s.rbf_smoothing = s.grid_smoothing = *smoothing;
       if (kernel) s.rbf_kernel = *kernel;
       if (grid_nodes) s.grid_nodes = *grid_nodes;
       if (weight) s.lookup_weight = *weight;
       if (radius) s.lookup_radius = *radius;
+    };
+    for (ModelSpec s : candidateModels(table, sel, *model)) {
+      if (*model == ModelType::Polynomial && s.ridge == 0) continue;  // --model ridge: the ridge candidates
+      applyGiven(s);
       if (std::none_of(candidates.begin(), candidates.end(), [&](const ModelSpec& c) { return c.label() == s.label(); })) {
         candidates.push_back(s);
       }
@@ -209,9 +211,7 @@ int fitMain(int argc, char** argv) {
       // Too few stations for the default setting grid: fit the settings given.
       ModelSpec s;
       s.type = *model;
-      if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
-      if (smoothing) s.rbf_smoothing = s.grid_smoothing = *smoothing;
-      if (grid_nodes) s.grid_nodes = *grid_nodes;
+      applyGiven(s);
       candidates.push_back(s);
     }
   }
@@ -236,6 +236,7 @@ int fitMain(int argc, char** argv) {
                     ? "as quaternions"
                     : table.orientation == OrientationColumns::SeedAngles ? "as seed angles" : "absent")
             << "\n";
+  auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
   if (!f.candidates.empty()) {
     // The cross-validation table the model was chosen from; * marks the choice.
     const bool o = table.hasOrientation();
@@ -245,7 +246,6 @@ int fitMain(int argc, char** argv) {
               << (o ? io::detail::pad("mean deg", 10) : "") << "\n";
     for (std::size_t i = 0; i < f.candidates.size(); ++i) {
       const auto& c = f.candidates[i];
-      auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
       std::cout << (int(i) == f.chosen ? "* " : "  ") << io::detail::pad(c.label, 42, true) << io::detail::pad(cell(c.cv_mean_d, 4), 11)
                 << io::detail::pad(cell(c.cv_rms_d, 4), 11) << io::detail::pad(cell(c.cv_p95_d, 4), 11)
                 << (o ? io::detail::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
@@ -253,30 +253,12 @@ int fitMain(int argc, char** argv) {
   }
   if (learning_curve) {
     // One curve per model family: its setting chosen above (or its first candidate).
-    std::vector<ModelSpec> specs;
-    std::vector<std::string> seen;
-    for (const ModelSpec& s : candidates.empty() ? std::vector<ModelSpec>{} : candidates) {
-      const std::string family = s.type == ModelType::Polynomial ? (s.ridge > 0 ? "ridge" : s.auto_order ? "auto" : "polynomial") : std::string(toString(s.type));
-      if (std::find(seen.begin(), seen.end(), family) != seen.end()) continue;
-      // Best candidate of this family by its cross-validated error.
-      int best = -1;
-      for (std::size_t i = 0; i < candidates.size(); ++i) {
-        const ModelSpec& c = candidates[i];
-        const std::string fam = c.type == ModelType::Polynomial ? (c.ridge > 0 ? "ridge" : c.auto_order ? "auto" : "polynomial") : std::string(toString(c.type));
-        if (fam != family) continue;
-        const double v = i < f.candidates.size() ? f.candidates[i].cv_mean_d : 0;
-        if (best < 0 || (std::isfinite(v) && !(v >= f.candidates[std::size_t(best)].cv_mean_d))) best = int(i);
-        if (f.candidates.empty()) break;
-      }
-      seen.push_back(family);
-      specs.push_back(candidates[std::size_t(best)]);
-    }
+    const std::vector<ModelSpec> specs = bestPerFamily(candidates, f.candidates);
     const auto curve = learningCurve(table, specs, options, sel);
     std::cout << "learning curve (" << sel.folds << "-fold cross-validated mean |dd| in " << toString(unit)
               << " on nested random subsets):\n  " << io::detail::pad("model", 42, true) << io::detail::pad("stations", 10)
               << io::detail::pad("mean |dd|", 11) << (table.hasOrientation() ? io::detail::pad("mean deg", 10) : "") << "\n";
     for (const LearningPoint& p : curve) {
-      auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
       std::cout << "  " << io::detail::pad(p.label, 42, true) << io::detail::pad(std::to_string(p.stations), 10) << io::detail::pad(cell(p.cv_mean_d, 4), 11)
                 << (table.hasOrientation() ? io::detail::pad(cell(p.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
     }

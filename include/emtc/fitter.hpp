@@ -245,29 +245,24 @@ std::array<double, 6> kFoldRms(const CalibrationTable<Scalar>& table, int order,
   std::array<double, 6> out;
   out.fill(std::numeric_limits<double>::quiet_NaN());
   const int k = std::max(2, std::min<int>(options.order_folds, int(table.size())));
-  const std::vector<int> fold = foldAssignment(table.size(), k, 1);
   FitOptions fixed = options;
   fixed.auto_order = false;
   fixed.order = order;
   std::array<double, 6> sum{};
   Scalar b[6];
-  for (int f = 0; f < k; ++f) {
-    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
-    if (long(train.size()) <= long(termCount(order))) return out;
-    Calibration<Scalar> cal;
-    try {
-      cal = fitFixedOrder(train, fixed);
-    } catch (const FitError&) {
-      return out;
-    }
-    for (std::size_t i = 0; i < table.size(); ++i) {
-      if (fold[i] != f) continue;
-      Eigen::Matrix<Scalar, 6, 1> e;
-      cal.errorFor(table.stations[i].measured.position, OutOfVolume::Clamp, &e);
-      detail::stationTargets(table, table.stations[i], mode, options, b);
-      for (int c = 0; c < 6; ++c) sum[std::size_t(c)] += double((b[c] - e[c]) * (b[c] - e[c]));
-    }
-  }
+  const bool fitted = forEachHeldOut(
+      table, k, 1,
+      [&](const CalibrationTable<Scalar>& train) {
+        if (long(train.size()) <= long(termCount(order))) throw FitError("fold too small for order " + std::to_string(order));
+        return fitFixedOrder(train, fixed);
+      },
+      [&](const Calibration<Scalar>& cal, std::size_t i) {
+        Eigen::Matrix<Scalar, 6, 1> e;
+        cal.errorFor(table.stations[i].measured.position, OutOfVolume::Clamp, &e);
+        detail::stationTargets(table, table.stations[i], mode, options, b);
+        for (int c = 0; c < 6; ++c) sum[std::size_t(c)] += double((b[c] - e[c]) * (b[c] - e[c]));
+      });
+  if (!fitted) return out;
   const int outputs = mode == RotationMode::None ? 3 : 6;
   for (int c = 0; c < outputs; ++c) out[std::size_t(c)] = std::sqrt(sum[std::size_t(c)] / double(table.size()));
   return out;

@@ -36,6 +36,13 @@ struct ModelSpec {
   RbfKernel rbf_kernel = RbfKernel::Cubic;
   double rbf_smoothing = 0;
 
+  /// The family a learning curve or a comparison row groups it in: polynomial, auto, ridge,
+  /// grid, lookup, rbf or physics.
+  std::string family() const {
+    if (type != ModelType::Polynomial) return std::string(toString(type));
+    return ridge > 0 ? "ridge" : auto_order ? "auto" : "polynomial";
+  }
+
   /// e.g. "polynomial order 3", "ridge order 6 lambda 1e-05", "rbf r3 smoothing 0.001".
   std::string label() const {
     std::ostringstream s;

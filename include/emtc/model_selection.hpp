@@ -33,26 +33,17 @@ FitSummary::Candidate crossValidate(const CalibrationTable<Scalar>& table, const
   const double nan = std::numeric_limits<double>::quiet_NaN();
   out.cv_mean_d = out.cv_rms_d = out.cv_p95_d = out.cv_mean_angle = nan;
   const int k = std::max(2, std::min<int>(sel.folds, int(table.size())));
-  const std::vector<int> fold = foldAssignment(table.size(), k, sel.seed);
   std::vector<double> d(table.size(), nan), angle(table.size(), nan);
-  for (int f = 0; f < k; ++f) {
-    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
-    try {
-      const Calibration<Scalar> cal = fitModel(train, spec, options);
-      for (std::size_t i = 0; i < table.size(); ++i) {
-        if (fold[i] != f) continue;
+  const bool fitted = forEachHeldOut(
+      table, k, sel.seed, [&](const CalibrationTable<Scalar>& train) { return fitModel(train, spec, options); },
+      [&](const Calibration<Scalar>& cal, std::size_t i) {
         const Station<Scalar>& s = table.stations[i];
         Pose<Scalar> c;
         cal.correct(s.measured, OutOfVolume::Clamp, &c);
         d[i] = double((c.position - s.true_pose.position).norm());
         if (table.hasOrientation()) angle[i] = double(rotationAngle(c.orientation, s.true_pose.orientation));
-      }
-    } catch (const FitError&) {
-      return out;
-    } catch (const InputError&) {
-      return out;
-    }
-  }
+      });
+  if (!fitted) return out;
   const Summary sd = summarise(d);
   out.cv_mean_d = sd.mean;
   out.cv_rms_d = sd.rms;
@@ -170,6 +161,26 @@ Calibration<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std
   f.folds = std::max(2, std::min<int>(sel.folds, int(table.size())));
   cal.setFitSummary(f);
   return cal;
+}
+
+/// The best candidate of each family, in the order the families first appear: lowest finite
+/// cross-validated mean |dd| in `rows` (parallel to `candidates`), or the family's first
+/// candidate when none was cross-validated (rows empty: a single model was fitted).
+inline std::vector<ModelSpec> bestPerFamily(const std::vector<ModelSpec>& candidates, const std::vector<FitSummary::Candidate>& rows) {
+  std::vector<ModelSpec> best;
+  std::vector<double> score;
+  for (std::size_t i = 0; i < candidates.size(); ++i) {
+    const double v = i < rows.size() ? rows[i].cv_mean_d : std::numeric_limits<double>::quiet_NaN();
+    const auto at = std::find_if(best.begin(), best.end(), [&](const ModelSpec& b) { return b.family() == candidates[i].family(); });
+    if (at == best.end()) {
+      best.push_back(candidates[i]);
+      score.push_back(v);
+    } else if (std::isfinite(v) && !(v >= score[std::size_t(at - best.begin())])) {
+      score[std::size_t(at - best.begin())] = v;
+      *at = candidates[i];
+    }
+  }
+  return best;
 }
 
 /// One point of a learning curve: cross-validated error of a model fitted to the first
