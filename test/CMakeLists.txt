@@ -67,6 +67,12 @@ if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
       ${PROJECT_SOURCE_DIR}/data/cave_calibration.csv ${PROJECT_SOURCE_DIR}/data/cave_validation.csv
       ft ${order} ${CMAKE_CURRENT_BINARY_DIR}/seed_reference_order${order})
   endforeach()
+  # The tools' outputs on the bundled tables and every simulated scenario, byte for byte against
+  # those of f85cff0 (test/golden/golden.py), one test per table so that ctest -j runs them side by side.
+  foreach(group bundled cave aurora random-orientation dense)
+    add_test(NAME golden_${group} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py check
+      ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected ${group})
+  endforeach()
   # The plotting script draws the seed's four figures from emtc_eval --residuals output.
   add_test(NAME plot_residuals_draws_figures COMMAND ${CMAKE_COMMAND}
     -DFIT=$<TARGET_FILE:emtc_fit> -DEVAL=$<TARGET_FILE:emtc_eval> -DDATA=${PROJECT_SOURCE_DIR}/data

@@ -1,0 +1,178 @@
+#!/usr/bin/python3
+"""Golden outputs of the tools: emtc_simulate's tables, emtc_fit's text and calibration files,
+emtc_eval's text and JSON, emtc_compare's accuracy columns, on the bundled tables and every
+scenario of emtc_simulate (seed 1).
+
+The expected files under test/golden/expected/ were generated once, at f85cff0 (before the
+layered redesign), by
+
+    /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
+
+and every later build must reproduce them:
+
+    /usr/bin/python3 test/golden/golden.py check build/plain test/golden/expected [GROUP]
+
+Text outputs are compared byte for byte. Calibration files are compared as YAML trees with every
+scalar as its text (so numbers must match digit for digit), without `provenance` (it holds the
+time of the fit) and `format_version`, and with the sections a later format moved put back where
+format 1 had them (`as_format_1`). emtc_compare's fit-time and ns/pose columns are timings and
+are blanked.
+"""
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+import yaml
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATA = os.path.join(HERE, "..", "..", "data")
+
+# (group, table name, length unit). The bundled CAVE tables, then each scenario of emtc_simulate.
+TABLES = [
+    ("bundled", "cave", "ft"),
+    ("cave", "sim_cave", "ft"),
+    ("aurora", "sim_aurora", "mm"),
+    ("random-orientation", "sim_random-orientation", "ft"),
+    ("dense", "sim_dense", "ft"),
+]
+
+# emtc_fit settings run on every table (name, arguments).
+FITS = [
+    ("order3", ["--order", "3"]),
+    ("order-auto", ["--order", "auto"]),
+    ("model-auto", []),
+    ("grid", ["--model", "grid", "--grid-nodes", "5"]),
+    ("lookup", ["--model", "lookup", "--weight", "bump"]),
+    ("rbf", ["--model", "rbf", "--kernel", "r", "--smoothing", "0.001"]),
+    ("ridge", ["--model", "ridge"]),
+    ("legendre-none", ["--order", "4", "--basis", "legendre", "--rotation", "none", "--margin", "0.5"]),
+]
+# Only on the bundled CAVE table: the seed's Euler method, the physics model, a learning curve.
+BUNDLED_FITS = [
+    ("euler3", ["--order", "3", "--rotation", "euler"]),
+    ("physics", ["--model", "physics", "--transmitter", "0.06,8.42,-2.32"]),
+    ("learning-curve", ["--model", "rbf", "--learning-curve"]),
+]
+COMPARE = {"bundled", "aurora"}
+
+
+def as_format_1(tree):
+    """A calibration file's tree in format 1's layout (identity for a format-1 file)."""
+    tree = dict(tree)
+    tree.pop("provenance", None)
+    tree.pop("format_version", None)
+    return tree
+
+
+def canonical_yaml(path):
+    with open(path) as f:
+        tree = yaml.load(f, Loader=yaml.BaseLoader)  # every scalar stays text
+    return json.dumps(as_format_1(tree), sort_keys=True, indent=1)
+
+
+def run(cmd, cwd):
+    p = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return "exit %d\n%s" % (p.returncode, p.stdout)
+
+
+def blank_timings(text):
+    """emtc_compare's rows with the 'fit s' and 'ns/pose' columns (9 + 10 characters) blanked."""
+    lines = text.split("\n")
+    out = []
+    start = None
+    for line in lines:
+        if start is None and "fit s" in line and "ns/pose" in line:
+            start = line.index("fit s") + len("fit s") - 9
+        if start is not None and len(line) > start and not line.startswith("emtc_compare"):
+            line = line[:start] + " " * min(19, len(line) - start) + line[start + 19:]
+        out.append(line)
+    return "\n".join(out)
+
+
+def outputs(tools, group):
+    """{name: text} of every output of the group, computed in a fresh directory."""
+    fit, evaluate, simulate, compare = (os.path.join(tools, t) for t in ("emtc_fit", "emtc_eval", "emtc_simulate", "emtc_compare"))
+    res = {}
+    work = tempfile.mkdtemp(prefix="emtc_golden_")
+    try:
+        for g, name, unit in TABLES:
+            if g != group:
+                continue
+            if g == "bundled":
+                shutil.copy(os.path.join(DATA, "cave_calibration.csv"), os.path.join(work, "cal.csv"))
+                shutil.copy(os.path.join(DATA, "cave_validation.csv"), os.path.join(work, "val.csv"))
+            else:
+                res[name + ".simulate.txt"] = run([simulate, g, "-o", ".", "--seed", "1"], work)
+                for part, short in (("calibration", "cal"), ("validation", "val")):
+                    os.replace(os.path.join(work, "%s_%s.csv" % (g, part)), os.path.join(work, short + ".csv"))
+                    with open(os.path.join(work, short + ".csv"), "rb") as f:
+                        res["%s.%s.sha256" % (name, short)] = hashlib.sha256(f.read()).hexdigest() + "\n"
+            fits = FITS + (BUNDLED_FITS if g == "bundled" else [])
+            for fname, args in fits:
+                key = "%s.%s" % (name, fname)
+                res[key + ".fit.txt"] = run([fit, "cal.csv", "-o", "c.yaml", "--length-unit", unit] + args, work)
+                if not os.path.exists(os.path.join(work, "c.yaml")):
+                    continue
+                tree = canonical_yaml(os.path.join(work, "c.yaml"))
+                # Large calibrations (RBF centres, grids) are kept as the hash of their tree.
+                if len(tree) > 16000:
+                    res[key + ".calibration.sha256"] = hashlib.sha256(tree.encode()).hexdigest() + "\n"
+                else:
+                    res[key + ".calibration.json"] = tree
+                res[key + ".eval.txt"] = run([evaluate, "c.yaml", "val.csv"], work)
+                res[key + ".eval.json"] = run([evaluate, "c.yaml", "val.csv", "--json"], work)
+                res[key + ".eval-extrapolate.txt"] = run([evaluate, "c.yaml", "val.csv", "--out-of-volume", "extrapolate"], work)
+                os.remove(os.path.join(work, "c.yaml"))
+            if g in COMPARE:
+                res[name + ".compare.txt"] = blank_timings(run([compare, "cal.csv", "val.csv", "--length-unit", unit], work))
+    finally:
+        shutil.rmtree(work)
+    return res
+
+
+def groups():
+    return [g for g, _, _ in TABLES]
+
+
+def main():
+    if len(sys.argv) < 4 or sys.argv[1] not in ("generate", "check"):
+        print(__doc__)
+        return 2
+    mode, tools, expected = sys.argv[1], os.path.abspath(sys.argv[2]), os.path.abspath(sys.argv[3])
+    todo = sys.argv[4:] or groups()
+    failed = 0
+    for group in todo:
+        res = outputs(tools, group)
+        if mode == "generate":
+            os.makedirs(expected, exist_ok=True)
+            for name, text in res.items():
+                with open(os.path.join(expected, name), "w") as f:
+                    f.write(text)
+            print("golden: wrote %d files for %s" % (len(res), group))
+            continue
+        want = sorted(n for n in os.listdir(expected) if n.split(".")[0] == TABLES[groups().index(group)][1])
+        if sorted(res) != want:
+            print("golden %s: outputs differ in name: missing %s, new %s" % (group, sorted(set(want) - set(res)), sorted(set(res) - set(want))))
+            failed += 1
+        for name in want:
+            with open(os.path.join(expected, name)) as f:
+                text = f.read()
+            if res.get(name) != text:
+                failed += 1
+                print("golden %s: %s differs" % (group, name))
+                got = (res.get(name) or "").splitlines()
+                for i, line in enumerate(text.splitlines()):
+                    if i >= len(got) or got[i] != line:
+                        print("  line %d\n  want: %s\n  got:  %s" % (i + 1, line[:300], got[i][:300] if i < len(got) else "(none)"))
+                        break
+        print("golden %s: %d outputs checked" % (group, len(want)))
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
