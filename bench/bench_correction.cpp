@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "emtc/fitter.hpp"
-#include "emtc/model_fit.hpp"
+#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/models/model_fit.hpp"
 
 namespace {
 

@@ -5,6 +5,7 @@ if(EMTC_CATKIN)
     # catkin links GTest::gtest only; our tests use gtest's main.
     target_link_libraries(${name} emtc::io GTest::gtest_main)
     target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # test_support.hpp
   endfunction()
 else()
   find_package(GTest REQUIRED)
@@ -12,20 +13,22 @@ else()
     add_executable(${name} ${ARGN})
     target_link_libraries(${name} PRIVATE emtc::io GTest::gtest GTest::gtest_main)
     target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # test_support.hpp
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   endfunction()
 endif()
 
-emtc_add_gtest(test_basis test_basis.cpp)
-emtc_add_gtest(test_rotation test_rotation.cpp)
-emtc_add_gtest(test_fit test_fit.cpp)
-emtc_add_gtest(test_io test_io.cpp)
-emtc_add_gtest(test_no_alloc test_no_alloc.cpp)
-emtc_add_gtest(test_sim test_sim.cpp)
-emtc_add_gtest(test_tf_correction test_tf_correction.cpp)
-emtc_add_gtest(test_models test_models.cpp)
+# One folder per layer of include/emtc/.
+emtc_add_gtest(test_rotation core/test_rotation.cpp)
+emtc_add_gtest(test_polynomial_basis numerics/test_polynomial_basis.cpp)
+emtc_add_gtest(test_polynomial_fit models/test_polynomial_fit.cpp)
+emtc_add_gtest(test_io io/test_io.cpp)
+emtc_add_gtest(test_no_alloc calibration/test_no_alloc.cpp)
+emtc_add_gtest(test_sim sim/test_sim.cpp)
+emtc_add_gtest(test_tf_corrector stream/test_tf_corrector.cpp)
+emtc_add_gtest(test_models models/test_models.cpp)
 if(EMTC_BUILD_TOOLS)
-  emtc_add_gtest(test_tools test_tools.cpp)
+  emtc_add_gtest(test_tools tools/test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE
     EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"
     EMTC_SIMULATE_EXE="$<TARGET_FILE:emtc_simulate>" EMTC_COMPARE_EXE="$<TARGET_FILE:emtc_compare>"

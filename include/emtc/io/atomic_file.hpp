@@ -10,7 +10,7 @@
 #include <cstring>
 #include <string>
 
-#include "emtc/error.hpp"
+#include "emtc/core/error.hpp"
 
 namespace emtc::io {
 

@@ -12,11 +12,11 @@
 #include <string>
 #include <vector>
 
-#include "emtc/calibration.hpp"
-#include "emtc/error.hpp"
+#include "emtc/calibration/calibration.hpp"
+#include "emtc/core/error.hpp"
 #include "emtc/io/atomic_file.hpp"
 #include "emtc/io/text.hpp"
-#include "emtc/physics_model.hpp"
+#include "emtc/models/physics/fit.hpp"
 
 namespace emtc::io {
 

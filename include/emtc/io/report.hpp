@@ -6,8 +6,8 @@
 #include <string>
 
 #include "emtc/io/text.hpp"
-#include "emtc/statistics.hpp"
-#include "emtc/units.hpp"
+#include "emtc/core/statistics.hpp"
+#include "emtc/core/units.hpp"
 
 namespace emtc::io {
 

@@ -17,11 +17,11 @@
 #include <string>
 #include <vector>
 
-#include "emtc/calibration_table.hpp"
-#include "emtc/error.hpp"
+#include "emtc/core/calibration_table.hpp"
+#include "emtc/core/error.hpp"
 #include "emtc/io/atomic_file.hpp"
 #include "emtc/io/text.hpp"
-#include "emtc/rotation.hpp"
+#include "emtc/core/rotation.hpp"
 
 namespace emtc::io {
 

@@ -7,7 +7,7 @@
 
 #include <string>
 
-#include "emtc/calibration_table.hpp"
+#include "emtc/core/calibration_table.hpp"
 
 namespace emtc {
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "emtc/calibration_table.hpp"
+#include "emtc/core/calibration_table.hpp"
 
 namespace emtc {
 

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-#include "emtc/tf_correction.hpp"
+#include "emtc/stream/tf_corrector.hpp"
 
 namespace emtc {
 

@@ -22,7 +22,7 @@
 #include <random>
 #include <vector>
 
-#include "emtc/calibration_table.hpp"
+#include "emtc/core/calibration_table.hpp"
 
 namespace emtc::sim {
 

@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "emtc/calibration_table.hpp"
-#include "emtc/error.hpp"
-#include "emtc/rotation.hpp"
+#include "emtc/core/calibration_table.hpp"
+#include "emtc/core/error.hpp"
+#include "emtc/core/rotation.hpp"
 #include "emtc/sim/dipole_tracker.hpp"
-#include "emtc/units.hpp"
+#include "emtc/core/units.hpp"
 
 namespace emtc::sim {
 

@@ -1,0 +1,187 @@
+// emtc_eval: apply a calibration to a table's measured poses and report errors before and after.
+#include <iostream>
+#include <sstream>
+
+#include "cli.hpp"
+#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/io/atomic_file.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/report.hpp"
+#include "emtc/io/table_csv.hpp"
+
+namespace {
+
+const char* const kUsage =
+    "usage: emtc_eval CAL.yaml TABLE.csv [--json] [--residuals OUT.csv] [--length-unit m|mm|cm|ft|in]\n"
+    "                 [--out-of-volume clamp|extrapolate|passthrough|drop]\n"
+    "  --json            print one JSON object instead of the table\n"
+    "  --residuals F     write per-point true, measured and corrected values to F (CSV)\n"
+    "  --length-unit U   unit of the table's lengths (default: the calibration's)\n"
+    "  --out-of-volume P what to do with readings outside the calibrated volume, as the node does\n"
+    "                    (default clamp); points inside and outside are also reported apart\n"
+    "  A calibration fitted with --register rigid carries the table's true poses from the\n"
+    "  reference frame into the tracker frame before comparing.\n";
+
+std::string residualsCsv(const emtc::CalibrationTabled& table, const std::vector<emtc::Posed>& corrected) {
+  using emtc::io::formatExact;
+  constexpr double kDeg = 180.0 / EIGEN_PI;
+  const bool o = table.hasOrientation();
+  std::ostringstream out;
+  out << "# emtc_eval residuals of " << table.source << "; lengths in " << emtc::toString(table.length_unit)
+      << ", angles in degrees\n";
+  out << "line,true_x,true_y,true_z,meas_x,meas_y,meas_z,corr_x,corr_y,corr_z";
+  if (o) {
+    for (const char* p : {"true", "meas", "corr"}) out << ',' << p << "_qw," << p << "_qx," << p << "_qy," << p << "_qz";
+    for (const char* p : {"true", "meas", "corr"}) out << ',' << p << "_azimuth," << p << "_elevation," << p << "_roll";
+  }
+  out << ",meas_error_d,corr_error_d";
+  if (o) out << ",meas_error_angle,corr_error_angle";
+  out << "\n";
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    const auto& s = table.stations[i];
+    const emtc::Posed* poses[] = {&s.true_pose, &s.measured, &corrected[i]};
+    out << s.line;
+    for (const auto* p : poses) {
+      for (int k = 0; k < 3; ++k) out << ',' << formatExact(p->position[k]);
+    }
+    if (o) {
+      for (const auto* p : poses) {
+        const auto& q = p->orientation;
+        out << ',' << formatExact(q.w()) << ',' << formatExact(q.x()) << ',' << formatExact(q.y()) << ','
+            << formatExact(q.z());
+      }
+      for (const auto* p : poses) {
+        const Eigen::Vector3d a = emtc::seedAnglesFromRotation(p->orientation) * kDeg;
+        out << ',' << formatExact(a.x()) << ',' << formatExact(a.y()) << ',' << formatExact(a.z());
+      }
+    }
+    const emtc::PoseError before = emtc::poseError(s.true_pose, s.measured, o);
+    const emtc::PoseError after = emtc::poseError(s.true_pose, corrected[i], o);
+    out << ',' << formatExact(before.d) << ',' << formatExact(after.d);
+    if (o) out << ',' << formatExact(before.angle) << ',' << formatExact(after.angle);
+    out << "\n";
+  }
+  return out.str();
+}
+
+int evalMain(int argc, char** argv) {
+  using namespace emtc;
+  cli::Args args(argc, argv);
+  std::string cal_path, table_path, residuals_path;
+  bool json = false;
+  std::optional<LengthUnit> unit;
+  OutOfVolume policy = OutOfVolume::Clamp;
+  while (!args.done()) {
+    const std::string a = args.next();
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--out-of-volume") {
+      const std::string v = args.value(a);
+      const auto p = parseOutOfVolume(v);
+      if (!p) throw cli::UsageError("--out-of-volume: unknown policy '" + v + "' (clamp, extrapolate, passthrough, drop)");
+      policy = *p;
+    } else if (a == "--residuals") {
+      residuals_path = args.value(a);
+    } else if (a == "--length-unit") {
+      unit = cli::parseLengthUnitOption(a, args.value(a));
+    } else if (!a.empty() && a[0] == '-') {
+      throw cli::UsageError("unknown option " + a);
+    } else if (cal_path.empty()) {
+      cal_path = a;
+    } else if (table_path.empty()) {
+      table_path = a;
+    } else {
+      throw cli::UsageError("unexpected argument " + a);
+    }
+  }
+  if (table_path.empty()) throw cli::UsageError("need a calibration file and a table");
+
+  const Calibrationd cal = io::readCalibration(cal_path);
+  CalibrationTabled table = io::readCalibrationTable<double>(table_path, unit.value_or(cal.lengthUnit()));
+  if (table.length_unit != cal.lengthUnit()) {
+    // Work and report in the calibration's unit.
+    const double scale = metresPer(table.length_unit) / metresPer(cal.lengthUnit());
+    for (auto& s : table.stations) {
+      s.true_pose.position *= scale;
+      s.measured.position *= scale;
+    }
+    table.length_unit = cal.lengthUnit();
+  }
+  if (cal.registration()) table = registeredTable(table, *cal.registration());
+  // Corrected as the node corrects: the out-of-volume policy, inside and outside apart.
+  std::vector<Posed> corrected(table.size());
+  std::vector<char> inside(table.size()), kept(table.size());
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    bool in = false;
+    kept[i] = cal.correct(table.stations[i].measured, policy, &corrected[i], &in) ? 1 : 0;
+    inside[i] = in ? 1 : 0;
+  }
+  auto subset = [&](int where) {  // 1 inside, 0 outside, -1 all; dropped points are left out
+    auto keep = [&](std::size_t i) { return kept[i] && (where < 0 || inside[i] == where); };
+    std::vector<Posed> c;
+    for (std::size_t i = 0; i < table.size(); ++i)
+      if (keep(i)) c.push_back(corrected[i]);
+    return std::make_pair(selectStations(table, keep), c);
+  };
+  const auto [kept_table, kept_corrected] = subset(-1);
+  const ErrorStatistics before = uncorrectedStatistics(kept_table);
+  const ErrorStatistics after = tableStatistics(kept_table, kept_corrected);
+  if (!residuals_path.empty()) io::writeFileAtomically(residuals_path, residualsCsv(kept_table, kept_corrected));
+  std::size_t n_inside = 0, n_dropped = 0;
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    n_inside += inside[i] ? 1 : 0;
+    n_dropped += kept[i] ? 0 : 1;
+  }
+  if (json) {
+    // The before/after object of all points kept, with the inside / outside split added.
+    std::string all = io::beforeAfterJson(before, after, table.length_unit);
+    all.pop_back();  // the closing brace
+    std::cout << all << ",\"inside\":" << n_inside << ",\"outside\":" << table.size() - n_inside << ",\"dropped\":" << n_dropped
+              << ",\"out_of_volume\":\"" << toString(policy) << "\"";
+    for (int where : {1, 0}) {
+      const auto [t, c] = subset(where);
+      std::cout << ",\"" << (where ? "inside" : "outside") << "_points\":";
+      if (t.size() == 0) std::cout << "null";
+      else std::cout << io::beforeAfterJson(uncorrectedStatistics(t), tableStatistics(t, c), table.length_unit);
+    }
+    std::cout << "}\n";
+    return 0;
+  }
+  std::cout << "emtc_eval: " << table_path << ": " << table.size() << " points (" << n_inside
+            << " inside the calibrated volume, " << table.size() - n_inside << " outside, out_of_volume " << toString(policy);
+  if (n_dropped) std::cout << ", " << n_dropped << " dropped";
+  std::cout << "), calibration " << cal_path << " (";
+  if (cal.modelType() == ModelType::Polynomial) std::cout << "polynomial order " << cal.order();
+  else std::cout << (cal.fitSummary().settings.empty() ? std::string(toString(cal.modelType())) : cal.fitSummary().settings);
+  std::cout << ", rotation " << toString(cal.rotationMode()) << (cal.registration() ? ", registered rigidly" : "") << ")\n";
+  io::printBeforeAfter(std::cout, before, after, table.length_unit);
+  const double gain_d = after.d.mean > 0 ? before.d.mean / after.d.mean : 0;
+  std::cout << "mean |dd| " << io::formatFixed(before.d.mean, 3) << " -> " << io::formatFixed(after.d.mean, 3) << " "
+            << toString(table.length_unit) << " (" << io::formatFixed(gain_d, 2) << "x smaller)";
+  if (table.hasOrientation()) {
+    std::cout << ", max rotation error " << io::formatFixed(before.angle.max, 2) << " -> "
+              << io::formatFixed(after.angle.max, 2) << " deg";
+  }
+  std::cout << "\n";
+  for (int where : {1, 0}) {
+    const auto [t, c] = subset(where);
+    if (t.size() == 0 || t.size() == kept_table.size()) continue;
+    const ErrorStatistics b = uncorrectedStatistics(t), a = tableStatistics(t, c);
+    std::cout << (where ? "inside " : "outside") << " (" << t.size() << " points): mean |dd| " << io::formatFixed(b.d.mean, 3)
+              << " -> " << io::formatFixed(a.d.mean, 3) << ", max |dd| " << io::formatFixed(b.d.max, 3) << " -> "
+              << io::formatFixed(a.d.max, 3) << " " << toString(table.length_unit);
+    if (t.hasOrientation()) std::cout << ", mean rotation error " << io::formatFixed(b.angle.mean, 2) << " -> " << io::formatFixed(a.angle.mean, 2) << " deg";
+    std::cout << "\n";
+  }
+  if (!residuals_path.empty()) std::cout << "wrote " << residuals_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return emtc::cli::run("emtc_eval", [&] { return evalMain(argc, argv); });
+}

@@ -1,0 +1,330 @@
+// emtc_fit: fit a calibration (any model) to a calibration table and save it as YAML.
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <iostream>
+#include <sstream>
+
+#include "cli.hpp"
+#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/report.hpp"
+#include "emtc/io/table_csv.hpp"
+#include "emtc/selection/model_selection.hpp"
+#include "emtc/models/physics/fit.hpp"
+
+namespace {
+
+const char* const kUsage =
+    "usage: emtc_fit TABLE.csv -o CAL.yaml [--model M] [--order N|auto] [--max-order N]\n"
+    "                [--rotation rotvec|euler|none] [--basis monomial|legendre] [--length-unit m|mm|cm|ft|in]\n"
+    "                [model settings] [--register rigid] [--margin LEN] [--folds K] [--learning-curve]\n"
+    "                [--provenance TEXT]\n"
+    "  --model M        auto (default when neither --model nor --order is given): every model and\n"
+    "                   setting below, chosen by k-fold cross-validation on this table; or one of\n"
+    "                   polynomial, ridge, rbf, grid, lookup, physics, with the settings not given\n"
+    "                   chosen by cross-validation. Prints the table it chose from.\n"
+    "  --order N        total degree of the correction polynomials (alone: the seed's polynomial)\n"
+    "  --order auto     each output at the order (0..--max-order, default 7, and at least 2\n"
+    "                   stations per term) with the lowest cross-validated error (10-fold, held-out\n"
+    "                   stations corrected under clamp; leave-one-out by PRESS above 20000\n"
+    "                   stations); prints the table it chose from\n"
+    "  --rotation MODE  rotvec (default): error rotation as a rotation vector, any true orientation;\n"
+    "                   euler: the seed's Euler-angle method (true orientation must be 0,0,0);\n"
+    "                   none: position only (default for tables without orientation columns)\n"
+    "  --basis B        monomial (the seed's, default) or legendre (same fits, better conditioned)\n"
+    "  --length-unit U  unit of the table's lengths, stored in the calibration (default m)\n"
+    "  model settings:  --ridge LAMBDA (ridge), --kernel r|r3 and --smoothing S (rbf),\n"
+    "                   --grid-nodes N and --smoothing S (grid), --weight linear|bump and --radius R\n"
+    "                   (lookup; R in normalised units, the box is [-1,1]^3), --distorters N and\n"
+    "                   --transmitter X,Y,Z[,QW,QX,QY,QZ] (physics: induced dipoles to fit, and the\n"
+    "                   transmitter's pose in the table's frame, default the origin)\n"
+    "  --register rigid true poses are in another frame (robot base, optical tracker): estimate the\n"
+    "                   rigid transform to the tracker frame (and the sensor mounting rotation), store\n"
+    "                   it, and fit the correction to the registered true poses\n"
+    "  --margin LEN     readings this far outside the stations' box and hull still count as inside\n"
+    "  --folds K        k of the k-fold cross-validation (default 10)\n"
+    "  --learning-curve print the cross-validated error against the number of stations per model\n"
+    "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
+
+std::string utcNow() {
+  char buf[32];
+  const std::time_t t = std::time(nullptr);
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
+  return buf;
+}
+
+int fitMain(int argc, char** argv) {
+  using namespace emtc;
+  cli::Args args(argc, argv);
+  std::string table_path, out_path, provenance;
+  FitOptions options;
+  SelectionOptions sel;
+  std::optional<ModelType> model;
+  bool model_auto = false, order_given = false, register_rigid = false, learning_curve = false;
+  // Settings given on the command line; the others are chosen by cross-validation.
+  std::optional<double> ridge, smoothing, radius;
+  std::optional<int> grid_nodes, distorters;
+  std::optional<RbfKernel> kernel;
+  std::optional<LookupWeight> weight;
+  PhysicsFitOptions physics;
+  bool rotation_given = false;
+  LengthUnit unit = LengthUnit::Metre;
+  std::ostringstream command;
+  command << "emtc_fit";
+  for (int i = 1; i < argc; ++i) command << ' ' << argv[i];
+  while (!args.done()) {
+    const std::string a = args.next();
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "-o" || a == "--output") {
+      out_path = args.value(a);
+    } else if (a == "--model") {
+      const std::string v = args.value(a);
+      if (v == "auto") {
+        model_auto = true;
+      } else if (v == "ridge") {
+        model = ModelType::Polynomial;
+        if (!ridge) ridge = std::numeric_limits<double>::quiet_NaN();  // ridge, strength by CV
+      } else {
+        model = parseModelType(v);
+        if (!model) throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
+      }
+    } else if (a == "--ridge") {
+      ridge = cli::parseDouble(a, args.value(a));
+      if (!(*ridge > 0)) throw cli::UsageError("--ridge must be positive");
+    } else if (a == "--smoothing") {
+      smoothing = cli::parseDouble(a, args.value(a));
+      if (!(*smoothing >= 0)) throw cli::UsageError("--smoothing must be 0 or positive");
+    } else if (a == "--radius") {
+      radius = cli::parseDouble(a, args.value(a));
+      if (!(*radius > 0)) throw cli::UsageError("--radius must be positive");
+    } else if (a == "--grid-nodes") {
+      grid_nodes = cli::parseInt(a, args.value(a));
+      if (*grid_nodes < 2 || *grid_nodes > 64) throw cli::UsageError("--grid-nodes must be 2..64");
+    } else if (a == "--distorters") {
+      distorters = cli::parseInt(a, args.value(a));
+      if (*distorters < 0 || *distorters > 8) throw cli::UsageError("--distorters must be 0..8");
+    } else if (a == "--transmitter") {
+      cli::parseTransmitter(a, args.value(a), &physics.transmitter_position, &physics.transmitter_orientation);
+    } else if (a == "--kernel") {
+      const std::string v = args.value(a);
+      kernel = parseRbfKernel(v);
+      if (!kernel) throw cli::UsageError("--kernel: unknown kernel '" + v + "' (r, r3)");
+    } else if (a == "--weight") {
+      const std::string v = args.value(a);
+      weight = parseLookupWeight(v);
+      if (!weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
+    } else if (a == "--register") {
+      const std::string v = args.value(a);
+      if (v != "rigid") throw cli::UsageError("--register: unknown registration '" + v + "' (rigid)");
+      register_rigid = true;
+    } else if (a == "--margin") {
+      options.volume_margin = cli::parseDouble(a, args.value(a));
+      if (!(options.volume_margin >= 0)) throw cli::UsageError("--margin must be 0 or positive");
+    } else if (a == "--folds") {
+      sel.folds = cli::parseInt(a, args.value(a));
+      if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
+    } else if (a == "--learning-curve") {
+      learning_curve = true;
+    } else if (a == "--order") {
+      order_given = true;
+      const std::string v = args.value(a);
+      if (v == "auto") {
+        options.auto_order = true;
+      } else {
+        options.order = cli::parseInt(a, v);
+        if (options.order < 0 || options.order > kMaxOrder) {
+          throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder) + " or auto");
+        }
+      }
+    } else if (a == "--max-order") {
+      options.max_order = cli::parseInt(a, args.value(a));
+      if (options.max_order < 0 || options.max_order > kMaxOrder) {
+        throw cli::UsageError("--max-order must be 0.." + std::to_string(kMaxOrder));
+      }
+    } else if (a == "--rotation") {
+      options.rotation = cli::parseRotationOption(a, args.value(a));
+      rotation_given = true;
+    } else if (a == "--length-unit") {
+      unit = cli::parseLengthUnitOption(a, args.value(a));
+    } else if (a == "--basis") {
+      const std::string v = args.value(a);
+      if (v == "monomial") options.basis = BasisType::Monomial;
+      else if (v == "legendre") options.basis = BasisType::Legendre;
+      else throw cli::UsageError("--basis: unknown basis '" + v + "' (monomial, legendre)");
+    } else if (a == "--provenance") {
+      provenance = args.value(a);
+    } else if (!a.empty() && a[0] == '-') {
+      throw cli::UsageError("unknown option " + a);
+    } else if (table_path.empty()) {
+      table_path = a;
+    } else {
+      throw cli::UsageError("unexpected argument " + a);
+    }
+  }
+  if (table_path.empty()) throw cli::UsageError("no calibration table given");
+  if (out_path.empty()) throw cli::UsageError("no output file given (-o CAL.yaml)");
+
+  if (model_auto && (model || order_given)) throw cli::UsageError("--model auto chooses the model and order; drop --order / the other --model");
+  const CalibrationTabled recorded = io::readCalibrationTable<double>(table_path, unit);
+  if (!rotation_given && !recorded.hasOrientation()) options.rotation = RotationMode::None;
+  sel.max_order = std::max(options.max_order, 1);
+  std::optional<Registrationd> registration;
+  if (register_rigid) registration = estimateRegistration(recorded);
+  const CalibrationTabled table = registration ? registeredTable(recorded, *registration) : recorded;
+
+  // The candidates: the models asked for, with the settings given fixed and the rest open.
+  std::vector<ModelSpec> candidates;
+  if (!model && !order_given) model_auto = true;
+  // The physics model is fitted by nonlinear least squares, not chosen among settings (and is no
+  // --model auto candidate: far slower to fit, and it needs the transmitter's position).
+  if (model == ModelType::Physics) {
+  } else if (model_auto) {
+    candidates = candidateModels(table, sel);
+  } else if (!model || (*model == ModelType::Polynomial && !ridge)) {
+    ModelSpec s;
+    s.order = options.order;
+    s.auto_order = options.auto_order;
+    s.basis = options.basis;
+    candidates.push_back(s);
+  } else {
+    // The settings given on the command line override the candidates' (the rest stay open).
+    auto applyGiven = [&](ModelSpec& s) {
+      if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
+      if (*model == ModelType::Polynomial && order_given && !options.auto_order) s.order = options.order;
+      if (smoothing) s.rbf_smoothing = s.grid_smoothing = *smoothing;
+      if (kernel) s.rbf_kernel = *kernel;
+      if (grid_nodes) s.grid_nodes = *grid_nodes;
+      if (weight) s.lookup_weight = *weight;
+      if (radius) s.lookup_radius = *radius;
+    };
+    for (ModelSpec s : candidateModels(table, sel, *model)) {
+      if (*model == ModelType::Polynomial && s.ridge == 0) continue;  // --model ridge: the ridge candidates
+      applyGiven(s);
+      if (std::none_of(candidates.begin(), candidates.end(), [&](const ModelSpec& c) { return c.label() == s.label(); })) {
+        candidates.push_back(s);
+      }
+    }
+    if (candidates.empty()) {
+      // Too few stations for the default setting grid: fit the settings given.
+      ModelSpec s;
+      s.type = *model;
+      applyGiven(s);
+      candidates.push_back(s);
+    }
+  }
+  Calibrationd cal;
+  if (model == ModelType::Physics) {
+    if (distorters) physics.distorters = *distorters;
+    cal = fitPhysicsModel(table, options, physics);
+  } else {
+    cal = candidates.size() == 1 ? fitModel(table, candidates[0], options) : fitSelected(table, candidates, options, sel);
+  }
+  if (registration) cal.setRegistration(registration);
+  std::string prov = "fitted " + utcNow() + " by: " + command.str() + "\ntable: " + table_path + " (" +
+                     std::to_string(table.size()) + " stations)\n";
+  if (!provenance.empty()) prov += provenance + "\n";
+  cal.setProvenance(prov);
+  io::writeCalibration(out_path, cal);
+
+  const FitSummary& f = cal.fitSummary();
+  std::cout << "emtc_fit: " << table_path << ": " << table.size() << " stations, lengths in "
+            << toString(unit) << ", orientation "
+            << (table.orientation == OrientationColumns::Quaternion
+                    ? "as quaternions"
+                    : table.orientation == OrientationColumns::SeedAngles ? "as seed angles" : "absent")
+            << "\n";
+  auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
+  if (!f.candidates.empty()) {
+    // The cross-validation table the model was chosen from; * marks the choice.
+    const bool o = table.hasOrientation();
+    std::cout << f.folds << "-fold cross-validation on the calibration table (held-out stations corrected as the\n"
+              << "node would, out_of_volume clamp; lengths in " << toString(unit) << "):\n";
+    std::cout << "  " << io::detail::pad("model", 42, true) << io::detail::pad("mean |dd|", 11) << io::detail::pad("rms", 11) << io::detail::pad("p95", 11)
+              << (o ? io::detail::pad("mean deg", 10) : "") << "\n";
+    for (std::size_t i = 0; i < f.candidates.size(); ++i) {
+      const auto& c = f.candidates[i];
+      std::cout << (int(i) == f.chosen ? "* " : "  ") << io::detail::pad(c.label, 42, true) << io::detail::pad(cell(c.cv_mean_d, 4), 11)
+                << io::detail::pad(cell(c.cv_rms_d, 4), 11) << io::detail::pad(cell(c.cv_p95_d, 4), 11)
+                << (o ? io::detail::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+    }
+  }
+  if (learning_curve) {
+    // One curve per model family: its setting chosen above (or its first candidate).
+    const std::vector<ModelSpec> specs = bestPerFamily(candidates, f.candidates);
+    const auto curve = learningCurve(table, specs, options, sel);
+    std::cout << "learning curve (" << sel.folds << "-fold cross-validated mean |dd| in " << toString(unit)
+              << " on nested random subsets):\n  " << io::detail::pad("model", 42, true) << io::detail::pad("stations", 10)
+              << io::detail::pad("mean |dd|", 11) << (table.hasOrientation() ? io::detail::pad("mean deg", 10) : "") << "\n";
+    for (const LearningPoint& p : curve) {
+      std::cout << "  " << io::detail::pad(p.label, 42, true) << io::detail::pad(std::to_string(p.stations), 10) << io::detail::pad(cell(p.cv_mean_d, 4), 11)
+                << (table.hasOrientation() ? io::detail::pad(cell(p.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+    }
+  }
+  if (registration) {
+    const Eigen::Vector3d t = registration->translation;
+    const Eigen::Vector3d w = logRotation(registration->rotation) * 180 / EIGEN_PI;
+    std::cout << "registration (reference frame -> tracker frame): translation [" << io::formatFixed(t.x(), 4) << ", "
+              << io::formatFixed(t.y(), 4) << ", " << io::formatFixed(t.z(), 4) << "] " << toString(unit)
+              << ", rotation vector [" << io::formatFixed(w.x(), 3) << ", " << io::formatFixed(w.y(), 3) << ", "
+              << io::formatFixed(w.z(), 3) << "] deg, sensor offset "
+              << io::formatFixed(rotationAngle(registration->sensor_offset, Eigen::Quaterniond::Identity()) * 180 / EIGEN_PI, 3)
+              << " deg\n";
+  }
+  if (cal.modelType() == ModelType::Polynomial) {
+    std::cout << "model: " << (f.ridge > 0 ? "ridge " : "") << "polynomial of order " << cal.order() << " (" << f.design.terms
+              << " terms per output, " << (cal.basis().type() == BasisType::Legendre ? "Legendre polynomials" : "monomials")
+              << " on the normalised calibration box";
+    if (f.ridge > 0) std::cout << ", lambda " << f.ridge;
+    std::cout << "), rotation " << toString(cal.rotationMode()) << "\n";
+  } else {
+    std::cout << "model: " << f.settings << ", rotation " << toString(cal.rotationMode()) << "\n";
+  }
+  if (!f.output_orders.empty()) {
+    // The cross-validation table: RMS per order and output; * marks the choice.
+    const bool euler = cal.rotationMode() == RotationMode::Euler;
+    const char* names[] = {"x", "y", "z", euler ? "azimuth" : "wx", euler ? "elevation" : "wy", euler ? "roll" : "wz"};
+    std::cout << "cross-validated RMS error by order ("
+              << (f.order_cv == "press" ? std::string("leave-one-out by PRESS") : f.order_cv + ", held-out stations corrected under clamp")
+              << "; lengths in " << toString(unit) << ", rotations in deg):\n";
+    std::cout << "  order";
+    for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << "  " << std::string(11 - std::string(names[c]).size(), ' ') << names[c];
+    std::cout << "\n";
+    for (std::size_t o = 0; o < f.loo_rms.size(); ++o) {
+      std::cout << "  " << std::string(5 - std::to_string(o).size(), ' ') << o;
+      for (std::size_t c = 0; c < f.output_orders.size(); ++c) {
+        const double v = f.loo_rms[o][c] * (c >= 3 ? 180.0 / EIGEN_PI : 1.0);
+        std::string cell = std::isfinite(v) ? io::formatFixed(v, c >= 3 ? 3 : 4) : "-";
+        if (f.output_orders[c] == int(o)) cell += "*";
+        std::cout << "  " << std::string(11 - std::min<std::size_t>(11, cell.size()), ' ') << cell;
+      }
+      std::cout << "\n";
+    }
+    std::cout << "orders chosen:";
+    for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << " " << names[c] << " " << f.output_orders[c];
+    std::cout << "\n";
+  }
+  if (cal.modelType() == ModelType::Polynomial || cal.modelType() == ModelType::Rbf) {
+    std::cout << (cal.modelType() == ModelType::Rbf ? "interpolation system: size " : "design matrix: rank ")
+              << (cal.modelType() == ModelType::Rbf ? f.design.terms : f.design.rank)
+              << (cal.modelType() == ModelType::Rbf ? "" : " of " + std::to_string(f.design.terms)) << ", condition number "
+              << (cal.modelType() == ModelType::Rbf ? "about " : "") << io::formatFixed(f.design.condition, 1) << "\n";
+  }
+  std::cout << "calibrated volume: box and " << cal.volume().hull.size() << "-facet convex hull of the stations"
+            << (options.volume_margin > 0 ? " + " + io::formatFixed(options.volume_margin, 3) + " " + std::string(toString(unit)) : std::string())
+            << "; corrections outside capped at " << io::formatFixed(cal.volume().max_position_correction, 4) << " "
+            << toString(unit) << " and "
+            << io::formatFixed(cal.volume().max_rotation_correction * 180 / EIGEN_PI, 2) << " deg under clamp\n";
+  std::cout << "training residuals on the calibration table:\n";
+  io::printBeforeAfter(std::cout, f.residuals_before, f.residuals_after, unit, "fitted");
+  std::cout << "wrote " << out_path << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return emtc::cli::run("emtc_fit", [&] { return fitMain(argc, argv); });
+}

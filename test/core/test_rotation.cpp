@@ -1,0 +1,64 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "emtc/core/rotation.hpp"
+#include "test_support.hpp"
+
+using namespace emtc;
+
+TEST(SeedMatrix, IsTheTransposeOfRzRyRx) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> a(-3, 3), e(-1.5, 1.5);
+  for (int i = 0; i < 100; ++i) {
+    const double az = a(rng), el = e(rng), roll = a(rng);
+    const Eigen::Matrix3d m = seedMatrix(az, el, roll);
+    EXPECT_TRUE(m.isApprox(test::rotationZYX(az, el, roll).transpose(), 1e-14));
+    const Eigen::Vector3d back = anglesFromSeedMatrix(m);
+    EXPECT_NEAR(back.x(), az, 1e-12);
+    EXPECT_NEAR(back.y(), el, 1e-12);
+    EXPECT_NEAR(back.z(), roll, 1e-12);
+    const Eigen::Vector3d via_q = seedAnglesFromRotation(rotationFromSeedAngles(az, el, roll));
+    EXPECT_NEAR(via_q.x(), az, 1e-12);
+    EXPECT_NEAR(via_q.y(), el, 1e-12);
+    EXPECT_NEAR(via_q.z(), roll, 1e-12);
+  }
+}
+
+TEST(SeedMatrix, HandWorkedComposition) {
+  // M(0, 0, 90 deg) M(90 deg, 0, 0): rows (0,1,0), (0,0,1), (1,0,0) by hand, so the seed's
+  // extraction gives azimuth atan(1/0) = 90, elevation -asin(0) = 0, roll atan(1/0) = 90 deg.
+  const double h = EIGEN_PI / 2;
+  const Eigen::Matrix3d m = seedMatrix(0.0, 0.0, h) * seedMatrix(h, 0.0, 0.0);
+  Eigen::Matrix3d hand;
+  hand << 0, 1, 0, 0, 0, 1, 1, 0, 0;
+  EXPECT_TRUE(m.isApprox(hand, 1e-15)) << m;
+  const Eigen::Vector3d a = anglesFromSeedMatrix(m);
+  EXPECT_NEAR(a.x(), h, 1e-15);
+  EXPECT_NEAR(a.y(), 0, 1e-15);
+  EXPECT_NEAR(a.z(), h, 1e-15);
+}
+
+TEST(RotationVector, ExpAndLogAgreeWithAngleAxis) {
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0, 1);
+  for (double scale : {1e-9, 1e-5, 1e-3, 0.5, 2.0, 3.1}) {
+    for (int i = 0; i < 50; ++i) {
+      Eigen::Vector3d w(n(rng), n(rng), n(rng));
+      w *= scale / w.norm();
+      const Eigen::Quaterniond q = expRotation(w);
+      EXPECT_NEAR(q.norm(), 1.0, 1e-15);
+      EXPECT_LT(q.angularDistance(test::angleAxis(w)), 1e-15 + 1e-15 * scale);
+      EXPECT_LT((logRotation(q) - w).norm(), 1e-14 * std::max(1.0, scale));
+      EXPECT_LT((logRotation(Eigen::Quaterniond(-q.coeffs())) - w).norm(), 1e-14 * std::max(1.0, scale));
+    }
+  }
+  EXPECT_EQ(logRotation(Eigen::Quaterniond::Identity()).norm(), 0.0);
+}
+
+TEST(WrapAngle, IntoMinusPiPi) {
+  EXPECT_NEAR(wrapAngle(3 * EIGEN_PI / 2), -EIGEN_PI / 2, 1e-15);
+  EXPECT_NEAR(wrapAngle(-3 * EIGEN_PI / 2), EIGEN_PI / 2, 1e-15);
+  EXPECT_DOUBLE_EQ(wrapAngle(-EIGEN_PI), EIGEN_PI);
+  EXPECT_DOUBLE_EQ(wrapAngle(0.25), 0.25);
+}

@@ -1,0 +1,326 @@
+// Files: calibration tables (CSV) and calibrations (YAML), their errors, round trips, atomic writes.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/table_csv.hpp"
+#include "test_support.hpp"
+
+using namespace emtc;
+namespace fs = std::filesystem;
+
+namespace {
+
+CalibrationTabled parse(const std::string& text, LengthUnit unit = LengthUnit::Metre) {
+  std::istringstream in(text);
+  return io::parseCalibrationTable<double>(in, "t.csv", unit);
+}
+
+// The error message a table produces, or "" if it parses.
+std::string csvError(const std::string& text) {
+  try {
+    parse(text);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+fs::path tempDir() {
+  const fs::path d = fs::temp_directory_path() /
+                     ("emtc_test_" + std::to_string(::getpid()) + "_" +
+                      ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+Calibrationd fittedCalibration(RotationMode mode = RotationMode::RotVec, int order = 3) {
+  std::mt19937 rng(1);
+  CalibrationTabled t;
+  t.source = "synthetic";
+  t.length_unit = LengthUnit::Foot;
+  t.orientation = OrientationColumns::Quaternion;
+  for (int i = 0; i < 80; ++i) {
+    Stationd s;
+    s.measured.position = test::randomPoint(rng, {-4, 2, -4}, {4, 8, 4});
+    s.true_pose.position = s.measured.position + 0.1 * Eigen::Vector3d(std::sin(s.measured.position.x()), 0.3, std::cos(s.measured.position.z()));
+    s.measured.orientation = test::angleAxis(0.05 * s.measured.position.normalized());
+    t.stations.push_back(s);
+  }
+  Calibrationd cal = fitCalibration(t, {order, mode});
+  cal.setProvenance("unit test\nsecond line: with: colons # and hash");
+  return cal;
+}
+
+}  // namespace
+
+TEST(CsvTable, ColumnsByNameInAnyOrderWithCommentsAndBlankLines) {
+  const auto t = parse(
+      "# a comment\n\n"
+      "station, meas_z,meas_y,meas_x,true_z,true_y,true_x\n"
+      "a,3,2,1,6,5,4\n"
+      "   \n# another\n"
+      "b,-3,-2,-1e-1,0,0,0\n",
+      LengthUnit::Millimetre);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t.length_unit, LengthUnit::Millimetre);
+  EXPECT_EQ(t.orientation, OrientationColumns::None);
+  EXPECT_EQ(t.stations[0].measured.position, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(t.stations[0].true_pose.position, Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(t.stations[1].measured.position, Eigen::Vector3d(-0.1, -2, -3));
+  EXPECT_EQ(t.stations[1].line, 7);
+  // Windows line ends and a byte order mark, as spreadsheets write them.
+  const auto w = parse("\xEF\xBB\xBFtrue_x,true_y,true_z,meas_x,meas_y,meas_z\r\n1,2,3,4,5,6\r\n");
+  EXPECT_EQ(w.stations.at(0).measured.position, Eigen::Vector3d(4, 5, 6));
+}
+
+TEST(CsvTable, SeedAnglesInDegreesWithTrueOrientationDefaultingToZero) {
+  const auto t = parse(
+      "true_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimuth,meas_elevation,meas_roll\n"
+      "0,0,0,0,0,0,30,-10,5\n");
+  EXPECT_EQ(t.orientation, OrientationColumns::SeedAngles);
+  EXPECT_EQ(t.stations[0].true_pose.orientation.angularDistance(Eigen::Quaterniond::Identity()), 0.0);
+  const Eigen::Vector3d a = seedAnglesFromRotation(t.stations[0].measured.orientation) * 180 / EIGEN_PI;
+  EXPECT_NEAR(a.x(), 30, 1e-12);
+  EXPECT_NEAR(a.y(), -10, 1e-12);
+  EXPECT_NEAR(a.z(), 5, 1e-12);
+  // M = R^T with R = Rz Ry Rx.
+  const Eigen::Matrix3d r = test::rotationZYX(30 * EIGEN_PI / 180, -10 * EIGEN_PI / 180, 5 * EIGEN_PI / 180);
+  EXPECT_TRUE(t.stations[0].measured.orientation.toRotationMatrix().isApprox(r, 1e-14));
+}
+
+TEST(CsvTable, QuaternionsAreTheSensorRotationInTheTrackerFrame) {
+  const double s = std::sqrt(0.5);
+  const auto t = parse(
+      "true_x,true_y,true_z,meas_x,meas_y,meas_z,true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,meas_qz\n"
+      "0,0,0,0,0,0,1,0,0,0,0.7071068,0,0,0.7071068\n");
+  EXPECT_EQ(t.orientation, OrientationColumns::Quaternion);
+  const Eigen::Quaterniond q = t.stations[0].measured.orientation;
+  EXPECT_NEAR(q.w(), s, 1e-15);  // normalised on read
+  EXPECT_TRUE((q * Eigen::Vector3d::UnitX()).isApprox(Eigen::Vector3d::UnitY(), 1e-12));
+}
+
+TEST(CsvTable, ErrorsNameFileLineAndColumn) {
+  const std::string head = "true_x,true_y,true_z,meas_x,meas_y,meas_z\n";
+  EXPECT_EQ(csvError(""), "t.csv: no header row (need columns true_x,true_y,true_z,meas_x,meas_y,meas_z)");
+  EXPECT_EQ(csvError("true_x,true_y,meas_x,meas_y,meas_z\n1,2,3,4,5\n"), "t.csv:1: missing required column 'true_z'");
+  EXPECT_EQ(csvError(head + "1,2,3,4,5,6\n1,2,x3,4,5,6\n"), "t.csv:3: column 3 'true_z': 'x3' is not a finite number");
+  EXPECT_EQ(csvError(head + "1,2,3,4,nan,6\n"), "t.csv:2: column 5 'meas_y': 'nan' is not a finite number");
+  EXPECT_EQ(csvError(head + "1,2,3,4,,6\n"), "t.csv:2: column 5 'meas_y': '' is not a finite number");
+  EXPECT_EQ(csvError(head + "1,2,3,4,5\n"), "t.csv:2: expected 6 fields as in the header, found 5");
+  EXPECT_EQ(csvError(head), "t.csv:1: the table has a header but no stations");
+  EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimth\n"), "t.csv:1: unknown column 'meas_azimth'");
+  EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,true_x\n"), "t.csv:1: column 'true_x' appears twice in the header");
+  EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,meas_qw,meas_qx,meas_qy,meas_qz\n"),
+            "t.csv:1: missing column 'true_qw' (quaternion orientation needs all eight)");
+  EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimuth,meas_roll\n"), "t.csv:1: missing column 'meas_elevation'");
+  EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,true_azimuth,meas_azimuth,meas_elevation,meas_roll\n"),
+            "t.csv:1: missing column 'true_elevation' (give all three true angles or none)");
+  EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,"
+                     "meas_qz\n0,0,0,0,0,0,1,0,0,0,0.5,0,0,0\n"),
+            "t.csv:2: columns meas_qw..meas_qz: quaternion norm 0.5 is not 1");
+}
+
+TEST(CsvTable, MissingFileIsNamed) {
+  try {
+    io::readCalibrationTable<double>("/nonexistent/table.csv");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "/nonexistent/table.csv: cannot open file");
+  }
+}
+
+TEST(CsvTable, WriteThenReadIsExact) {
+  const fs::path dir = tempDir();
+  std::mt19937 rng(3);
+  CalibrationTabled t;
+  t.orientation = OrientationColumns::Quaternion;
+  for (int i = 0; i < 30; ++i) {
+    Stationd s;
+    s.true_pose.position = test::randomPoint(rng, {-1, -1, -1}, {1, 1, 1});
+    s.measured.position = test::randomPoint(rng, {-1, -1, -1}, {1, 1, 1});
+    s.true_pose.orientation = test::randomRotation(rng);
+    s.measured.orientation = test::randomRotation(rng);
+    t.stations.push_back(s);
+  }
+  io::writeCalibrationTable((dir / "t.csv").string(), t, "written by a test");
+  const auto back = io::readCalibrationTable<double>((dir / "t.csv").string());
+  ASSERT_EQ(back.size(), t.size());
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    EXPECT_EQ(back.stations[i].measured.position, t.stations[i].measured.position);
+    EXPECT_EQ(back.stations[i].true_pose.position, t.stations[i].true_pose.position);
+    // Unit quaternions written exactly come back within one renormalisation rounding.
+    EXPECT_LT(back.stations[i].measured.orientation.angularDistance(t.stations[i].measured.orientation), 1e-15);
+  }
+}
+
+TEST(CalibrationYaml, LegendreRoundTrip) {
+  std::mt19937 rng(10);
+  CalibrationTabled t;
+  for (int i = 0; i < 100; ++i) {
+    Stationd s;
+    s.measured.position = test::randomPoint(rng, {-4, 2, -4}, {4, 8, 4});
+    s.true_pose.position = s.measured.position + 0.05 * Eigen::Vector3d(std::cos(s.measured.position.x()), 1, 0);
+    t.stations.push_back(s);
+  }
+  FitOptions o{4, RotationMode::None};
+  o.basis = BasisType::Legendre;
+  const Calibrationd cal = fitCalibration(t, o);
+  const std::string y = io::calibrationToYaml(cal);
+  EXPECT_NE(y.find("type: legendre"), std::string::npos);
+  const Calibrationd back = io::calibrationFromYaml(y, "leg.yaml");
+  EXPECT_EQ(back.basis().type(), BasisType::Legendre);
+  EXPECT_EQ(back.coefficients(), cal.coefficients());
+  EXPECT_EQ(back.correctPosition({1, 5, 2}), cal.correctPosition({1, 5, 2}));
+  std::string bad = y;
+  bad.replace(bad.find("type: legendre"), 14, "type: chebyshev");
+  try {
+    io::calibrationFromYaml(bad, "leg.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'basis.type': unknown basis 'chebyshev' (monomial, legendre)"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CalibrationYaml, AutoOrderRoundTrip) {
+  std::mt19937 rng(9);
+  CalibrationTabled t;
+  for (int i = 0; i < 200; ++i) {
+    Stationd s;
+    s.measured.position = test::randomPoint(rng, {-4, 2, -4}, {4, 8, 4});
+    s.true_pose.position = s.measured.position + 0.05 * Eigen::Vector3d(s.measured.position.x(), std::sin(s.measured.position.y()), 1);
+    t.stations.push_back(s);
+  }
+  FitOptions o;
+  o.rotation = RotationMode::None;
+  o.auto_order = true;
+  o.max_order = 4;
+  const Calibrationd cal = fitCalibration(t, o);
+  const Calibrationd back = io::calibrationFromYaml(io::calibrationToYaml(cal), "auto.yaml");
+  EXPECT_EQ(back.fitSummary().output_orders, cal.fitSummary().output_orders);
+  ASSERT_EQ(back.fitSummary().loo_rms.size(), cal.fitSummary().loo_rms.size());
+  EXPECT_EQ(back.fitSummary().loo_rms[2][1], cal.fitSummary().loo_rms[2][1]);
+  EXPECT_EQ(back.coefficients(), cal.coefficients());
+  // An output order that does not fit its coefficients is refused.
+  std::string y = io::calibrationToYaml(cal);
+  const auto at = y.find("output_orders: {x: ");
+  ASSERT_NE(at, std::string::npos);
+  y.replace(at + 19, 1, "0");
+  try {
+    io::calibrationFromYaml(y, "auto.yaml");
+    if (cal.fitSummary().output_orders[0] != 0) FAIL() << "expected a refusal";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("key 'fit.output_orders.x'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CalibrationYaml, RoundTripIsBitExact) {
+  const fs::path dir = tempDir();
+  for (RotationMode mode : {RotationMode::RotVec, RotationMode::Euler, RotationMode::None}) {
+    const Calibrationd cal = fittedCalibration(mode == RotationMode::Euler ? RotationMode::RotVec : mode);
+    const std::string path = (dir / "cal.yaml").string();
+    io::writeCalibration(path, cal);
+    const Calibrationd back = io::readCalibration(path);
+    EXPECT_EQ(back.order(), cal.order());
+    EXPECT_EQ(back.rotationMode(), cal.rotationMode());
+    EXPECT_EQ(back.lengthUnit(), LengthUnit::Foot);
+    EXPECT_EQ(back.normalization().center, cal.normalization().center);
+    EXPECT_EQ(back.normalization().half_extent, cal.normalization().half_extent);
+    EXPECT_EQ(back.volume().box.min(), cal.volume().box.min());
+    EXPECT_EQ(back.volume().box.max(), cal.volume().box.max());
+    EXPECT_EQ(back.fitSummary().design.condition, cal.fitSummary().design.condition);
+    EXPECT_EQ(back.fitSummary().residuals_after.d.p95, cal.fitSummary().residuals_after.d.p95);
+    EXPECT_EQ(back.provenance(), cal.provenance());
+    // Bit-exact coefficients, hence bit-exact corrections.
+    EXPECT_EQ(back.coefficients(), cal.coefficients());
+    Posed p;
+    p.position = {0.3, 4.1, -2.2};
+    p.orientation = Eigen::Quaterniond(0.9, 0.1, -0.2, 0.3).normalized();
+    EXPECT_EQ(back.correct(p).position, cal.correct(p).position);
+    EXPECT_EQ(back.correct(p).orientation.coeffs(), cal.correct(p).orientation.coeffs());
+    // Emitting what was read gives the same text.
+    EXPECT_EQ(io::calibrationToYaml(back), slurp(path));
+  }
+}
+
+namespace {
+std::string yamlError(const std::string& text) {
+  try {
+    io::calibrationFromYaml(text, "cal.yaml");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+// Replaces the first occurrence of `from` in the YAML of a good calibration.
+std::string edited(const std::string& from, const std::string& to) {
+  std::string y = io::calibrationToYaml(fittedCalibration(RotationMode::RotVec, 1));
+  const auto at = y.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return y.replace(at, from.size(), to);
+}
+}  // namespace
+
+TEST(CalibrationYaml, MalformedOrIncompleteFilesNameTheKey) {
+  EXPECT_EQ(yamlError(edited("format_version: 1", "format_version: 7")),
+            "cal.yaml:1: key 'format_version': version 7 is not supported (this emtc reads 1)");
+  EXPECT_EQ(yamlError(edited("format_version: 1\n", "")), "cal.yaml:1: key 'format_version': missing");
+  EXPECT_EQ(yamlError(edited("length_unit: ft", "length_unit: furlong")),
+            "cal.yaml:3: key 'length_unit': unknown unit 'furlong' (m, mm, cm, ft, in)");
+  EXPECT_EQ(yamlError(edited("rotation: rotvec", "rotation: quaternion")),
+            "cal.yaml:5: key 'rotation': unknown rotation mode 'quaternion' (rotvec, euler, none)");
+  EXPECT_EQ(yamlError(edited("order: 1", "order: 1.5")), "cal.yaml:4: key 'order': '1.5' is not an integer");
+  EXPECT_EQ(yamlError(edited("order: 1", "order: 2")),
+            "cal.yaml:11: key 'basis.exponents': expected 10 exponent triples for order 2");
+  const std::string no_wy = yamlError(edited("  wy:", "  wq:"));
+  EXPECT_NE(no_wy.find("key 'coefficients.wy': missing"), std::string::npos) << no_wy;
+  const std::string short_x = yamlError(edited("  x: [", "  x: [1, "));
+  EXPECT_NE(short_x.find("key 'coefficients.x': expected 4 numbers, found 5"), std::string::npos) << short_x;
+  std::string y = io::calibrationToYaml(fittedCalibration(RotationMode::RotVec, 1));
+  const auto at = y.find("  y: [");
+  y.replace(at, y.find(',', at) - at, "  y: [abc");  // first y coefficient no longer a number
+  const std::string bad_num = yamlError(y);
+  EXPECT_NE(bad_num.find("key 'coefficients.y[0]': 'abc' is not a finite number"), std::string::npos) << bad_num;
+  const std::string bad_yaml = yamlError("format_version: 1\nmodel: [unclosed\n");
+  EXPECT_NE(bad_yaml.find("cal.yaml:"), std::string::npos);
+  EXPECT_NE(bad_yaml.find("not valid YAML"), std::string::npos) << bad_yaml;
+  EXPECT_EQ(yamlError("- 1\n- 2\n"), "cal.yaml: not a calibration file (expected a YAML mapping)");
+  const std::string no_vol = yamlError(edited("volume:", "volumes:"));
+  EXPECT_NE(no_vol.find("key 'volume': missing"), std::string::npos) << no_vol;
+  const std::string zero_half = yamlError(edited("half_extent: [", "half_extent: [0, "));
+  EXPECT_NE(zero_half.find("'basis.normalization.half_extent'"), std::string::npos) << zero_half;
+}
+
+TEST(AtomicWrite, FailureLeavesTheOldFileAndNoTemporary) {
+  const fs::path dir = tempDir();
+  const fs::path target = dir / "cal.yaml";
+  io::writeFileAtomically(target.string(), "old\n");
+  EXPECT_EQ(slurp(target), "old\n");
+  io::writeFileAtomically(target.string(), "new\n");
+  EXPECT_EQ(slurp(target), "new\n");
+  // Renaming a file over a non-empty directory fails: the directory and its content stay.
+  const fs::path blocker = dir / "blocker";
+  fs::create_directories(blocker / "inside");
+  EXPECT_THROW(io::writeFileAtomically(blocker.string(), "x"), InputError);
+  EXPECT_TRUE(fs::is_directory(blocker / "inside"));
+  EXPECT_THROW(io::writeFileAtomically((dir / "missing" / "f").string(), "x"), InputError);
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    (void)e;
+    ++files;
+  }
+  EXPECT_EQ(files, 2);  // cal.yaml and blocker: no temporaries left behind
+}

@@ -1,0 +1,174 @@
+// The tf rewriting rules, without ROS: which frames, names, units, policies, stamps, bad values.
+#include <gtest/gtest.h>
+
+#include "emtc/stream/tf_corrector.hpp"
+
+using namespace emtc;
+
+namespace {
+
+// A calibration in feet whose correction is a constant offset (dx, dy, dz) = (0.1, -0.2, 0.3) ft
+// and a constant rotation of 0.05 rad about z, over the box [-5, 5]^3 ft.
+std::shared_ptr<const Calibrationd> offsetCalibration() {
+  Calibrationd::Coefficients c = Calibrationd::Coefficients::Zero(1, 6);
+  c(0, 0) = 0.1;
+  c(0, 1) = -0.2;
+  c(0, 2) = 0.3;
+  c(0, 5) = 0.05;
+  auto cal = std::make_shared<Calibrationd>(0, RotationMode::RotVec, LengthUnit::Foot, BoxNormalization<double>{}, c);
+  cal->setVolume(Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-5), Eigen::Vector3d::Constant(5)));
+  return cal;
+}
+
+TfCorrector::Config filterConfig() {
+  TfCorrector::Config c;
+  c.tracker_frame = "polhemus_base";
+  c.sensors = {{"polhemus_station_1", "", offsetCalibration()}, {"polhemus_station_2", "hand", offsetCalibration()}};
+  return c;
+}
+
+FrameTransform reading(const std::string& child, double stamp, const Eigen::Vector3d& p_m = {0.3, 0.2, 0.1}) {
+  FrameTransform t;
+  t.parent = "polhemus_base";
+  t.child = child;
+  t.stamp = stamp;
+  t.pose.position = p_m;
+  t.pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  return t;
+}
+
+}  // namespace
+
+TEST(TfCorrector, CorrectsSensorFramesInMetresWithTheLibrary) {
+  TfCorrector tc(filterConfig());
+  const FrameTransform in = reading("polhemus_station_1", 1.0);
+  FrameTransform out;
+  ASSERT_EQ(tc.process(in, &out), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(out.child, "polhemus_station_1");  // filter mode: same name by default
+  EXPECT_EQ(out.parent, "polhemus_base");
+  EXPECT_EQ(out.stamp, 1.0);
+  // Same as the library in the calibration's unit, converted: + (0.1, -0.2, 0.3) ft.
+  const Eigen::Vector3d want = in.pose.position + 0.3048 * Eigen::Vector3d(0.1, -0.2, 0.3);
+  EXPECT_LT((out.pose.position - want).norm(), 1e-12);
+  const Eigen::Quaterniond q_want = Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitZ())) * in.pose.orientation;
+  EXPECT_LT(out.pose.orientation.angularDistance(q_want), 1e-12);
+  EXPECT_EQ(tc.counters()[0].published, 1);
+}
+
+TEST(TfCorrector, RenamesAndPassesOtherFramesUnchanged) {
+  TfCorrector tc(filterConfig());
+  FrameTransform out;
+  ASSERT_EQ(tc.process(reading("polhemus_station_2", 1.0), &out), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(out.child, "hand");
+  FrameTransform other = reading("base_link", 1.0);
+  other.parent = "odom";
+  ASSERT_EQ(tc.process(other, &out), TfCorrector::Outcome::PassedThrough);
+  EXPECT_EQ(out.child, "base_link");
+  EXPECT_EQ(out.parent, "odom");
+  EXPECT_EQ(out.pose.position, other.pose.position);
+  EXPECT_EQ(out.pose.orientation.coeffs(), other.pose.orientation.coeffs());
+}
+
+TEST(TfCorrector, DropsNaNNonUnitQuaternionsStaleStampsAndWrongParents) {
+  TfCorrector tc(filterConfig());
+  FrameTransform out;
+  FrameTransform nan = reading("polhemus_station_1", 1.0);
+  nan.pose.position.x() = std::nan("");
+  EXPECT_EQ(tc.process(nan, &out), TfCorrector::Outcome::DroppedInvalid);
+  FrameTransform squashed = reading("polhemus_station_1", 1.0);
+  squashed.pose.orientation.coeffs() *= 0.5;
+  EXPECT_EQ(tc.process(squashed, &out), TfCorrector::Outcome::DroppedInvalid);
+  EXPECT_EQ(tc.process(reading("polhemus_station_1", 2.0), &out), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(tc.process(reading("polhemus_station_1", 2.0), &out), TfCorrector::Outcome::DroppedStale);
+  EXPECT_EQ(tc.process(reading("polhemus_station_1", 1.5), &out), TfCorrector::Outcome::DroppedStale);
+  EXPECT_EQ(tc.process(reading("polhemus_station_1", 2.5), &out), TfCorrector::Outcome::Corrected);
+  FrameTransform wrong = reading("polhemus_station_1", 3.0);
+  wrong.parent = "map";
+  EXPECT_EQ(tc.process(wrong, &out), TfCorrector::Outcome::WrongParent);
+  const SensorCounters& c = tc.counters()[0];
+  EXPECT_EQ(c.received, 7);
+  EXPECT_EQ(c.dropped_invalid, 2);
+  EXPECT_EQ(c.dropped_stale, 2);
+  EXPECT_EQ(c.wrong_parent, 1);
+  EXPECT_EQ(c.published, 2);
+}
+
+TEST(TfCorrector, OutOfVolumePolicies) {
+  const Eigen::Vector3d outside(0.3048 * 7, 0, 0);  // 7 ft: outside the 5 ft box
+  for (OutOfVolume policy : {OutOfVolume::Clamp, OutOfVolume::Extrapolate, OutOfVolume::Passthrough, OutOfVolume::Drop}) {
+    TfCorrector::Config cfg = filterConfig();
+    cfg.out_of_volume = policy;
+    TfCorrector tc(cfg);
+    FrameTransform out;
+    const auto outcome = tc.process(reading("polhemus_station_1", 1.0, outside), &out);
+    EXPECT_EQ(tc.counters()[0].out_of_volume, 1);
+    if (policy == OutOfVolume::Drop) {
+      EXPECT_EQ(outcome, TfCorrector::Outcome::DroppedOutOfVolume);
+    } else if (policy == OutOfVolume::Passthrough) {
+      EXPECT_EQ(out.pose.position, outside);
+    } else {
+      // A constant correction is the same clamped or extrapolated.
+      EXPECT_LT((out.pose.position - (outside + 0.3048 * Eigen::Vector3d(0.1, -0.2, 0.3))).norm(), 1e-12);
+    }
+  }
+}
+
+TEST(Calibration, ClampEvaluatesTheCorrectionAtTheNearestPointOfTheBox) {
+  // Linear correction dx = x (normalised, box [-1, 1] ft): inside it is x, beyond x = 1 it stays 1.
+  Calibrationd::Coefficients c = Calibrationd::Coefficients::Zero(4, 6);
+  c(1, 0) = 1.0;
+  Calibrationd cal(1, RotationMode::None, LengthUnit::Foot, BoxNormalization<double>{}, c);
+  cal.setVolume(Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1), Eigen::Vector3d::Constant(1)));
+  Posed p, out;
+  p.position = {3, 0.5, 0};
+  bool inside = true;
+  ASSERT_TRUE(cal.correct(p, OutOfVolume::Clamp, &out, &inside));
+  EXPECT_FALSE(inside);
+  EXPECT_DOUBLE_EQ(out.position.x(), 4.0);  // 3 + correction at x = 1
+  ASSERT_TRUE(cal.correct(p, OutOfVolume::Extrapolate, &out));
+  EXPECT_DOUBLE_EQ(out.position.x(), 6.0);  // 3 + 3
+  EXPECT_FALSE(cal.correct(p, OutOfVolume::Drop, &out));
+  EXPECT_EQ(parseOutOfVolume("passthrough"), OutOfVolume::Passthrough);
+  EXPECT_FALSE(parseOutOfVolume("wrap"));
+}
+
+TEST(TfCorrector, ListeningOnItsOwnOutputNeverReadsItBack) {
+  TfCorrector::Config cfg = filterConfig();
+  cfg.republish_others = false;
+  cfg.sensors[1].output_frame = "";
+  TfCorrector tc(cfg);
+  EXPECT_EQ(tc.config().sensors[0].output_frame, "polhemus_station_1_corrected");
+  FrameTransform out;
+  ASSERT_EQ(tc.process(reading("polhemus_station_1", 1.0), &out), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(out.child, "polhemus_station_1_corrected");
+  // Our own output arriving back, and unrelated frames: nothing is published for them.
+  EXPECT_EQ(tc.process(out, &out), TfCorrector::Outcome::Ignored);
+  EXPECT_EQ(tc.process(reading("base_link", 1.0), &out), TfCorrector::Outcome::Ignored);
+}
+
+TEST(TfCorrector, RefusesConfigurationsThatWouldLoopOrCollide) {
+  auto error = [](TfCorrector::Config cfg) -> std::string {
+    try {
+      TfCorrector tc(std::move(cfg));
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  TfCorrector::Config loop = filterConfig();
+  loop.republish_others = false;
+  loop.sensors[0].output_frame = "polhemus_station_1";
+  EXPECT_NE(error(loop).find("output_frame 'polhemus_station_1' is also an input frame"), std::string::npos) << error(loop);
+  TfCorrector::Config twice = filterConfig();
+  twice.sensors[1].output_frame = "polhemus_station_1";
+  EXPECT_NE(error(twice).find("used by two sensors"), std::string::npos) << error(twice);
+  TfCorrector::Config none = filterConfig();
+  none.sensors.clear();
+  EXPECT_EQ(error(none), "parameter '~sensors': no sensor frames to correct");
+  TfCorrector::Config no_tracker = filterConfig();
+  no_tracker.tracker_frame = "";
+  EXPECT_EQ(error(no_tracker), "parameter '~tracker_frame': must name the tracker's frame");
+  TfCorrector::Config no_cal = filterConfig();
+  no_cal.sensors[0].calibration = nullptr;
+  EXPECT_NE(error(no_cal).find("'~sensors[0]': no calibration"), std::string::npos);
+}

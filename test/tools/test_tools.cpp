@@ -1,0 +1,322 @@
+// The command-line tools, run as a user runs them: exit codes, messages, JSON, files left behind.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <yaml-cpp/yaml.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/io/calibration_yaml.hpp"
+#include "emtc/io/table_csv.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace emtc;
+
+namespace {
+
+struct ToolResult {
+  int code;
+  std::string out;
+  std::string err;
+};
+
+fs::path g_dir;
+
+ToolResult runTool(const std::string& args) {
+  const std::string err_file = (g_dir / "stderr.txt").string();
+  const std::string cmd = args + " 2>" + err_file;
+  ToolResult r{};
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.out.append(buf.data(), n);
+  const int status = ::pclose(pipe);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream e(err_file);
+  std::stringstream s;
+  s << e.rdbuf();
+  r.err = s.str();
+  return r;
+}
+
+const std::string kFit = EMTC_FIT_EXE;
+const std::string kEval = EMTC_EVAL_EXE;
+const std::string kSimulate = EMTC_SIMULATE_EXE;
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Largest difference between two tables of the same stations (positions and rotations).
+double tableDifference(const CalibrationTabled& a, const CalibrationTabled& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+    const auto& s = a.stations[i];
+    const auto& t = b.stations[i];
+    worst = std::max({worst, (s.true_pose.position - t.true_pose.position).norm(),
+                      (s.measured.position - t.measured.position).norm(),
+                      s.measured.orientation.angularDistance(t.measured.orientation),
+                      s.true_pose.orientation.angularDistance(t.true_pose.orientation)});
+  }
+  return worst;
+}
+
+class Tools : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    g_dir = fs::temp_directory_path() / ("emtc_tools_" + std::to_string(::getpid()));
+    fs::remove_all(g_dir);
+    fs::create_directories(g_dir);
+    // A tiny table in mm: 30 stations, distortion linear in the measured position, so order 1
+    // corrects it exactly; orientation from seed angles with true (0,0,0).
+    std::mt19937 rng(4);
+    std::ofstream t(g_dir / "tiny.csv");
+    t << "# tiny test table\ntrue_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimuth,meas_elevation,meas_roll\n";
+    for (int i = 0; i < 30; ++i) {
+      const Eigen::Vector3d m = test::randomPoint(rng, {-200, -200, 0}, {200, 200, 300});
+      const Eigen::Vector3d tr = m + Eigen::Vector3d(0.01 * m.x() + 2, -0.02 * m.z(), 0.005 * m.y() - 1);
+      t.precision(17);
+      t << tr.x() << ',' << tr.y() << ',' << tr.z() << ',' << m.x() << ',' << m.y() << ',' << m.z() << ','
+        << 0.01 * m.x() << ',' << -0.005 * m.y() << ',' << 0.002 * m.z() << "\n";
+    }
+  }
+  void TearDown() override { fs::remove_all(g_dir); }
+  std::string path(const std::string& f) const { return (g_dir / f).string(); }
+};
+
+}  // namespace
+
+TEST_F(Tools, FitThenEvalJsonMatchesTheLibrary) {
+  const ToolResult fit = runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1 --length-unit mm");
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("30 stations"), std::string::npos) << fit.out;
+  EXPECT_NE(fit.out.find("rank 4 of 4"), std::string::npos) << fit.out;
+
+  const ToolResult eval = runTool(kEval + " " + path("cal.yaml") + " " + path("tiny.csv") + " --json --residuals " + path("res.csv"));
+  ASSERT_EQ(eval.code, 0) << eval.err;
+  const YAML::Node j = YAML::Load(eval.out);  // JSON is YAML
+  EXPECT_EQ(j["points"].as<int>(), 30);
+  EXPECT_EQ(j["length_unit"].as<std::string>(), "mm");
+  EXPECT_EQ(j["angle_unit"].as<std::string>(), "deg");
+  for (const char* k : {"x", "y", "z", "d", "azimuth", "elevation", "roll", "angle"}) {
+    for (const char* s : {"mean", "std", "min", "max", "rms", "p95"}) {
+      EXPECT_TRUE(j["before"][k][s].IsDefined()) << k << "." << s;
+      EXPECT_TRUE(j["after"][k][s].IsDefined()) << k << "." << s;
+    }
+  }
+  // Same numbers as the library computes on the same files.
+  const Calibrationd cal = io::readCalibration(path("cal.yaml"));
+  const auto table = io::readCalibrationTable<double>(path("tiny.csv"), LengthUnit::Millimetre);
+  const ErrorStatistics before = uncorrectedStatistics(table);
+  const ErrorStatistics after = tableStatistics(table, correctTable(cal, table));
+  EXPECT_EQ(j["before"]["d"]["mean"].as<double>(), before.d.mean);
+  EXPECT_EQ(j["before"]["elevation"]["max"].as<double>(), before.elevation.max);
+  EXPECT_EQ(j["after"]["d"]["p95"].as<double>(), after.d.p95);
+  EXPECT_GT(before.d.mean, 1.0);
+  EXPECT_LT(after.d.max, 1e-9);  // linear distortion, order 1: exact
+  // Residuals file: header plus one row per point.
+  std::ifstream res(path("res.csv"));
+  int rows = 0;
+  for (std::string l; std::getline(res, l);) rows += (!l.empty() && l[0] != '#') ? 1 : 0;
+  EXPECT_EQ(rows, 31);
+}
+
+TEST_F(Tools, EvalConvertsTableUnits) {
+  ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1 --length-unit mm").code, 0);
+  // The same table read as cm is 10x larger in mm: the report is in the calibration's unit (mm).
+  const ToolResult mm = runTool(kEval + " " + path("cal.yaml") + " " + path("tiny.csv") + " --json");
+  const ToolResult cm = runTool(kEval + " " + path("cal.yaml") + " " + path("tiny.csv") + " --json --length-unit cm");
+  ASSERT_EQ(cm.code, 0) << cm.err;
+  const double d_mm = YAML::Load(mm.out)["before"]["d"]["mean"].as<double>();
+  const double d_cm = YAML::Load(cm.out)["before"]["d"]["mean"].as<double>();
+  EXPECT_NEAR(d_cm, 10 * d_mm, 1e-9 * d_cm);
+}
+
+TEST_F(Tools, BadInputGivesOneLineExitTwoAndKeepsTheOldCalibration) {
+  ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1").code, 0);
+  const std::string good = [&] {
+    std::ifstream in(path("cal.yaml"));
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  }();
+  {
+    std::ofstream bad(path("bad.csv"));
+    bad << "true_x,true_y,true_z,meas_x,meas_y,meas_z\n1,2,3,4,5,6\n1,2,3,4,five,6\n";
+  }
+  ToolResult r = runTool(kFit + " " + path("bad.csv") + " -o " + path("cal.yaml"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_fit: error: " + path("bad.csv") + ":3: column 5 'meas_y': 'five' is not a finite number\n");
+  // Too few stations for the order: refused, calibration untouched.
+  r = runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 4");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("needs at least 35 stations; the table has 30"), std::string::npos) << r.err;
+  std::ifstream in(path("cal.yaml"));
+  std::stringstream now;
+  now << in.rdbuf();
+  EXPECT_EQ(now.str(), good);
+
+  r = runTool(kFit + " " + path("tiny.csv"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_fit: error: no output file given (-o CAL.yaml) (see emtc_fit --help)\n");
+  r = runTool(kFit + " " + path("tiny.csv") + " -o x.yaml --rotation sideways");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--rotation: unknown mode 'sideways'"), std::string::npos);
+
+  {
+    std::ofstream bad(path("bad.yaml"));
+    bad << good.substr(0, good.find("coefficients:"));
+  }
+  r = runTool(kEval + " " + path("bad.yaml") + " " + path("tiny.csv"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_eval: error: " + path("bad.yaml") + ":1: key 'coefficients': missing\n");
+  r = runTool(kEval + " " + path("cal.yaml") + " " + path("nope.csv"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.err, "emtc_eval: error: " + path("nope.csv") + ": cannot open file\n");
+}
+
+TEST_F(Tools, SimulateIsDeterministicBySeed) {
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 3 -o " + path("")).code, 0);
+  const std::string first = slurp(path("cave_calibration.csv"));
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 3 -o " + path("")).code, 0);
+  EXPECT_EQ(slurp(path("cave_calibration.csv")), first);
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 4 -o " + path("")).code, 0);
+  EXPECT_NE(slurp(path("cave_calibration.csv")), first);
+  const ToolResult dense = runTool(kSimulate + " dense --stations 50 -o " + path(""));
+  ASSERT_EQ(dense.code, 0) << dense.err;
+  EXPECT_LE(io::readCalibrationTable<double>(path("dense_calibration.csv")).size(), 50u);
+  const ToolResult bad = runTool(kSimulate + " moon -o " + path(""));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err, "emtc_simulate: error: unknown scenario 'moon' (cave, aurora, random-orientation, dense)\n");
+}
+
+TEST_F(Tools, BundledDataIsWhatTheDocumentedCommandWrites) {
+  // data/README.md: emtc_simulate cave --seed 1 -o data. Compared to 1e-9 rather than byte for
+  // byte, as libm may differ in the last bit between CPUs.
+  ASSERT_EQ(runTool(kSimulate + " cave --seed 1 -o " + path("")).code, 0);
+  for (const char* f : {"cave_calibration.csv", "cave_validation.csv"}) {
+    const auto fresh = io::readCalibrationTable<double>(path(f));
+    const auto bundled = io::readCalibrationTable<double>(std::string(EMTC_DATA_DIR) + "/" + f);
+    EXPECT_EQ(fresh.size(), bundled.size()) << f;
+    EXPECT_LT(tableDifference(fresh, bundled), 1e-9) << f;
+  }
+}
+
+TEST_F(Tools, HelpExitsZero) {
+  EXPECT_EQ(runTool(kFit + " --help").code, 0);
+  EXPECT_EQ(runTool(kEval + " --help").code, 0);
+  EXPECT_EQ(runTool(kSimulate + " --help").code, 0);
+  EXPECT_EQ(runTool(std::string(EMTC_COMPARE_EXE) + " --help").code, 0);
+}
+
+TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
+  const std::string cal = std::string(EMTC_DATA_DIR) + "/cave_calibration.csv";
+  const ToolResult fit = runTool(kFit + " " + cal + " -o " + path("auto.yaml") + " --length-unit ft");
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  EXPECT_NE(fit.out.find("10-fold cross-validation on the calibration table"), std::string::npos) << fit.out;
+  // One starred row, and it is the model the file holds.
+  const std::size_t star = fit.out.find("\n* ");
+  ASSERT_NE(star, std::string::npos) << fit.out;
+  EXPECT_EQ(fit.out.find("\n* ", star + 1), std::string::npos);
+  const Calibrationd c = io::readCalibration(path("auto.yaml"));
+  const FitSummary& f = c.fitSummary();
+  ASSERT_GE(f.chosen, 0);
+  EXPECT_EQ(fit.out.substr(star + 3, f.candidates[std::size_t(f.chosen)].label.size()), f.candidates[std::size_t(f.chosen)].label);
+  for (const auto& row : f.candidates) {
+    if (std::isfinite(row.cv_mean_d)) EXPECT_GE(row.cv_mean_d, f.candidates[std::size_t(f.chosen)].cv_mean_d) << row.label;
+  }
+  // An explicit --order N keeps meaning the seed's polynomial, with no model selection.
+  ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("o3.yaml") + " --order 3 --length-unit ft").code, 0);
+  const Calibrationd o3 = io::readCalibration(path("o3.yaml"));
+  EXPECT_EQ(o3.modelType(), ModelType::Polynomial);
+  EXPECT_EQ(o3.order(), 3);
+  EXPECT_TRUE(o3.fitSummary().candidates.empty());
+  // --model with settings fixed fits exactly that; a bad setting is refused by name.
+  ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("g.yaml") + " --model grid --grid-nodes 4 --smoothing 0.1 --length-unit ft").code, 0);
+  const Calibrationd g = io::readCalibration(path("g.yaml"));
+  EXPECT_EQ(g.modelType(), ModelType::Grid);
+  EXPECT_EQ(std::get<GridField<double>>(g.field()).nodes()[0], 4);
+  const ToolResult bad = runTool(kFit + " " + cal + " -o " + path("b.yaml") + " --model rbf --kernel r5");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err, "emtc_fit: error: --kernel: unknown kernel 'r5' (r, r3) (see emtc_fit --help)\n");
+}
+
+TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
+  // The CAVE tables with their true positions in a robot's base frame (rotated, shifted). With
+  // --register rigid, the fitted order-3 correction gives the same validation errors as the
+  // original tables fitted directly: the polynomial space holds every rigid map, and least
+  // squares does not care in which orthonormal frame the residuals are measured.
+  const Eigen::Quaterniond q = test::angleAxis(Eigen::Vector3d(0.3, -1.1, 0.4));
+  const Eigen::Vector3d t(12.5, -3, 40);
+  for (const char* f : {"cave_calibration.csv", "cave_validation.csv"}) {
+    CalibrationTabled table = io::readCalibrationTable<double>(std::string(EMTC_DATA_DIR) + "/" + f, LengthUnit::Foot);
+    for (auto& s : table.stations) s.true_pose.position = q * s.true_pose.position + t;
+    io::writeCalibrationTable(path(std::string("robot_") + f), table);
+  }
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  ASSERT_EQ(runTool(kFit + " " + path("robot_cave_calibration.csv") + " -o " + path("r.yaml") +
+                    " --order 3 --rotation none --register rigid --length-unit ft").code, 0);
+  ASSERT_EQ(runTool(kFit + " " + data + "cave_calibration.csv -o " + path("d.yaml") + " --order 3 --rotation none --length-unit ft").code, 0);
+  const ToolResult er = runTool(kEval + " " + path("r.yaml") + " " + path("robot_cave_validation.csv") + " --json --out-of-volume extrapolate");
+  const ToolResult ed = runTool(kEval + " " + path("d.yaml") + " " + data + "cave_validation.csv --json --out-of-volume extrapolate");
+  ASSERT_EQ(er.code, 0) << er.err;
+  ASSERT_EQ(ed.code, 0) << ed.err;
+  const YAML::Node jr = YAML::Load(er.out), jd = YAML::Load(ed.out);
+  EXPECT_NEAR(jr["after"]["d"]["mean"].as<double>(), jd["after"]["d"]["mean"].as<double>(), 1e-9);
+  EXPECT_NEAR(jr["after"]["d"]["max"].as<double>(), jd["after"]["d"]["max"].as<double>(), 1e-9);
+  // Without registration the robot-frame table is hopeless; with it, the file carries the frame.
+  const Calibrationd r = io::readCalibration(path("r.yaml"));
+  ASSERT_TRUE(r.registration().has_value());
+  EXPECT_LT(rotationAngle(r.registration()->rotation, q.conjugate()), 0.1);  // tracker_from_robot, up to the distortion
+}
+
+TEST_F(Tools, EvalReportsInsideAndOutsideTheVolumeApart) {
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  ASSERT_EQ(runTool(kFit + " " + data + "cave_calibration.csv -o " + path("c.yaml") + " --order 3 --length-unit ft").code, 0);
+  for (const char* policy : {"clamp", "extrapolate", "passthrough", "drop"}) {
+    const ToolResult e = runTool(kEval + " " + path("c.yaml") + " " + data + "cave_calibration.csv --json --out-of-volume " + policy);
+    ASSERT_EQ(e.code, 0) << e.err;
+    const YAML::Node j = YAML::Load(e.out);
+    // The calibration table's own stations are all inside their volume.
+    EXPECT_EQ(j["inside"].as<int>(), 88) << policy;
+    EXPECT_EQ(j["outside"].as<int>(), 0);
+    EXPECT_TRUE(j["outside_points"].IsNull());
+  }
+  // A table of points well outside: under drop none is kept, under passthrough nothing changes.
+  CalibrationTabled far = io::readCalibrationTable<double>(data + "cave_validation.csv", LengthUnit::Foot);
+  for (auto& s : far.stations) {
+    s.measured.position.y() += 20;
+    s.true_pose.position.y() += 20;
+  }
+  io::writeCalibrationTable(path("far.csv"), far);
+  const YAML::Node pass = YAML::Load(runTool(kEval + " " + path("c.yaml") + " " + path("far.csv") + " --json --out-of-volume passthrough").out);
+  EXPECT_EQ(pass["outside"].as<int>(), 64);
+  EXPECT_EQ(pass["after"]["d"]["mean"].as<double>(), pass["before"]["d"]["mean"].as<double>());
+  const ToolResult drop = runTool(kEval + " " + path("c.yaml") + " " + path("far.csv") + " --out-of-volume drop");
+  EXPECT_NE(drop.out.find("64 dropped"), std::string::npos) << drop.out;
+}
+
+TEST_F(Tools, CompareAndLearningCurvePrintEveryModel) {
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  const ToolResult c = runTool(std::string(EMTC_COMPARE_EXE) + " " + data + "cave_calibration.csv " + data + "cave_validation.csv --length-unit ft --folds 5");
+  ASSERT_EQ(c.code, 0) << c.err;
+  for (const char* row : {"uncorrected", "polynomial order 1", "polynomial order 6", "--order auto", "ridge", "rbf", "grid", "lookup", "--model auto"}) {
+    EXPECT_NE(c.out.find("\n" + std::string(row)), std::string::npos) << row << "\n" << c.out;
+  }
+  // Order 7 needs 120 stations: said, not hidden.
+  EXPECT_NE(c.out.find("not fitted: a polynomial of order 7 has 120 terms and needs at least 120 stations; the table has 88"), std::string::npos) << c.out;
+  const ToolResult lc = runTool(kFit + " " + data + "cave_calibration.csv -o " + path("lc.yaml") + " --model rbf --length-unit ft --learning-curve --folds 5");
+  ASSERT_EQ(lc.code, 0) << lc.err;
+  EXPECT_NE(lc.out.find("learning curve"), std::string::npos) << lc.out;
+  EXPECT_NE(lc.out.find(" 88 "), std::string::npos) << lc.out;  // the whole table is the last point
+}
