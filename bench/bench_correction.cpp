@@ -1,4 +1,4 @@
-// emtc benchmarks: pose correction against a plain baseline written the way the seed's equations
+// emtc benchmarks: pose correction against a plain baseline written the way the paper's equations
 // read (std::pow per term, one sum per output, Euler trigonometry), and fit time against station
 // count. Ratios are printed at the end, from runs in this same process.
 #include <benchmark/benchmark.h>
@@ -10,14 +10,13 @@
 #include <string>
 #include <vector>
 
-#include "emtc/models/polynomial/fit.hpp"
-#include "emtc/models/model_fit.hpp"
+#include "emtc/fitting.hpp"
 
 namespace {
 
 using namespace emtc;
 
-// --- the baseline: the seed's equations, term by term ---------------------------------------
+// --- the baseline: the paper's equations, term by term ---------------------------------------
 struct SeedBaseline {
   std::vector<std::array<int, 3>> powers;
   std::vector<double> c[6];
@@ -41,7 +40,7 @@ struct SeedBaseline {
   }
 
   static Eigen::Matrix3d matrix(double a, double b, double g) {
-    // The seed's M, written out with its trigonometry.
+    // The paper's M, written out with its trigonometry.
     Eigen::Matrix3d m;
     m << std::cos(b) * std::cos(a), std::cos(b) * std::sin(a), -std::sin(b),
         std::sin(g) * std::sin(b) * std::cos(a) - std::cos(g) * std::sin(a),
@@ -95,7 +94,7 @@ const Calibrationd& calibration(int order, RotationMode mode) {
   static std::map<std::pair<int, int>, Calibrationd> cache;
   auto key = std::make_pair(order, int(mode));
   auto it = cache.find(key);
-  if (it == cache.end()) it = cache.emplace(key, fitCalibration(makeTable(500, 1), {order, mode})).first;
+  if (it == cache.end()) it = cache.emplace(key, fitPolynomial(makeTable(500, 1), {order}, {mode}).calibration).first;
   return it->second;
 }
 
@@ -117,7 +116,7 @@ void BM_Correct(benchmark::State& state) {
   const RotationMode mode = RotationMode(state.range(1));
   const Calibration<Scalar> cal = calibration(order, mode).template cast<Scalar>();
   std::vector<Pose<Scalar>> q;
-  for (const auto& p : queries(1024)) q.push_back({p.position.cast<Scalar>(), p.orientation.cast<Scalar>()});
+  for (const auto& p : queries(1024)) q.push_back(p.template cast<Scalar>());
   std::size_t i = 0;
   for (auto _ : state) {
     Pose<Scalar> c = cal.correct(q[i++ & 1023]);
@@ -152,14 +151,14 @@ const Calibrationd& modelCalibration(int which) {
   static std::map<int, Calibrationd> cache;
   auto it = cache.find(which);
   if (it == cache.end()) {
-    ModelSpec spec;
-    switch (which) {
-      case 0: spec.type = ModelType::Grid; spec.grid_nodes = 6; break;
-      case 1: spec.type = ModelType::Rbf; spec.rbf_smoothing = 1e-3; break;
-      case 2: spec.type = ModelType::Lookup; spec.lookup_radius = 0.4; break;
-      default: spec.order = 5; spec.basis = BasisType::Legendre; spec.ridge = 1e-4; break;
-    }
-    it = cache.emplace(which, fitModel(makeTable(500, 1), spec, FitOptions{})).first;
+    PolynomialSpec ridge{5};
+    ridge.basis = BasisType::Legendre;
+    ridge.ridge = 1e-4;
+    const ModelSpec spec = which == 0   ? ModelSpec(GridSpec{6})
+                           : which == 1 ? ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3})
+                           : which == 2 ? ModelSpec(LookupSpec{LookupWeight::Bump, 0.4})
+                                        : ModelSpec(ridge);
+    it = cache.emplace(which, fitModel(makeTable(500, 1), spec, FitOptions{}).calibration).first;
   }
   return it->second;
 }
@@ -206,7 +205,7 @@ void BM_Fit(benchmark::State& state) {
   const CalibrationTabled t = makeTable(state.range(0), 3);
   const int order = int(state.range(1));
   for (auto _ : state) {
-    Calibrationd c = fitCalibration(t, {order, RotationMode::RotVec});
+    FitResult<double> c = fitPolynomial(t, {order}, {RotationMode::RotVec});
     benchmark::DoNotOptimize(c);
   }
   state.counters["stations"] = double(state.range(0));

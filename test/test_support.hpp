@@ -11,7 +11,7 @@
 namespace emtc::test {
 
 /// A polynomial of total degree <= order in raw (unnormalised) coordinates, evaluated with
-/// std::pow the way the seed writes it; independent of the library's basis and normalisation.
+/// std::pow the way the paper writes it; independent of the library's basis and normalisation.
 struct RawPolynomial {
   int order = 0;
   std::vector<std::array<int, 3>> powers;
@@ -60,5 +60,38 @@ inline Eigen::Matrix3d rotationZYX(double az, double el, double roll) {
           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
       .toRotationMatrix();
 }
+
+/// A table in feet over [lo, hi] whose true pose is measured + dp(m) and exp(w(m)) R_meas, at
+/// random measured orientations.
+template <typename Dp, typename W>
+CalibrationTabled poseTable(const Dp& dp, const W& w, int n, std::mt19937& rng, const Eigen::Vector3d& lo = {-4, 2, -4},
+                            const Eigen::Vector3d& hi = {4, 8, 4}) {
+  CalibrationTabled t;
+  t.source = "test.csv";
+  t.length_unit = LengthUnit::Foot;
+  t.orientation = OrientationColumns::Quaternion;
+  for (int i = 0; i < n; ++i) {
+    Stationd s;
+    s.measured.position = randomPoint(rng, lo, hi);
+    s.measured.orientation = randomRotation(rng);
+    s.true_pose.position = s.measured.position + dp(s.measured.position);
+    s.true_pose.orientation = (angleAxis(w(s.measured.position)) * s.measured.orientation).normalized();
+    s.line = i + 2;
+    t.stations.push_back(s);
+  }
+  return t;
+}
+
+/// An affine field (zero second differences: the grid's smoothing does not bias it).
+struct Affine {
+  Eigen::Matrix3d a;
+  Eigen::Vector3d c;
+  Affine(double scale, std::mt19937& rng) {
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int i = 0; i < 9; ++i) a.data()[i] = scale * u(rng) / 8;
+    c = scale * Eigen::Vector3d(u(rng), u(rng), u(rng));
+  }
+  Eigen::Vector3d operator()(const Eigen::Vector3d& x) const { return a * x + c; }
+};
 
 }  // namespace emtc::test

@@ -27,46 +27,6 @@ namespace {
 using emtc::InputError;
 using emtc::Posed;
 
-std::vector<Posed> readStations(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open station list");
-  std::string line;
-  int line_no = 0;
-  std::vector<std::string> names;
-  std::vector<Posed> out;
-  while (std::getline(in, line)) {
-    ++line_no;
-    const auto t = emtc::io::trim(line);
-    if (t.empty() || t.front() == '#') continue;
-    const auto fields = emtc::io::detail::splitCsv(t);
-    if (names.empty()) {
-      for (auto f : fields) names.emplace_back(f);
-      for (const char* c : {"true_x", "true_y", "true_z"}) {
-        if (std::find(names.begin(), names.end(), c) == names.end()) throw InputError(path + ":" + std::to_string(line_no) + ": missing column '" + c + "'");
-      }
-      continue;
-    }
-    if (fields.size() != names.size()) throw InputError(path + ":" + std::to_string(line_no) + ": expected " + std::to_string(names.size()) + " fields");
-    auto value = [&](const std::string& c, double fallback, bool required) {
-      const auto it = std::find(names.begin(), names.end(), c);
-      if (it == names.end()) {
-        if (required) throw InputError(path + ": missing column '" + c + "'");
-        return fallback;
-      }
-      const auto v = emtc::io::parseFinite(fields[std::size_t(it - names.begin())]);
-      if (!v) throw InputError(path + ":" + std::to_string(line_no) + ": column '" + c + "' is not a finite number");
-      return *v;
-    };
-    Posed p;
-    p.position = {value("true_x", 0, true), value("true_y", 0, true), value("true_z", 0, true)};
-    p.orientation = Eigen::Quaterniond(value("true_qw", 1, false), value("true_qx", 0, false), value("true_qy", 0, false),
-                                       value("true_qz", 0, false)).normalized();
-    out.push_back(p);
-  }
-  if (out.empty()) throw InputError(path + ": no stations");
-  return out;
-}
-
 /// Appends text with one write() and syncs it: a kill never leaves half a row.
 void appendDurably(const std::string& path, const std::string& text) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT, 0644);
@@ -91,7 +51,7 @@ class Collector {
     if (samples_ < 1) throw InputError("parameter '~samples' must be positive");
     std::string list;
     if (pnh.getParam("stations", list)) {
-      stations_ = readStations(list);
+      stations_ = emtc::io::readStationList(list);
     } else {
       std::vector<double> start, step;
       std::vector<int> count;

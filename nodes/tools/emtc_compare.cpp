@@ -6,11 +6,9 @@
 #include <sstream>
 
 #include "cli.hpp"
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/fitting.hpp"
 #include "emtc/io/report.hpp"
 #include "emtc/io/table_csv.hpp"
-#include "emtc/selection/model_selection.hpp"
-#include "emtc/models/physics/fit.hpp"
 
 namespace {
 
@@ -40,7 +38,7 @@ int compareMain(int argc, char** argv) {
   LengthUnit unit = LengthUnit::Metre;
   FitOptions options;
   bool rotation_given = false, markdown = false, physics = false;
-  PhysicsFitOptions physics_options;
+  PhysicsSpec physics_options;
   SelectionOptions sel;
   while (!args.done()) {
     const std::string a = args.next();
@@ -78,12 +76,13 @@ int compareMain(int argc, char** argv) {
 
   using Clock = std::chrono::steady_clock;
   std::vector<Row> rows;
-  auto evaluate = [&](const std::string& name, const std::function<Calibrationd()>& fit) {
+  auto evaluate = [&](const std::string& name, const std::function<FitResult<double>()>& fit) {
     Row r;
     r.name = name;
     const auto t0 = Clock::now();
     try {
-      const Calibrationd cal = fit();
+      const FitResult<double> fitted = fit();
+      const Calibrationd& cal = fitted.calibration;
       r.fit_s = std::chrono::duration<double>(Clock::now() - t0).count();
       // Correction time: the whole validation table, repeated to at least 20 ms.
       std::vector<Posed> out(val.size());
@@ -95,7 +94,7 @@ int compareMain(int argc, char** argv) {
       } while (std::chrono::duration<double>(Clock::now() - c0).count() < 0.02);
       r.correct_ns = std::chrono::duration<double, std::nano>(Clock::now() - c0).count() / (double(reps) * double(val.size()));
       r.after = tableStatistics(val, out);
-      const FitSummary& f = cal.fitSummary();
+      const FitReport& f = fitted.report;
       if (f.chosen >= 0) {
         r.chosen = f.candidates[std::size_t(f.chosen)].label;
         r.cv = f.candidates[std::size_t(f.chosen)].cv_mean_d;
@@ -109,34 +108,21 @@ int compareMain(int argc, char** argv) {
     rows.push_back(r);
   };
   for (int order = 1; order <= 7; ++order) {
-    ModelSpec s;
+    PolynomialSpec s;
     s.order = order;
-    evaluate("polynomial order " + std::to_string(order), [&] { return fitModel(table, s, options); });
+    evaluate("polynomial order " + std::to_string(order), [&] { return fitPolynomial(table, s, options); });
   }
   {
-    ModelSpec s;
+    PolynomialSpec s;
     s.auto_order = true;
-    evaluate("--order auto", [&] { return fitModel(table, s, options); });
+    evaluate("--order auto", [&] { return fitPolynomial(table, s, options); });
   }
-  auto family = [&](const std::string& name, ModelType type, bool ridge_only) {
-    evaluate(name, [&] {
-      std::vector<ModelSpec> c = candidateModels(table, sel, type);
-      if (type == ModelType::Polynomial) {
-        std::vector<ModelSpec> r;
-        for (const auto& s : c)
-          if ((s.ridge > 0) == ridge_only) r.push_back(s);
-        c = r;
-      }
-      return fitSelected(table, c, options, sel);
-    });
-  };
-  family("ridge", ModelType::Polynomial, true);
-  family("rbf", ModelType::Rbf, false);
-  family("grid", ModelType::Grid, false);
-  family("lookup", ModelType::Lookup, false);
+  for (const char* family : {"ridge", "rbf", "grid", "lookup"}) {
+    evaluate(family, [&] { return fitSelected(table, candidateModels(table, sel, family), options, sel); });
+  }
   evaluate("--model auto", [&] { return fitSelected(table, candidateModels(table, sel), options, sel); });
   if (physics) {
-    evaluate("physics", [&] { return fitPhysicsModel(table, options, physics_options); });
+    evaluate("physics", [&] { return fitPhysics(table, physics_options, options); });
   }
 
   const CalibrationTabled& t = val;

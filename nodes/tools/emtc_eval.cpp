@@ -3,7 +3,7 @@
 #include <sstream>
 
 #include "cli.hpp"
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/models/common.hpp"
 #include "emtc/io/atomic_file.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/report.hpp"
@@ -51,7 +51,7 @@ std::string residualsCsv(const emtc::CalibrationTabled& table, const std::vector
             << formatExact(q.z());
       }
       for (const auto* p : poses) {
-        const Eigen::Vector3d a = emtc::seedAnglesFromRotation(p->orientation) * kDeg;
+        const Eigen::Vector3d a = emtc::paperAnglesFromRotation(p->orientation) * kDeg;
         out << ',' << formatExact(a.x()) << ',' << formatExact(a.y()) << ',' << formatExact(a.z());
       }
     }
@@ -99,7 +99,8 @@ int evalMain(int argc, char** argv) {
   }
   if (table_path.empty()) throw cli::UsageError("need a calibration file and a table");
 
-  const Calibrationd cal = io::readCalibration(cal_path);
+  const io::CalibrationFile file = io::readCalibrationFile(cal_path);
+  const Calibrationd& cal = file.calibration;
   CalibrationTabled table = io::readCalibrationTable<double>(table_path, unit.value_or(cal.lengthUnit()));
   if (table.length_unit != cal.lengthUnit()) {
     // Work and report in the calibration's unit.
@@ -115,9 +116,10 @@ int evalMain(int argc, char** argv) {
   std::vector<Posed> corrected(table.size());
   std::vector<char> inside(table.size()), kept(table.size());
   for (std::size_t i = 0; i < table.size(); ++i) {
-    bool in = false;
-    kept[i] = cal.correct(table.stations[i].measured, policy, &corrected[i], &in) ? 1 : 0;
-    inside[i] = in ? 1 : 0;
+    const Correction<double> c = cal.correct(table.stations[i].measured, policy);
+    corrected[i] = c.pose;
+    kept[i] = c.kept ? 1 : 0;
+    inside[i] = c.inside ? 1 : 0;
   }
   auto subset = [&](int where) {  // 1 inside, 0 outside, -1 all; dropped points are left out
     auto keep = [&](std::size_t i) { return kept[i] && (where < 0 || inside[i] == where); };
@@ -155,7 +157,7 @@ int evalMain(int argc, char** argv) {
   if (n_dropped) std::cout << ", " << n_dropped << " dropped";
   std::cout << "), calibration " << cal_path << " (";
   if (cal.modelType() == ModelType::Polynomial) std::cout << "polynomial order " << cal.order();
-  else std::cout << (cal.fitSummary().settings.empty() ? std::string(toString(cal.modelType())) : cal.fitSummary().settings);
+  else std::cout << (!file.report || file.report->settings.empty() ? std::string(toString(cal.modelType())) : file.report->settings);
   std::cout << ", rotation " << toString(cal.rotationMode()) << (cal.registration() ? ", registered rigidly" : "") << ")\n";
   io::printBeforeAfter(std::cout, before, after, table.length_unit);
   const double gain_d = after.d.mean > 0 ? before.d.mean / after.d.mean : 0;

@@ -6,12 +6,10 @@
 #include <sstream>
 
 #include "cli.hpp"
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/report.hpp"
 #include "emtc/io/table_csv.hpp"
-#include "emtc/selection/model_selection.hpp"
-#include "emtc/models/physics/fit.hpp"
 
 namespace {
 
@@ -60,15 +58,8 @@ int fitMain(int argc, char** argv) {
   std::string table_path, out_path, provenance;
   FitOptions options;
   SelectionOptions sel;
-  std::optional<ModelType> model;
-  bool model_auto = false, order_given = false, register_rigid = false, learning_curve = false;
-  // Settings given on the command line; the others are chosen by cross-validation.
-  std::optional<double> ridge, smoothing, radius;
-  std::optional<int> grid_nodes, distorters;
-  std::optional<RbfKernel> kernel;
-  std::optional<LookupWeight> weight;
-  PhysicsFitOptions physics;
-  bool rotation_given = false;
+  FitRequest request;  // what was asked for; the rest is chosen by cross-validation
+  bool register_rigid = false, learning_curve = false, rotation_given = false;
   LengthUnit unit = LengthUnit::Metre;
   std::ostringstream command;
   command << "emtc_fit";
@@ -83,39 +74,37 @@ int fitMain(int argc, char** argv) {
     } else if (a == "--model") {
       const std::string v = args.value(a);
       if (v == "auto") {
-        model_auto = true;
-      } else if (v == "ridge") {
-        model = ModelType::Polynomial;
-        if (!ridge) ridge = std::numeric_limits<double>::quiet_NaN();  // ridge, strength by CV
+        request.model_auto = true;
+      } else if (v == "ridge" || parseModelType(v)) {
+        request.model = v;
       } else {
-        model = parseModelType(v);
-        if (!model) throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
+        throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
       }
     } else if (a == "--ridge") {
-      ridge = cli::parseDouble(a, args.value(a));
-      if (!(*ridge > 0)) throw cli::UsageError("--ridge must be positive");
+      request.ridge = cli::parseDouble(a, args.value(a));
+      if (!(*request.ridge > 0)) throw cli::UsageError("--ridge must be positive");
     } else if (a == "--smoothing") {
-      smoothing = cli::parseDouble(a, args.value(a));
-      if (!(*smoothing >= 0)) throw cli::UsageError("--smoothing must be 0 or positive");
+      request.smoothing = cli::parseDouble(a, args.value(a));
+      if (!(*request.smoothing >= 0)) throw cli::UsageError("--smoothing must be 0 or positive");
     } else if (a == "--radius") {
-      radius = cli::parseDouble(a, args.value(a));
-      if (!(*radius > 0)) throw cli::UsageError("--radius must be positive");
+      request.radius = cli::parseDouble(a, args.value(a));
+      if (!(*request.radius > 0)) throw cli::UsageError("--radius must be positive");
     } else if (a == "--grid-nodes") {
-      grid_nodes = cli::parseInt(a, args.value(a));
-      if (*grid_nodes < 2 || *grid_nodes > 64) throw cli::UsageError("--grid-nodes must be 2..64");
+      request.grid_nodes = cli::parseInt(a, args.value(a));
+      if (*request.grid_nodes < 2 || *request.grid_nodes > 64) throw cli::UsageError("--grid-nodes must be 2..64");
     } else if (a == "--distorters") {
-      distorters = cli::parseInt(a, args.value(a));
-      if (*distorters < 0 || *distorters > 8) throw cli::UsageError("--distorters must be 0..8");
+      request.distorters = cli::parseInt(a, args.value(a));
+      if (*request.distorters < 0 || *request.distorters > 8) throw cli::UsageError("--distorters must be 0..8");
     } else if (a == "--transmitter") {
-      cli::parseTransmitter(a, args.value(a), &physics.transmitter_position, &physics.transmitter_orientation);
+      cli::parseTransmitter(a, args.value(a), &request.physics.transmitter_position, &request.physics.transmitter_orientation);
     } else if (a == "--kernel") {
       const std::string v = args.value(a);
-      kernel = parseRbfKernel(v);
-      if (!kernel) throw cli::UsageError("--kernel: unknown kernel '" + v + "' (r, r3)");
+      request.kernel = parseRbfKernel(v);
+      if (!request.kernel) throw cli::UsageError("--kernel: unknown kernel '" + v + "' (r, r3)");
     } else if (a == "--weight") {
       const std::string v = args.value(a);
-      weight = parseLookupWeight(v);
-      if (!weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
+      request.weight = parseLookupWeight(v);
+      if (!request.weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
     } else if (a == "--register") {
       const std::string v = args.value(a);
       if (v != "rigid") throw cli::UsageError("--register: unknown registration '" + v + "' (rigid)");
@@ -129,19 +118,18 @@ int fitMain(int argc, char** argv) {
     } else if (a == "--learning-curve") {
       learning_curve = true;
     } else if (a == "--order") {
-      order_given = true;
       const std::string v = args.value(a);
       if (v == "auto") {
-        options.auto_order = true;
+        request.auto_order = true;
       } else {
-        options.order = cli::parseInt(a, v);
-        if (options.order < 0 || options.order > kMaxOrder) {
+        request.order = cli::parseInt(a, v);
+        if (*request.order < 0 || *request.order > kMaxOrder) {
           throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder) + " or auto");
         }
       }
     } else if (a == "--max-order") {
-      options.max_order = cli::parseInt(a, args.value(a));
-      if (options.max_order < 0 || options.max_order > kMaxOrder) {
+      request.max_order = cli::parseInt(a, args.value(a));
+      if (request.max_order < 0 || request.max_order > kMaxOrder) {
         throw cli::UsageError("--max-order must be 0.." + std::to_string(kMaxOrder));
       }
     } else if (a == "--rotation") {
@@ -151,8 +139,8 @@ int fitMain(int argc, char** argv) {
       unit = cli::parseLengthUnitOption(a, args.value(a));
     } else if (a == "--basis") {
       const std::string v = args.value(a);
-      if (v == "monomial") options.basis = BasisType::Monomial;
-      else if (v == "legendre") options.basis = BasisType::Legendre;
+      if (v == "monomial") request.basis = BasisType::Monomial;
+      else if (v == "legendre") request.basis = BasisType::Legendre;
       else throw cli::UsageError("--basis: unknown basis '" + v + "' (monomial, legendre)");
     } else if (a == "--provenance") {
       provenance = args.value(a);
@@ -167,74 +155,30 @@ int fitMain(int argc, char** argv) {
   if (table_path.empty()) throw cli::UsageError("no calibration table given");
   if (out_path.empty()) throw cli::UsageError("no output file given (-o CAL.yaml)");
 
-  if (model_auto && (model || order_given)) throw cli::UsageError("--model auto chooses the model and order; drop --order / the other --model");
+  const bool order_given = request.order || request.auto_order;
+  if (request.model_auto && (request.model || order_given)) throw cli::UsageError("--model auto chooses the model and order; drop --order / the other --model");
   const CalibrationTabled recorded = io::readCalibrationTable<double>(table_path, unit);
   if (!rotation_given && !recorded.hasOrientation()) options.rotation = RotationMode::None;
-  sel.max_order = std::max(options.max_order, 1);
+  sel.max_order = std::max(request.max_order, 1);
   std::optional<Registrationd> registration;
   if (register_rigid) registration = estimateRegistration(recorded);
   const CalibrationTabled table = registration ? registeredTable(recorded, *registration) : recorded;
 
   // The candidates: the models asked for, with the settings given fixed and the rest open.
-  std::vector<ModelSpec> candidates;
-  if (!model && !order_given) model_auto = true;
-  // The physics model is fitted by nonlinear least squares, not chosen among settings (and is no
-  // --model auto candidate: far slower to fit, and it needs the transmitter's position).
-  if (model == ModelType::Physics) {
-  } else if (model_auto) {
-    candidates = candidateModels(table, sel);
-  } else if (!model || (*model == ModelType::Polynomial && !ridge)) {
-    ModelSpec s;
-    s.order = options.order;
-    s.auto_order = options.auto_order;
-    s.basis = options.basis;
-    candidates.push_back(s);
-  } else {
-    // The settings given on the command line override the candidates' (the rest stay open).
-    auto applyGiven = [&](ModelSpec& s) {
-      if (ridge && std::isfinite(*ridge)) s.ridge = *ridge;
-      if (*model == ModelType::Polynomial && order_given && !options.auto_order) s.order = options.order;
-      if (smoothing) s.rbf_smoothing = s.grid_smoothing = *smoothing;
-      if (kernel) s.rbf_kernel = *kernel;
-      if (grid_nodes) s.grid_nodes = *grid_nodes;
-      if (weight) s.lookup_weight = *weight;
-      if (radius) s.lookup_radius = *radius;
-    };
-    for (ModelSpec s : candidateModels(table, sel, *model)) {
-      if (*model == ModelType::Polynomial && s.ridge == 0) continue;  // --model ridge: the ridge candidates
-      applyGiven(s);
-      if (std::none_of(candidates.begin(), candidates.end(), [&](const ModelSpec& c) { return c.label() == s.label(); })) {
-        candidates.push_back(s);
-      }
-    }
-    if (candidates.empty()) {
-      // Too few stations for the default setting grid: fit the settings given.
-      ModelSpec s;
-      s.type = *model;
-      applyGiven(s);
-      candidates.push_back(s);
-    }
-  }
-  Calibrationd cal;
-  if (model == ModelType::Physics) {
-    if (distorters) physics.distorters = *distorters;
-    cal = fitPhysicsModel(table, options, physics);
-  } else {
-    cal = candidates.size() == 1 ? fitModel(table, candidates[0], options) : fitSelected(table, candidates, options, sel);
-  }
-  if (registration) cal.setRegistration(registration);
+  const std::vector<ModelSpec> candidates = candidatesFor(table, request, sel);
+  FitResult<double> fitted = candidates.size() == 1 ? fitModel(table, candidates[0], options) : fitSelected(table, candidates, options, sel);
   std::string prov = "fitted " + utcNow() + " by: " + command.str() + "\ntable: " + table_path + " (" +
                      std::to_string(table.size()) + " stations)\n";
   if (!provenance.empty()) prov += provenance + "\n";
-  cal.setProvenance(prov);
-  io::writeCalibration(out_path, cal);
+  const Calibrationd cal = fitted.calibration.withRegistration(registration).withProvenance(prov);
+  io::writeCalibration(out_path, cal, &fitted.report);
 
-  const FitSummary& f = cal.fitSummary();
+  const FitReport& f = fitted.report;
   std::cout << "emtc_fit: " << table_path << ": " << table.size() << " stations, lengths in "
             << toString(unit) << ", orientation "
             << (table.orientation == OrientationColumns::Quaternion
                     ? "as quaternions"
-                    : table.orientation == OrientationColumns::SeedAngles ? "as seed angles" : "absent")
+                    : table.orientation == OrientationColumns::PaperAngles ? "as seed angles" : "absent")
             << "\n";
   auto cell = [](double v, int d) { return std::isfinite(v) ? io::formatFixed(v, d) : std::string("-"); };
   if (!f.candidates.empty()) {
@@ -242,13 +186,13 @@ int fitMain(int argc, char** argv) {
     const bool o = table.hasOrientation();
     std::cout << f.folds << "-fold cross-validation on the calibration table (held-out stations corrected as the\n"
               << "node would, out_of_volume clamp; lengths in " << toString(unit) << "):\n";
-    std::cout << "  " << io::detail::pad("model", 42, true) << io::detail::pad("mean |dd|", 11) << io::detail::pad("rms", 11) << io::detail::pad("p95", 11)
-              << (o ? io::detail::pad("mean deg", 10) : "") << "\n";
+    std::cout << "  " << io::pad("model", 42, true) << io::pad("mean |dd|", 11) << io::pad("rms", 11) << io::pad("p95", 11)
+              << (o ? io::pad("mean deg", 10) : "") << "\n";
     for (std::size_t i = 0; i < f.candidates.size(); ++i) {
       const auto& c = f.candidates[i];
-      std::cout << (int(i) == f.chosen ? "* " : "  ") << io::detail::pad(c.label, 42, true) << io::detail::pad(cell(c.cv_mean_d, 4), 11)
-                << io::detail::pad(cell(c.cv_rms_d, 4), 11) << io::detail::pad(cell(c.cv_p95_d, 4), 11)
-                << (o ? io::detail::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+      std::cout << (int(i) == f.chosen ? "* " : "  ") << io::pad(c.label, 42, true) << io::pad(cell(c.cv_mean_d, 4), 11)
+                << io::pad(cell(c.cv_rms_d, 4), 11) << io::pad(cell(c.cv_p95_d, 4), 11)
+                << (o ? io::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
     }
   }
   if (learning_curve) {
@@ -256,11 +200,11 @@ int fitMain(int argc, char** argv) {
     const std::vector<ModelSpec> specs = bestPerFamily(candidates, f.candidates);
     const auto curve = learningCurve(table, specs, options, sel);
     std::cout << "learning curve (" << sel.folds << "-fold cross-validated mean |dd| in " << toString(unit)
-              << " on nested random subsets):\n  " << io::detail::pad("model", 42, true) << io::detail::pad("stations", 10)
-              << io::detail::pad("mean |dd|", 11) << (table.hasOrientation() ? io::detail::pad("mean deg", 10) : "") << "\n";
+              << " on nested random subsets):\n  " << io::pad("model", 42, true) << io::pad("stations", 10)
+              << io::pad("mean |dd|", 11) << (table.hasOrientation() ? io::pad("mean deg", 10) : "") << "\n";
     for (const LearningPoint& p : curve) {
-      std::cout << "  " << io::detail::pad(p.label, 42, true) << io::detail::pad(std::to_string(p.stations), 10) << io::detail::pad(cell(p.cv_mean_d, 4), 11)
-                << (table.hasOrientation() ? io::detail::pad(cell(p.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+      std::cout << "  " << io::pad(p.label, 42, true) << io::pad(std::to_string(p.stations), 10) << io::pad(cell(p.cv_mean_d, 4), 11)
+                << (table.hasOrientation() ? io::pad(cell(p.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
     }
   }
   if (registration) {
@@ -292,10 +236,10 @@ int fitMain(int argc, char** argv) {
     std::cout << "  order";
     for (std::size_t c = 0; c < f.output_orders.size(); ++c) std::cout << "  " << std::string(11 - std::string(names[c]).size(), ' ') << names[c];
     std::cout << "\n";
-    for (std::size_t o = 0; o < f.loo_rms.size(); ++o) {
+    for (std::size_t o = 0; o < f.cv_rms.size(); ++o) {
       std::cout << "  " << std::string(5 - std::to_string(o).size(), ' ') << o;
       for (std::size_t c = 0; c < f.output_orders.size(); ++c) {
-        const double v = f.loo_rms[o][c] * (c >= 3 ? 180.0 / EIGEN_PI : 1.0);
+        const double v = f.cv_rms[o][c] * (c >= 3 ? 180.0 / EIGEN_PI : 1.0);
         std::string cell = std::isfinite(v) ? io::formatFixed(v, c >= 3 ? 3 : 4) : "-";
         if (f.output_orders[c] == int(o)) cell += "*";
         std::cout << "  " << std::string(11 - std::min<std::size_t>(11, cell.size()), ' ') << cell;

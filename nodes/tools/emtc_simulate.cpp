@@ -53,7 +53,7 @@ int simulateMain(int argc, char** argv) {
   note << "simulated by: emtc_simulate " << scenario << " --seed " << seed;
   if (scenario == "dense") note << " --stations " << stations;
   note << "\n" << sc.description << "\nlengths in " << toString(sc.unit)
-       << (sc.seed_angles ? ", angles in degrees (seed convention)" : ", orientation as quaternions (R in the tracker frame)");
+       << (sc.paper_angles ? ", angles in degrees (seed convention)" : ", orientation as quaternions (R in the tracker frame)");
   io::writeCalibrationTable(cal_path, cal, note.str() + "\ncalibration table: " + std::to_string(cal.size()) + " of " +
                                                std::to_string(sc.calibration.size()) + " stations within the workable range");
   io::writeCalibrationTable(val_path, val, note.str() + "\nvalidation table: " + std::to_string(val.size()) + " points");

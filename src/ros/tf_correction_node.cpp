@@ -35,14 +35,8 @@ std::string stringField(XmlRpc::XmlRpcValue& entry, const char* key, const std::
   return static_cast<std::string>(entry[key]);
 }
 
-FrameTransform fromMsg(const geometry_msgs::TransformStamped& t) {
-  FrameTransform f;
-  f.parent = t.header.frame_id;
-  f.child = t.child_frame_id;
-  f.stamp = t.header.stamp.toSec();
-  f.pose = poseFromMsg(t.transform);
-  return f;
-}
+/// ros::Time as integer nanoseconds (exact, unlike seconds as a double).
+std::int64_t stampNs(const ros::Time& t) { return std::int64_t(t.toNSec()); }
 
 }  // namespace
 
@@ -156,20 +150,9 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
     }
     if (registration_frame == config.tracker_frame) throw InputError(where + ": is the tracker frame itself");
     // reference_from_tracker = (tracker_from_reference)^-1, lengths to metres.
-    const Registrationd& r = *cal.registration();
-    const Eigen::Quaterniond q = r.rotation.conjugate();
-    const Eigen::Vector3d t = -(q * r.translation) * metresPer(cal.lengthUnit());
-    geometry_msgs::TransformStamped m;
-    m.header.stamp = ros::Time::now();
-    m.header.frame_id = registration_frame;
-    m.child_frame_id = config.tracker_frame;
-    m.transform.translation.x = t.x();
-    m.transform.translation.y = t.y();
-    m.transform.translation.z = t.z();
-    m.transform.rotation.w = q.w();
-    m.transform.rotation.x = q.x();
-    m.transform.rotation.y = q.y();
-    m.transform.rotation.z = q.z();
+    Posed reference_from_tracker = cal.registration()->trackerFromReference().inverse();
+    reference_from_tracker.position *= metresPer(cal.lengthUnit());
+    const geometry_msgs::TransformStamped m = transformToMsg(reference_from_tracker, registration_frame, config.tracker_frame, ros::Time::now());
     registration_tf = m;
   }
   corrector_ = std::make_unique<TfCorrector>(std::move(config));
@@ -249,24 +232,21 @@ void TfCorrectionNode::checkRobotModel() {
 }
 
 void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped::ConstPtr& msg) {
-  FrameTransform in, out;
-  in.parent = msg->header.frame_id.empty() ? topic.corrector->config().tracker_frame : msg->header.frame_id;
-  in.child = topic.corrector->config().sensors[0].frame;
-  in.stamp = msg->header.stamp.toSec();
-  in.pose = poseFromMsg(msg->pose);
-  TfCorrector::Outcome o;
+  const TfCorrector::Config& config = topic.corrector->config();
+  const std::string& parent = msg->header.frame_id.empty() ? config.tracker_frame : msg->header.frame_id;
+  TfCorrector::Result r;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    o = topic.corrector->process(in, &out);
+    r = topic.corrector->process(parent, config.sensors[0].frame, stampNs(msg->header.stamp), poseFromMsg(msg->pose));
   }
-  if (o == TfCorrector::Outcome::WrongParent) {
-    ROS_WARN_THROTTLE(5.0, "emtc: pose on '%s' is in frame '%s', not the tracker frame '%s'; dropped", in.child.c_str(),
-                      msg->header.frame_id.c_str(), topic.corrector->config().tracker_frame.c_str());
+  if (r.outcome == TfCorrector::Outcome::WrongParent) {
+    ROS_WARN_THROTTLE(5.0, "emtc: pose on '%s' is in frame '%s', not the tracker frame '%s'; dropped", config.sensors[0].frame.c_str(),
+                      msg->header.frame_id.c_str(), config.tracker_frame.c_str());
   }
-  if (o != TfCorrector::Outcome::Corrected) return;
+  if (r.outcome != TfCorrector::Outcome::Corrected) return;
   geometry_msgs::PoseStamped c;
   c.header = msg->header;
-  poseToMsg(out.pose, &c.pose.position, &c.pose.orientation);
+  poseToMsg(r.pose, &c.pose.position, &c.pose.orientation);
   topic.pub.publish(c);
 }
 
@@ -276,16 +256,17 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const geometry_msgs::TransformStamped& t : msg->transforms) {
-      FrameTransform result;
-      const TfCorrector::Outcome o = corrector_->process(fromMsg(t), &result);
+      const TfCorrector::Result r =
+          corrector_->process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); });
+      const TfCorrector::Outcome o = r.outcome;
       if (o == TfCorrector::Outcome::PassedThrough) {
         out.transforms.push_back(t);  // unchanged, bit for bit
       } else if (o == TfCorrector::Outcome::Corrected) {
-        geometry_msgs::TransformStamped c;
+        out.transforms.emplace_back();
+        geometry_msgs::TransformStamped& c = out.transforms.back();
         c.header = t.header;  // the input stamp
-        c.child_frame_id = result.child;
-        poseToMsg(result.pose, &c.transform.translation, &c.transform.rotation);
-        out.transforms.push_back(c);
+        c.child_frame_id.assign(r.child.data(), r.child.size());
+        poseToMsg(r.pose, &c.transform.translation, &c.transform.rotation);
       } else if (o == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",
                           t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());

@@ -1,30 +1,16 @@
 // Correcting a pose must not touch the heap: every global operator new is counted here.
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
+// (Every model under every out-of-volume policy: test/models/test_model_contract.cpp; the tf
+// rewriting: test/stream/test_tf_corrector_no_alloc.cpp.)
 #include <random>
 
-#include "emtc/models/polynomial/fit.hpp"
+#include "alloc_counter.hpp"
+#include "emtc/fitting.hpp"
 #include "test_support.hpp"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-
 using namespace emtc;
+using test::g_allocations;
 
 template <typename Scalar>
 void expectNoAllocation(RotationMode mode, int order) {
@@ -38,7 +24,7 @@ void expectNoAllocation(RotationMode mode, int order) {
     s.measured.orientation = test::angleAxis(0.1 * s.measured.position.template cast<double>()).template cast<Scalar>();
     t.stations.push_back(s);
   }
-  const Calibration<Scalar> cal = fitCalibration(t, {order, mode});
+  const Calibration<Scalar> cal = fitPolynomial(t, {order}, {mode}).calibration;
   std::vector<Pose<Scalar>> in(64, t.stations[0].measured), out(64);
   const long before = g_allocations.load();
   Scalar sink = 0;
@@ -73,7 +59,7 @@ TEST(NoAllocation, CorrectingPosesAllocatesNothing) {
   }
   // Euler: a constant-coefficient calibration is enough to exercise the path.
   Calibrationd::Coefficients c = Calibrationd::Coefficients::Constant(termCount(3), 6, 1e-3);
-  const Calibrationd cal(3, RotationMode::Euler, LengthUnit::Metre, {}, c);
+  const Calibrationd cal = Calibrationd::polynomial(3, RotationMode::Euler, LengthUnit::Metre, {}, c);
   Posed p;
   const long before = g_allocations.load();
   for (int i = 0; i < 100; ++i) p = cal.correct(p);

@@ -1,5 +1,5 @@
 // Uses only emtc::emtc (Eigen, no yaml-cpp): fit a table in memory and correct one pose.
-#include <emtc/emtc.hpp>
+#include <emtc/fitting.hpp>
 #include <iostream>
 
 int main() {
@@ -12,7 +12,7 @@ int main() {
         s.true_pose.position = s.measured.position * 1.1 + Eigen::Vector3d(0.5, 0, 0);
         table.stations.push_back(s);
       }
-  const emtc::Calibrationd cal = emtc::fitCalibration(table, {1, emtc::RotationMode::None});
+  const emtc::Calibrationd cal = emtc::fitPolynomial(table, {1}, {emtc::RotationMode::None}).calibration;
   const Eigen::Vector3d c = cal.correctPosition(Eigen::Vector3d(1, 2, 3));
   const double err = (c - Eigen::Vector3d(1.6, 2.2, 3.3)).norm();
   std::cout << "corrected (" << c.transpose() << "), error " << err << "\n";

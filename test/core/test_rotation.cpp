@@ -12,13 +12,13 @@ TEST(SeedMatrix, IsTheTransposeOfRzRyRx) {
   std::uniform_real_distribution<double> a(-3, 3), e(-1.5, 1.5);
   for (int i = 0; i < 100; ++i) {
     const double az = a(rng), el = e(rng), roll = a(rng);
-    const Eigen::Matrix3d m = seedMatrix(az, el, roll);
+    const Eigen::Matrix3d m = paperMatrix(az, el, roll);
     EXPECT_TRUE(m.isApprox(test::rotationZYX(az, el, roll).transpose(), 1e-14));
-    const Eigen::Vector3d back = anglesFromSeedMatrix(m);
+    const Eigen::Vector3d back = anglesFromPaperMatrix(m);
     EXPECT_NEAR(back.x(), az, 1e-12);
     EXPECT_NEAR(back.y(), el, 1e-12);
     EXPECT_NEAR(back.z(), roll, 1e-12);
-    const Eigen::Vector3d via_q = seedAnglesFromRotation(rotationFromSeedAngles(az, el, roll));
+    const Eigen::Vector3d via_q = paperAnglesFromRotation(rotationFromPaperAngles(az, el, roll));
     EXPECT_NEAR(via_q.x(), az, 1e-12);
     EXPECT_NEAR(via_q.y(), el, 1e-12);
     EXPECT_NEAR(via_q.z(), roll, 1e-12);
@@ -26,14 +26,14 @@ TEST(SeedMatrix, IsTheTransposeOfRzRyRx) {
 }
 
 TEST(SeedMatrix, HandWorkedComposition) {
-  // M(0, 0, 90 deg) M(90 deg, 0, 0): rows (0,1,0), (0,0,1), (1,0,0) by hand, so the seed's
+  // M(0, 0, 90 deg) M(90 deg, 0, 0): rows (0,1,0), (0,0,1), (1,0,0) by hand, so the paper's
   // extraction gives azimuth atan(1/0) = 90, elevation -asin(0) = 0, roll atan(1/0) = 90 deg.
   const double h = EIGEN_PI / 2;
-  const Eigen::Matrix3d m = seedMatrix(0.0, 0.0, h) * seedMatrix(h, 0.0, 0.0);
+  const Eigen::Matrix3d m = paperMatrix(0.0, 0.0, h) * paperMatrix(h, 0.0, 0.0);
   Eigen::Matrix3d hand;
   hand << 0, 1, 0, 0, 0, 1, 1, 0, 0;
   EXPECT_TRUE(m.isApprox(hand, 1e-15)) << m;
-  const Eigen::Vector3d a = anglesFromSeedMatrix(m);
+  const Eigen::Vector3d a = anglesFromPaperMatrix(m);
   EXPECT_NEAR(a.x(), h, 1e-15);
   EXPECT_NEAR(a.y(), 0, 1e-15);
   EXPECT_NEAR(a.z(), h, 1e-15);

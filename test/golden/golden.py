@@ -66,6 +66,9 @@ def as_format_1(tree):
     tree = dict(tree)
     tree.pop("provenance", None)
     tree.pop("format_version", None)
+    if "physics" in tree:  # format 2 stores the physics model's tabulated inverse
+        tree["physics"] = dict(tree["physics"])
+        tree["physics"].pop("inverse", None)
     return tree
 
 

@@ -6,7 +6,7 @@
 #include <random>
 #include <sstream>
 
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/table_csv.hpp"
 #include "test_support.hpp"
@@ -47,7 +47,7 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
-Calibrationd fittedCalibration(RotationMode mode = RotationMode::RotVec, int order = 3) {
+FitResult<double> fittedCalibration(RotationMode mode = RotationMode::RotVec, int order = 3) {
   std::mt19937 rng(1);
   CalibrationTabled t;
   t.source = "synthetic";
@@ -60,9 +60,9 @@ Calibrationd fittedCalibration(RotationMode mode = RotationMode::RotVec, int ord
     s.measured.orientation = test::angleAxis(0.05 * s.measured.position.normalized());
     t.stations.push_back(s);
   }
-  Calibrationd cal = fitCalibration(t, {order, mode});
-  cal.setProvenance("unit test\nsecond line: with: colons # and hash");
-  return cal;
+  FitResult<double> fit = fitPolynomial(t, {order}, {mode});
+  fit.calibration = fit.calibration.withProvenance("unit test\nsecond line: with: colons # and hash");
+  return fit;
 }
 
 }  // namespace
@@ -91,9 +91,9 @@ TEST(CsvTable, SeedAnglesInDegreesWithTrueOrientationDefaultingToZero) {
   const auto t = parse(
       "true_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimuth,meas_elevation,meas_roll\n"
       "0,0,0,0,0,0,30,-10,5\n");
-  EXPECT_EQ(t.orientation, OrientationColumns::SeedAngles);
+  EXPECT_EQ(t.orientation, OrientationColumns::PaperAngles);
   EXPECT_EQ(t.stations[0].true_pose.orientation.angularDistance(Eigen::Quaterniond::Identity()), 0.0);
-  const Eigen::Vector3d a = seedAnglesFromRotation(t.stations[0].measured.orientation) * 180 / EIGEN_PI;
+  const Eigen::Vector3d a = paperAnglesFromRotation(t.stations[0].measured.orientation) * 180 / EIGEN_PI;
   EXPECT_NEAR(a.x(), 30, 1e-12);
   EXPECT_NEAR(a.y(), -10, 1e-12);
   EXPECT_NEAR(a.z(), 5, 1e-12);
@@ -176,9 +176,9 @@ TEST(CalibrationYaml, LegendreRoundTrip) {
     s.true_pose.position = s.measured.position + 0.05 * Eigen::Vector3d(std::cos(s.measured.position.x()), 1, 0);
     t.stations.push_back(s);
   }
-  FitOptions o{4, RotationMode::None};
+  PolynomialSpec o{4};
   o.basis = BasisType::Legendre;
-  const Calibrationd cal = fitCalibration(t, o);
+  const Calibrationd cal = fitPolynomial(t, o, {RotationMode::None}).calibration;
   const std::string y = io::calibrationToYaml(cal);
   EXPECT_NE(y.find("type: legendre"), std::string::npos);
   const Calibrationd back = io::calibrationFromYaml(y, "leg.yaml");
@@ -204,24 +204,26 @@ TEST(CalibrationYaml, AutoOrderRoundTrip) {
     s.true_pose.position = s.measured.position + 0.05 * Eigen::Vector3d(s.measured.position.x(), std::sin(s.measured.position.y()), 1);
     t.stations.push_back(s);
   }
-  FitOptions o;
-  o.rotation = RotationMode::None;
+  PolynomialSpec o;
   o.auto_order = true;
   o.max_order = 4;
-  const Calibrationd cal = fitCalibration(t, o);
-  const Calibrationd back = io::calibrationFromYaml(io::calibrationToYaml(cal), "auto.yaml");
-  EXPECT_EQ(back.fitSummary().output_orders, cal.fitSummary().output_orders);
-  ASSERT_EQ(back.fitSummary().loo_rms.size(), cal.fitSummary().loo_rms.size());
-  EXPECT_EQ(back.fitSummary().loo_rms[2][1], cal.fitSummary().loo_rms[2][1]);
+  const FitResult<double> cal_fit = fitPolynomial(t, o, {RotationMode::None});
+  const Calibrationd& cal = cal_fit.calibration;
+  const io::CalibrationFile back_file = io::calibrationFileFromYaml(io::calibrationToYaml(cal, &cal_fit.report), "auto.yaml");
+  const Calibrationd& back = back_file.calibration;
+  const FitReport& back_report = *back_file.report;
+  EXPECT_EQ(back_report.output_orders, cal_fit.report.output_orders);
+  ASSERT_EQ(back_report.cv_rms.size(), cal_fit.report.cv_rms.size());
+  EXPECT_EQ(back_report.cv_rms[2][1], cal_fit.report.cv_rms[2][1]);
   EXPECT_EQ(back.coefficients(), cal.coefficients());
   // An output order that does not fit its coefficients is refused.
-  std::string y = io::calibrationToYaml(cal);
+  std::string y = io::calibrationToYaml(cal, &cal_fit.report);
   const auto at = y.find("output_orders: {x: ");
   ASSERT_NE(at, std::string::npos);
   y.replace(at + 19, 1, "0");
   try {
     io::calibrationFromYaml(y, "auto.yaml");
-    if (cal.fitSummary().output_orders[0] != 0) FAIL() << "expected a refusal";
+    if (cal_fit.report.output_orders[0] != 0) FAIL() << "expected a refusal";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("key 'fit.output_orders.x'"), std::string::npos) << e.what();
   }
@@ -230,10 +232,13 @@ TEST(CalibrationYaml, AutoOrderRoundTrip) {
 TEST(CalibrationYaml, RoundTripIsBitExact) {
   const fs::path dir = tempDir();
   for (RotationMode mode : {RotationMode::RotVec, RotationMode::Euler, RotationMode::None}) {
-    const Calibrationd cal = fittedCalibration(mode == RotationMode::Euler ? RotationMode::RotVec : mode);
+    const FitResult<double> cal_fit = fittedCalibration(mode == RotationMode::Euler ? RotationMode::RotVec : mode);
+    const Calibrationd& cal = cal_fit.calibration;
     const std::string path = (dir / "cal.yaml").string();
-    io::writeCalibration(path, cal);
-    const Calibrationd back = io::readCalibration(path);
+    io::writeCalibration(path, cal, &cal_fit.report);
+    const io::CalibrationFile back_file = io::readCalibrationFile(path);
+    const Calibrationd& back = back_file.calibration;
+    const FitReport& back_report = *back_file.report;
     EXPECT_EQ(back.order(), cal.order());
     EXPECT_EQ(back.rotationMode(), cal.rotationMode());
     EXPECT_EQ(back.lengthUnit(), LengthUnit::Foot);
@@ -241,8 +246,8 @@ TEST(CalibrationYaml, RoundTripIsBitExact) {
     EXPECT_EQ(back.normalization().half_extent, cal.normalization().half_extent);
     EXPECT_EQ(back.volume().box.min(), cal.volume().box.min());
     EXPECT_EQ(back.volume().box.max(), cal.volume().box.max());
-    EXPECT_EQ(back.fitSummary().design.condition, cal.fitSummary().design.condition);
-    EXPECT_EQ(back.fitSummary().residuals_after.d.p95, cal.fitSummary().residuals_after.d.p95);
+    EXPECT_EQ(back_report.design.condition, cal_fit.report.design.condition);
+    EXPECT_EQ(back_report.residuals_after.d.p95, cal_fit.report.residuals_after.d.p95);
     EXPECT_EQ(back.provenance(), cal.provenance());
     // Bit-exact coefficients, hence bit-exact corrections.
     EXPECT_EQ(back.coefficients(), cal.coefficients());
@@ -252,7 +257,7 @@ TEST(CalibrationYaml, RoundTripIsBitExact) {
     EXPECT_EQ(back.correct(p).position, cal.correct(p).position);
     EXPECT_EQ(back.correct(p).orientation.coeffs(), cal.correct(p).orientation.coeffs());
     // Emitting what was read gives the same text.
-    EXPECT_EQ(io::calibrationToYaml(back), slurp(path));
+    EXPECT_EQ(io::calibrationToYaml(back, &back_report), slurp(path));
   }
 }
 
@@ -267,7 +272,7 @@ std::string yamlError(const std::string& text) {
 }
 // Replaces the first occurrence of `from` in the YAML of a good calibration.
 std::string edited(const std::string& from, const std::string& to) {
-  std::string y = io::calibrationToYaml(fittedCalibration(RotationMode::RotVec, 1));
+  std::string y = io::calibrationToYaml(fittedCalibration(RotationMode::RotVec, 1).calibration);
   const auto at = y.find(from);
   EXPECT_NE(at, std::string::npos) << from;
   return y.replace(at, from.size(), to);
@@ -275,9 +280,9 @@ std::string edited(const std::string& from, const std::string& to) {
 }  // namespace
 
 TEST(CalibrationYaml, MalformedOrIncompleteFilesNameTheKey) {
-  EXPECT_EQ(yamlError(edited("format_version: 1", "format_version: 7")),
-            "cal.yaml:1: key 'format_version': version 7 is not supported (this emtc reads 1)");
-  EXPECT_EQ(yamlError(edited("format_version: 1\n", "")), "cal.yaml:1: key 'format_version': missing");
+  EXPECT_EQ(yamlError(edited("format_version: 2", "format_version: 7")),
+            "cal.yaml:1: key 'format_version': version 7 is not supported (this emtc reads 1..2)");
+  EXPECT_EQ(yamlError(edited("format_version: 2\n", "")), "cal.yaml:1: key 'format_version': missing");
   EXPECT_EQ(yamlError(edited("length_unit: ft", "length_unit: furlong")),
             "cal.yaml:3: key 'length_unit': unknown unit 'furlong' (m, mm, cm, ft, in)");
   EXPECT_EQ(yamlError(edited("rotation: rotvec", "rotation: quaternion")),
@@ -289,7 +294,7 @@ TEST(CalibrationYaml, MalformedOrIncompleteFilesNameTheKey) {
   EXPECT_NE(no_wy.find("key 'coefficients.wy': missing"), std::string::npos) << no_wy;
   const std::string short_x = yamlError(edited("  x: [", "  x: [1, "));
   EXPECT_NE(short_x.find("key 'coefficients.x': expected 4 numbers, found 5"), std::string::npos) << short_x;
-  std::string y = io::calibrationToYaml(fittedCalibration(RotationMode::RotVec, 1));
+  std::string y = io::calibrationToYaml(fittedCalibration(RotationMode::RotVec, 1).calibration);
   const auto at = y.find("  y: [");
   y.replace(at, y.find(',', at) - at, "  y: [abc");  // first y coefficient no longer a number
   const std::string bad_num = yamlError(y);
@@ -323,4 +328,95 @@ TEST(AtomicWrite, FailureLeavesTheOldFileAndNoTemporary) {
     ++files;
   }
   EXPECT_EQ(files, 2);  // cal.yaml and blocker: no temporaries left behind
+}
+TEST(Io, ABrokenModelSectionIsRefusedNamingTheKey) {
+  std::mt19937 rng(14);
+  const test::Affine dp(0.3, rng), w(0.05, rng);
+  const auto table = test::poseTable(dp, w, 60, rng);
+  const RbfSpec spec;
+  std::string yaml = io::calibrationToYaml(fitModel(table, spec, FitOptions{}).calibration);
+  // Drop one weight of x.
+  const std::size_t at = yaml.find("weights:");
+  ASSERT_NE(at, std::string::npos);
+  const std::size_t x = yaml.find("x: [", at), comma = yaml.find(", ", x);
+  yaml.erase(x + 4, comma + 2 - (x + 4));
+  try {
+    io::calibrationFromYaml(yaml, "broken.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("broken.yaml"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("rbf.weights.x"), std::string::npos) << e.what();
+  }
+  std::string unknown = io::calibrationToYaml(fitModel(table, spec, FitOptions{}).calibration);
+  unknown.replace(unknown.find("model: rbf"), 10, "model: spline");
+  EXPECT_THROW(io::calibrationFromYaml(unknown, "u.yaml"), InputError);
+}
+
+namespace {
+std::string readFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream b;
+  b << in.rdbuf();
+  return b.str();
+}
+}  // namespace
+
+TEST(CalibrationYaml, FormatOneFilesWrittenAtF85cff0StillReadAndCorrectTheSame) {
+  // test/data/v1: files of every model written by emtc's last format-1 writer, with emtc_eval
+  // --json on the bundled validation table beside each; the tool test compares the JSON, this
+  // one the calibration: format 2 writes the same polynomial, field, volume and report.
+  for (const char* name : {"cave_order3", "cave_auto", "cave_grid", "cave_lookup", "cave_order_auto_euler", "cave_physics"}) {
+    const std::string path = std::string("data/v1/") + name + ".yaml";
+    const io::CalibrationFile v1 = io::readCalibrationFile(path);
+    ASSERT_TRUE(v1.report.has_value()) << name;
+    const std::string v2 = io::calibrationToYaml(v1.calibration, &*v1.report);
+    EXPECT_NE(v2.find("format_version: 2"), std::string::npos);
+    const Calibrationd back = io::calibrationFromYaml(v2, "v2.yaml");
+    EXPECT_EQ(back.modelType(), v1.calibration.modelType()) << name;
+    const CalibrationTabled val = io::readCalibrationTable<double>("../data/cave_validation.csv", LengthUnit::Foot);
+    for (const auto& s : val.stations) {
+      EXPECT_EQ(back.correct(s.measured, OutOfVolume::Clamp).pose.position, v1.calibration.correct(s.measured, OutOfVolume::Clamp).pose.position) << name;
+    }
+  }
+}
+
+TEST(CalibrationYaml, AnUnknownVersionIsRefusedNamingIt) {
+  std::string text = readFile("data/v1/cave_order3.yaml");
+  text.replace(text.find("format_version: 1"), 17, "format_version: 7");
+  try {
+    io::calibrationFromYaml(text, "future.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("future.yaml:1: key 'format_version': version 7 is not supported"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CalibrationYaml, APhysicsFileStoresItsInverseAndAMissingInverseIsNamed) {
+  const io::CalibrationFile v1 = io::readCalibrationFile("data/v1/cave_physics.yaml");  // tabulated once, here
+  std::string v2 = io::calibrationToYaml(v1.calibration, &*v1.report);
+  ASSERT_NE(v2.find("inverse:"), std::string::npos);
+  const auto& a = std::get<PhysicsField<double>>(v1.calibration.field());
+  const auto& b = std::get<PhysicsField<double>>(io::calibrationFromYaml(v2, "p.yaml").field());
+  EXPECT_EQ(a.inverse().values(), b.inverse().values());  // read back, not recomputed: bit for bit
+  v2.replace(v2.find("inverse:"), 8, "inverted:");
+  try {
+    io::calibrationFromYaml(v2, "p.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("physics.inverse"), std::string::npos) << e.what();
+  }
+}
+
+TEST(CalibrationYaml, ACandidateWithoutACrossValidatedAngleIsAnInputErrorNamingIt) {
+  // Found by fuzzing at f85cff0: yaml-cpp's InvalidNode escaped the reader.
+  std::string text = readFile("data/v1/cave_auto.yaml");
+  const std::size_t at = text.find(", cv_mean_angle:");
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, text.find('}', at) - at);
+  try {
+    io::calibrationFromYaml(text, "cand.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("fit.model_selection.candidates[0].cv_mean_angle"), std::string::npos) << e.what();
+  }
 }

@@ -1,10 +1,10 @@
-// Fitting: exact recovery of distortions that are polynomials of the fitted order, the seed's
+// Fitting: exact recovery of distortions that are polynomials of the fitted order, the paper's
 // Euler method, the rotation-vector method, refusal of tables that cannot be fitted.
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/fitting.hpp"
 #include "test_support.hpp"
 
 using namespace emtc;
@@ -44,9 +44,10 @@ TEST_P(PositionRecovery, RecoversAPolynomialDistortionOfTheFittedOrderTo1e9) {
   std::mt19937 rng(100 + order);
   const PositionDistortion e(order, rng);
   const auto table = positionTable<double>(e, 3 * termCount(order) + 10, rng);
-  const Calibrationd cal = fitCalibration(table, {order, RotationMode::None});
-  EXPECT_EQ(cal.fitSummary().design.rank, termCount(order));
-  EXPECT_LT(cal.fitSummary().residuals_after.d.max, 1e-9);
+  const FitResult<double> cal_fit = fitPolynomial(table, {order}, {RotationMode::None});
+  const Calibrationd& cal = cal_fit.calibration;
+  EXPECT_EQ(cal_fit.report.design.rank, termCount(order));
+  EXPECT_LT(cal_fit.report.residuals_after.d.max, 1e-9);
   for (int i = 0; i < 200; ++i) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     EXPECT_LT((cal.correctPosition(m) - (m + e(m))).norm(), 1e-9) << "order " << order;
@@ -60,15 +61,17 @@ TEST(PositionRecovery, LowerOrderCannotRecoverAHigherOrderDistortion) {
   std::mt19937 rng(7);
   const PositionDistortion e(4, rng);
   const auto table = positionTable<double>(e, 200, rng);
-  const Calibrationd cal = fitCalibration(table, {3, RotationMode::None});
-  EXPECT_GT(cal.fitSummary().residuals_after.d.max, 1e-6);
+  const FitResult<double> cal_fit = fitPolynomial(table, {3}, {RotationMode::None});
+  const Calibrationd& cal = cal_fit.calibration;
+  EXPECT_GT(cal_fit.report.residuals_after.d.max, 1e-6);
 }
 
 TEST(PositionRecovery, FloatRecoversToFloatPrecision) {
   std::mt19937 rng(11);
   const PositionDistortion e(3, rng);
   const auto table = positionTable<float>(e, 200, rng);
-  const Calibrationf cal = fitCalibration(table, {3, RotationMode::None});
+  const FitResult<float> cal_fit = fitPolynomial(table, {3}, {RotationMode::None});
+  const Calibrationf& cal = cal_fit.calibration;
   for (int i = 0; i < 100; ++i) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     const Eigen::Vector3f want = (m + e(m)).cast<float>();
@@ -96,8 +99,9 @@ TEST(RotVec, RecoversAPolynomialErrorRotationWithRandomTrueOrientations) {
       s.measured.orientation = test::angleAxis(w(m)).conjugate() * s.true_pose.orientation;
       t.stations.push_back(s);
     }
-    const Calibrationd cal = fitCalibration(t, {order, RotationMode::RotVec});
-    EXPECT_LT(cal.fitSummary().residuals_after.angle.max, 1e-9 * 180 / EIGEN_PI);
+    const FitResult<double> cal_fit = fitPolynomial(t, {order}, {RotationMode::RotVec});
+    const Calibrationd& cal = cal_fit.calibration;
+    EXPECT_LT(cal_fit.report.residuals_after.angle.max, 1e-9 * 180 / EIGEN_PI);
     for (int i = 0; i < 100; ++i) {
       const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
       const Eigen::Quaterniond r_true = test::randomRotation(rng);
@@ -118,13 +122,13 @@ struct SeedTable {
   CalibrationTabled table;
   SeedTable(int order, int stations, std::mt19937& rng)
       : a(order, 0.5 / termCount(order), rng), b(order, 0.5 / termCount(order), rng), g(order, 0.5 / termCount(order), rng) {
-    table.orientation = OrientationColumns::SeedAngles;
+    table.orientation = OrientationColumns::PaperAngles;
     for (int i = 0; i < stations; ++i) {
       const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
       Stationd s;
       s.measured.position = m;
       s.true_pose.position = m;
-      s.measured.orientation = rotationFromSeedAngles(-a(m), -b(m), -g(m));
+      s.measured.orientation = rotationFromPaperAngles(-a(m), -b(m), -g(m));
       table.stations.push_back(s);
     }
   }
@@ -134,7 +138,8 @@ struct SeedTable {
 TEST(Euler, FitsTheSeedsAngleErrorPolynomialsTo1e9) {
   std::mt19937 rng(300);
   const SeedTable seed(3, 80, rng);
-  const Calibrationd cal = fitCalibration(seed.table, {3, RotationMode::Euler});
+  const FitResult<double> cal_fit = fitPolynomial(seed.table, {3}, {RotationMode::Euler});
+  const Calibrationd& cal = cal_fit.calibration;
   for (int i = 0; i < 100; ++i) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     const Eigen::Matrix<double, 6, 1> err = cal.errorAt(m);
@@ -149,7 +154,8 @@ TEST(Euler, CorrectsByTheSeedsMatrixProduct) {
   // fitted ones, with M built independently of the library (Eigen's Rz Ry Rx, transposed).
   std::mt19937 rng(301);
   const SeedTable seed(2, 60, rng);
-  const Calibrationd cal = fitCalibration(seed.table, {2, RotationMode::Euler});
+  const FitResult<double> cal_fit = fitPolynomial(seed.table, {2}, {RotationMode::Euler});
+  const Calibrationd& cal = cal_fit.calibration;
   std::uniform_real_distribution<double> ang(-0.3, 0.3);
   for (int i = 0; i < 50; ++i) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
@@ -162,8 +168,8 @@ TEST(Euler, CorrectsByTheSeedsMatrixProduct) {
     const Eigen::Matrix3d m_tilde = m_meas * m_star;
     const Posed c = cal.correct(meas);
     EXPECT_LT((c.orientation.toRotationMatrix().transpose() - m_tilde).norm(), 1e-9);
-    // And the seed's angle extraction: arctan(M12/M11), -arcsin(M13), arctan(M23/M33).
-    const Eigen::Vector3d angles = cal.correctSeedAngles(m, {az, el, roll});
+    // And the paper's angle extraction: arctan(M12/M11), -arcsin(M13), arctan(M23/M33).
+    const Eigen::Vector3d angles = cal.correctPaperAngles(m, {az, el, roll});
     EXPECT_NEAR(angles.x(), std::atan2(m_tilde(0, 1), m_tilde(0, 0)), 1e-9);
     EXPECT_NEAR(angles.y(), -std::asin(m_tilde(0, 2)), 1e-9);
     EXPECT_NEAR(angles.z(), std::atan2(m_tilde(1, 2), m_tilde(2, 2)), 1e-9);
@@ -175,19 +181,19 @@ TEST(Euler, HandWorkedExampleThroughACalibration) {
   // (0, 0, 90) deg becomes M(0,0,90) M(90,0,0), which by hand is (90, 0, 90) deg.
   Calibrationd::Coefficients c = Calibrationd::Coefficients::Zero(1, 6);
   c(0, 3) = EIGEN_PI / 2;
-  const Calibrationd cal(0, RotationMode::Euler, LengthUnit::Foot, {}, c);
-  const Eigen::Vector3d a = cal.correctSeedAngles({1, 5, 2}, {0, 0, EIGEN_PI / 2});
+  const Calibrationd cal = Calibrationd::polynomial(0, RotationMode::Euler, LengthUnit::Foot, {}, c);
+  const Eigen::Vector3d a = cal.correctPaperAngles({1, 5, 2}, {0, 0, EIGEN_PI / 2});
   EXPECT_NEAR(a.x(), EIGEN_PI / 2, 1e-15);
   EXPECT_NEAR(a.y(), 0, 1e-15);
   EXPECT_NEAR(a.z(), EIGEN_PI / 2, 1e-15);
   Posed meas;
-  meas.orientation = rotationFromSeedAngles<double>(0.0, 0.0, EIGEN_PI / 2);
-  const Eigen::Vector3d via_pose = seedAnglesFromRotation(cal.correct(meas).orientation);
+  meas.orientation = rotationFromPaperAngles<double>(0.0, 0.0, EIGEN_PI / 2);
+  const Eigen::Vector3d via_pose = paperAnglesFromRotation(cal.correct(meas).orientation);
   EXPECT_LT((via_pose - a).norm(), 1e-15);
 }
 
 TEST(Euler, AgreesWithRotVecToFirstOrderOnIdentityTrueOrientations) {
-  // Both modes on the same seed-style table. The seed's M* of the negated measured angles only
+  // Both modes on the same seed-style table. The paper's M* of the negated measured angles only
   // inverts M to first order, so the two corrections differ by O(angle^2): shrinking the
   // distortion 10x must shrink the difference ~100x.
   double diff[2];
@@ -195,18 +201,20 @@ TEST(Euler, AgreesWithRotVecToFirstOrderOnIdentityTrueOrientations) {
     const double scale = k == 0 ? 1.0 : 0.1;
     std::mt19937 rng(400);
     CalibrationTabled t;
-    t.orientation = OrientationColumns::SeedAngles;
+    t.orientation = OrientationColumns::PaperAngles;
     const RawPolynomial a(2, 0.1 * scale, rng), b(2, 0.1 * scale, rng), g(2, 0.1 * scale, rng);
     for (int i = 0; i < 100; ++i) {
       const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
       Stationd s;
       s.measured.position = s.true_pose.position = m;
-      s.measured.orientation = rotationFromSeedAngles(a(m), b(m), g(m));
+      s.measured.orientation = rotationFromPaperAngles(a(m), b(m), g(m));
       t.stations.push_back(s);
     }
-    const Calibrationd euler = fitCalibration(t, {2, RotationMode::Euler});
-    const Calibrationd rotvec = fitCalibration(t, {2, RotationMode::RotVec});
-    EXPECT_LT(rotvec.fitSummary().residuals_after.angle.max, euler.fitSummary().residuals_after.angle.max + 1e-12);
+    const FitResult<double> euler_fit = fitPolynomial(t, {2}, {RotationMode::Euler});
+    const Calibrationd& euler = euler_fit.calibration;
+    const FitResult<double> rotvec_fit = fitPolynomial(t, {2}, {RotationMode::RotVec});
+    const Calibrationd& rotvec = rotvec_fit.calibration;
+    EXPECT_LT(rotvec_fit.report.residuals_after.angle.max, euler_fit.report.residuals_after.angle.max + 1e-12);
     diff[k] = 0;
     for (const auto& s : t.stations) {
       diff[k] = std::max(diff[k], euler.correct(s.measured).orientation.angularDistance(rotvec.correct(s.measured).orientation));
@@ -220,10 +228,10 @@ TEST(Euler, AgreesWithRotVecToFirstOrderOnIdentityTrueOrientations) {
 TEST(Euler, RefusesNonIdentityTrueOrientation) {
   std::mt19937 rng(5);
   SeedTable seed(1, 20, rng);
-  seed.table.stations[7].true_pose.orientation = rotationFromSeedAngles(0.1, 0.0, 0.0);
+  seed.table.stations[7].true_pose.orientation = rotationFromPaperAngles(0.1, 0.0, 0.0);
   seed.table.stations[7].line = 42;
   try {
-    fitCalibration(seed.table, {1, RotationMode::Euler});
+    fitPolynomial(seed.table, {1}, {RotationMode::Euler});
     FAIL() << "expected FitError";
   } catch (const FitError& e) {
     EXPECT_NE(std::string(e.what()).find(":42:"), std::string::npos) << e.what();
@@ -236,14 +244,14 @@ TEST(Refusal, TooFewStationsSaysHowManyTheOrderNeeds) {
   const PositionDistortion e(3, rng);
   const auto table = positionTable<double>(e, 19, rng);
   try {
-    fitCalibration(table, {3, RotationMode::None});
+    fitPolynomial(table, {3}, {RotationMode::None});
     FAIL() << "expected FitError";
   } catch (const FitError& err) {
     const std::string msg = err.what();
     EXPECT_NE(msg.find("at least 20 stations"), std::string::npos) << msg;
     EXPECT_NE(msg.find("has 19"), std::string::npos) << msg;
   }
-  EXPECT_NO_THROW(fitCalibration(positionTable<double>(e, 20, rng), {3, RotationMode::None}));
+  EXPECT_NO_THROW(fitPolynomial(positionTable<double>(e, 20, rng), {3}, {RotationMode::None}));
 }
 
 TEST(Refusal, CoplanarStationsAreRankDeficient) {
@@ -259,7 +267,7 @@ TEST(Refusal, CoplanarStationsAreRankDeficient) {
       t.stations.push_back(s);
     }
     try {
-      fitCalibration(t, {2, RotationMode::None});
+      fitPolynomial(t, {2}, {RotationMode::None});
       FAIL() << "expected FitError, tilted=" << tilted;
     } catch (const FitError& err) {
       const std::string msg = err.what();
@@ -267,7 +275,7 @@ TEST(Refusal, CoplanarStationsAreRankDeficient) {
       EXPECT_NE(msg.find("at least 10 stations"), std::string::npos) << msg;
     }
     // Order 0 (a constant offset) needs no spread and is fitted.
-    EXPECT_NO_THROW(fitCalibration(t, {0, RotationMode::None}));
+    EXPECT_NO_THROW(fitPolynomial(t, {0}, {RotationMode::None}));
   }
 }
 
@@ -275,16 +283,16 @@ TEST(Refusal, OrientationModeNeedsOrientationColumns) {
   std::mt19937 rng(9);
   const PositionDistortion e(1, rng);
   const auto table = positionTable<double>(e, 20, rng);
-  EXPECT_THROW(fitCalibration(table, {1, RotationMode::RotVec}), FitError);
-  EXPECT_THROW(fitCalibration(table, {1, RotationMode::Euler}), FitError);
+  EXPECT_THROW(fitPolynomial(table, {1}, {RotationMode::RotVec}), FitError);
+  EXPECT_THROW(fitPolynomial(table, {1}, {RotationMode::Euler}), FitError);
 }
 
 TEST(Fit, ReportsConditionNumberOfTheNormalisedDesign) {
   std::mt19937 rng(10);
   const PositionDistortion e(3, rng);
   const auto table = positionTable<double>(e, 500, rng);
-  const auto& d3 = fitCalibration(table, {3, RotationMode::None}).fitSummary().design;
-  const auto& d6 = fitCalibration(table, {6, RotationMode::None}).fitSummary().design;
+  const auto& d3 = fitPolynomial(table, {3}, {RotationMode::None}).report.design;
+  const auto& d6 = fitPolynomial(table, {6}, {RotationMode::None}).report.design;
   EXPECT_EQ(d3.rows, 500);
   EXPECT_EQ(d3.terms, 20);
   EXPECT_GT(d3.condition, 1.0);
@@ -333,15 +341,14 @@ TEST(AutoOrder, PressEqualsBruteForceLeaveOneOut) {
   FitOptions o;
   o.rotation = RotationMode::RotVec;
   for (int order : {1, 2, 3}) {
-    const auto press = leaveOneOutRms(t, order, o.rotation, o);
+    const auto press = leaveOneOutRms(t, order, PolynomialSpec{}, o);
     double sum[6] = {0};
     for (std::size_t i = 0; i < t.size(); ++i) {
       CalibrationTabled rest = t;
       rest.stations.erase(rest.stations.begin() + long(i));
-      o.order = order;
-      const auto err = fitCalibration(rest, o).errorAt(t.stations[i].measured.position);
+      const auto err = fitPolynomial(rest, {order}, o).calibration.errorAt(t.stations[i].measured.position);
       double b[6];
-      detail::stationTargets(t, t.stations[i], o.rotation, o, b);
+      stationTargets(t, t.stations[i], o.rotation, o, b);
       for (int k = 0; k < 6; ++k) sum[k] += (b[k] - err[k]) * (b[k] - err[k]);
     }
     for (int k = 0; k < 6; ++k) EXPECT_NEAR(press[std::size_t(k)], std::sqrt(sum[k] / double(t.size())), 1e-10 * (1 + press[std::size_t(k)])) << "order " << order << " output " << k;
@@ -362,17 +369,16 @@ TEST(AutoOrder, PicksEachOutputsOwnOrder) {
     s.true_pose.position = m + Eigen::Vector3d(px(m), py(m), pz(m)) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
     t.stations.push_back(s);
   }
-  FitOptions o;
-  o.rotation = RotationMode::None;
-  o.auto_order = true;
-  o.max_order = 5;
-  const Calibrationd cal = fitCalibration(t, o);
-  ASSERT_EQ(cal.fitSummary().output_orders, (std::vector<int>{1, 3, 2}));
+  const FitOptions o{RotationMode::None};
+  PolynomialSpec spec;
+  spec.auto_order = true;
+  spec.max_order = 5;
+  const FitResult<double> cal_fit = fitPolynomial(t, spec, o);
+  const Calibrationd& cal = cal_fit.calibration;
+  ASSERT_EQ(cal_fit.report.output_orders, (std::vector<int>{1, 3, 2}));
   EXPECT_EQ(cal.order(), 3);
-  EXPECT_EQ(cal.fitSummary().loo_rms.size(), 6u);
-  o.auto_order = false;
-  o.order = 1;
-  const Calibrationd x1 = fitCalibration(t, o);
+  EXPECT_EQ(cal_fit.report.cv_rms.size(), 6u);
+  const Calibrationd x1 = fitPolynomial(t, {1}, o).calibration;
   for (int i = 0; i < 20; ++i) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     EXPECT_NEAR(cal.errorAt(m)[0], x1.errorAt(m)[0], 1e-12);
@@ -381,26 +387,27 @@ TEST(AutoOrder, PicksEachOutputsOwnOrder) {
   // Orders with fewer than 2 stations per term are not candidates.
   CalibrationTabled small = t;
   small.stations.resize(39);  // 39 < 2 * 20: order 3 and above excluded
-  o.auto_order = true;
-  const Calibrationd c_small = fitCalibration(small, o);
+  const FitResult<double> c_small_fit = fitPolynomial(small, spec, o);
+  const Calibrationd& c_small = c_small_fit.calibration;
   EXPECT_LE(c_small.order(), 2);
-  EXPECT_TRUE(std::isnan(c_small.fitSummary().loo_rms[3][0]));
+  EXPECT_TRUE(std::isnan(c_small_fit.report.cv_rms[3][0]));
 }
 
 TEST(LegendreBasis, SameFitsAsMonomialsAndBetterConditioned) {
   std::mt19937 rng(600);
   const PositionDistortion e(5, rng);
   const auto table = positionTable<double>(e, 400, rng);
-  FitOptions mono{4, RotationMode::None};
-  FitOptions leg = mono;
+  PolynomialSpec mono{4};
+  PolynomialSpec leg = mono;
   leg.basis = BasisType::Legendre;
-  const Calibrationd cm = fitCalibration(table, mono), cl = fitCalibration(table, leg);
+  const FitOptions none{RotationMode::None};
+  const Calibrationd cm = fitPolynomial(table, mono, none).calibration, cl = fitPolynomial(table, leg, none).calibration;
   for (int i = 0; i < 50; ++i) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     EXPECT_LT((cm.correctPosition(m) - cl.correctPosition(m)).norm(), 1e-9);
   }
   mono.order = leg.order = 7;
-  const double cond_m = fitCalibration(table, mono).fitSummary().design.condition;
-  const double cond_l = fitCalibration(table, leg).fitSummary().design.condition;
+  const double cond_m = fitPolynomial(table, mono, none).report.design.condition;
+  const double cond_l = fitPolynomial(table, leg, none).report.design.condition;
   EXPECT_LT(cond_l * 5, cond_m) << "legendre " << cond_l << " monomial " << cond_m;
 }

@@ -7,13 +7,13 @@
 #include "emtc/numerics/polynomial_basis.hpp"
 #include "emtc/core/statistics.hpp"
 
-using emtc::MonomialBasis;
+using emtc::PolynomialBasis;
 
-TEST(MonomialBasis, TermCountIsTheSeedsFormula) {
+TEST(PolynomialBasis, TermCountIsTheSeedsFormula) {
   // The seed: order 2 has n = 10 terms. n = (r+1)(r+2)(r+3)/6.
   const int expected[] = {1, 4, 10, 20, 35, 56, 84, 120, 165, 220, 286};
   for (int r = 0; r <= emtc::kMaxOrder; ++r) {
-    MonomialBasis b(r);
+    PolynomialBasis b(r);
     EXPECT_EQ(b.size(), expected[r]) << "order " << r;
     EXPECT_EQ(emtc::termCount(r), expected[r]);
     // Every term unique, of total degree <= r, graded (degree never decreases).
@@ -29,16 +29,16 @@ TEST(MonomialBasis, TermCountIsTheSeedsFormula) {
   }
 }
 
-TEST(MonomialBasis, RefusesOrdersOutsideRange) {
-  EXPECT_THROW(MonomialBasis(-1), emtc::FitError);
-  EXPECT_THROW(MonomialBasis(emtc::kMaxOrder + 1), emtc::FitError);
+TEST(PolynomialBasis, RefusesOrdersOutsideRange) {
+  EXPECT_THROW(PolynomialBasis(-1), emtc::FitError);
+  EXPECT_THROW(PolynomialBasis(emtc::kMaxOrder + 1), emtc::FitError);
 }
 
-TEST(MonomialBasis, EvaluatesMonomialsLikeStdPow) {
+TEST(PolynomialBasis, EvaluatesMonomialsLikeStdPow) {
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int r : {0, 1, 3, 5, 10}) {
-    MonomialBasis b(r);
+    PolynomialBasis b(r);
     for (int trial = 0; trial < 20; ++trial) {
       const Eigen::Vector3d x(u(rng), u(rng), u(rng));
       const auto phi = b.evaluate(x);
@@ -83,7 +83,7 @@ TEST(LegendreBasis, TermsAreProductsOfLegendrePolynomials) {
       default: return (35 * std::pow(u, 4) - 30 * u * u + 3) / 8;
     }
   };
-  MonomialBasis b(4, emtc::BasisType::Legendre);
+  PolynomialBasis b(4, emtc::BasisType::Legendre);
   EXPECT_EQ(b.type(), emtc::BasisType::Legendre);
   EXPECT_EQ(b.size(), 35);
   std::mt19937 rng(8);

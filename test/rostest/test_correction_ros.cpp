@@ -33,7 +33,7 @@ std::string bundledCalibration() {
 
 geometry_msgs::TransformStamped transform(const std::string& parent, const std::string& child, const ros::Time& stamp,
                                           const Eigen::Vector3d& p, const Eigen::Quaterniond& q) {
-  return emtc::transformToMsg({p, q}, parent, child, stamp);
+  return emtc::transformToMsg(emtc::Posed(q, p), parent, child, stamp);
 }
 
 // Polls `done` (under `m`) every 10 ms for up to 5 s.
@@ -85,8 +85,7 @@ class CorrectionRos : public ::testing::Test {
     const double ft = emtc::metresPer(calibration_.lengthUnit());
     emtc::Posed in = measured_m;
     in.position /= ft;
-    emtc::Posed out;
-    calibration_.correct(in, emtc::OutOfVolume::Clamp, &out);
+    emtc::Posed out = calibration_.correct(in, emtc::OutOfVolume::Clamp).pose;
     out.position *= ft;
     return out;
   }
@@ -116,7 +115,7 @@ TEST_F(CorrectionRos, CorrectedTfEqualsTheLibraryRenamesAndPassesOthers) {
   ASSERT_TRUE(buffer.canTransform("odom", "base_link", stamp, ros::Duration(5.0), &err)) << err;
 
   const auto t1 = buffer.lookupTransform("tracker", "sensor_1", stamp);
-  const emtc::Posed want = libraryCorrection({kReading, kRotation});
+  const emtc::Posed want = libraryCorrection(emtc::Posed(kRotation, kReading));
   EXPECT_NEAR(t1.transform.translation.x, want.position.x(), 1e-9);
   EXPECT_NEAR(t1.transform.translation.y, want.position.y(), 1e-9);
   EXPECT_NEAR(t1.transform.translation.z, want.position.z(), 1e-9);
@@ -126,7 +125,7 @@ TEST_F(CorrectionRos, CorrectedTfEqualsTheLibraryRenamesAndPassesOthers) {
   EXPECT_EQ(t1.header.stamp, stamp);                  // input stamp kept
 
   const auto hand = buffer.lookupTransform("tracker", "hand", stamp);
-  EXPECT_NEAR(hand.transform.translation.x, libraryCorrection({kReading + Eigen::Vector3d(0.1, 0, 0), kRotation}).position.x(), 1e-9);
+  EXPECT_NEAR(hand.transform.translation.x, libraryCorrection(emtc::Posed(kRotation, kReading + Eigen::Vector3d(0.1, 0, 0))).position.x(), 1e-9);
   EXPECT_FALSE(buffer._frameExists("sensor_2"));  // renamed, not republished under its raw name
 
   const auto other = buffer.lookupTransform("odom", "base_link", stamp);
@@ -171,7 +170,7 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   geometry_msgs::PoseStamped p;
   p.header.stamp = ros::Time::now();
   p.header.frame_id = "tracker";
-  emtc::poseToMsg({kReading, kRotation}, &p.pose.position, &p.pose.orientation);
+  emtc::poseToMsg(emtc::Posed(kRotation, kReading), &p.pose.position, &p.pose.orientation);
   in.publish(p);
   geometry_msgs::PoseStamped nan = p;
   nan.header.stamp += ros::Duration(0.01);
@@ -181,7 +180,7 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   ros::WallDuration(0.2).sleep();
   std::lock_guard<std::mutex> lock(m);
   ASSERT_EQ(got.size(), 1u);  // the NaN pose was dropped
-  const emtc::Posed want = libraryCorrection({kReading, kRotation});
+  const emtc::Posed want = libraryCorrection(emtc::Posed(kRotation, kReading));
   EXPECT_NEAR(got[0].pose.position.x, want.position.x(), 1e-9);
   EXPECT_NEAR(got[0].pose.position.y, want.position.y(), 1e-9);
   EXPECT_NEAR(got[0].pose.position.z, want.position.z(), 1e-9);
@@ -226,8 +225,8 @@ TEST_F(CorrectionRos, CalibrationFrameFromTfAndFromTheUrdf) {
   x.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()));
   const Eigen::Vector3d p(0.2, 0.1, 0.3);
   // Expected: into the room, correct there (metres <-> feet), back into the tracker frame.
-  const emtc::Posed in_room = emtc::TfCorrector::compose(x, {p, kRotation});
-  const emtc::Posed want = emtc::TfCorrector::compose(emtc::TfCorrector::inverse(x), libraryCorrection(in_room));
+  const emtc::Posed in_room = x * emtc::Posed(kRotation, p);
+  const emtc::Posed want = x.inverse() * libraryCorrection(in_room);
   auto check = [&](const geometry_msgs::TransformStamped& t) {
     EXPECT_NEAR(t.transform.translation.x, want.position.x(), 1e-9);
     EXPECT_NEAR(t.transform.translation.y, want.position.y(), 1e-9);
@@ -236,7 +235,7 @@ TEST_F(CorrectionRos, CalibrationFrameFromTfAndFromTheUrdf) {
     EXPECT_LT(q.angularDistance(want.orientation), 1e-9);
     EXPECT_EQ(t.header.frame_id.empty(), false);
   };
-  EXPECT_GT((want.position - libraryCorrection({p, kRotation}).position).norm(), 1e-4);  // the frame matters
+  EXPECT_GT((want.position - libraryCorrection(emtc::Posed(kRotation, p)).position).norm(), 1e-4);  // the frame matters
 
   // From tf: a real static broadcaster publishes room -> tracker.
   tf2_ros::StaticTransformBroadcaster broadcaster;
@@ -304,7 +303,7 @@ TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {
   msg.transforms.push_back(transform("tracker", "sensor_1", ros::Time::now(), kReading, kRotation));
   raw.publish(msg);
   ASSERT_TRUE(waitUntil(m, [&] { return !got.empty(); }));
-  EXPECT_NEAR(got.back().transform.translation.x, libraryCorrection({kReading, kRotation}).position.x(), 1e-9);
+  EXPECT_NEAR(got.back().transform.translation.x, libraryCorrection(emtc::Posed(kRotation, kReading)).position.x(), 1e-9);
   // A good file again: reload succeeds.
   std::filesystem::copy_file(bundledCalibration(), kCalibrationPath, std::filesystem::copy_options::overwrite_existing);
   ASSERT_TRUE(reload.call(call));
@@ -313,11 +312,10 @@ TEST_F(CorrectionRos, ReloadWithABadFileKeepsTheOldCalibration) {
 
 TEST_F(CorrectionRos, RegistrationIsPublishedAsAStaticTransform) {
   // The bundled calibration with a registration (as emtc_fit --register rigid stores it, feet).
-  emtc::Calibrationd cal = emtc::io::readCalibration(bundledCalibration());
   emtc::Registrationd reg;
   reg.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
   reg.translation = {3.0, -1.0, 2.0};  // ft
-  cal.setRegistration(reg);
+  const emtc::Calibrationd cal = emtc::io::readCalibration(bundledCalibration()).withRegistration(reg);
   const std::string path = "/tmp/emtc_rostest_registered_" + std::to_string(::getpid()) + ".yaml";
   emtc::io::writeCalibration(path, cal);
   nh_.setParam("/registered/private/tracker_frame", "tracker_r");

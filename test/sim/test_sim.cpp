@@ -3,7 +3,7 @@
 
 #include <random>
 
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/fitting.hpp"
 #include "emtc/sim/scenarios.hpp"
 #include "test_support.hpp"
 
@@ -157,7 +157,7 @@ TEST(DipoleTracker, OrientationErrorSitsOnTheTransmitterSide) {
   const sim::Scenario sc = sim::caveScene();
   std::mt19937 rng(4);
   for (int i = 0; i < 20; ++i) {
-    Posed a = sc.toTransmitter(Posed{test::randomPoint(rng, {-4, 2, -4}, {4, 7, 4}), test::randomRotation(rng)});
+    Posed a = sc.toTransmitter(Posed(test::randomRotation(rng), test::randomPoint(rng, {-4, 2, -4}, {4, 7, 4})));
     Posed b = a;
     b.orientation = test::randomRotation(rng);
     const Eigen::Quaterniond ea = sc.tracker.measure(a).orientation * a.orientation.conjugate();
@@ -176,15 +176,15 @@ TEST(Scenarios, CaveIsOfThePapersMagnitude) {
   EXPECT_NEAR(double(cal.size()), 88.0, 2.0);  // the seed dropped 12 out-of-range stations
   EXPECT_EQ(val.size(), 64u);
   const ErrorStatistics before = uncorrectedStatistics(val);
-  // The seed's Table 2, non-fitted: mean |dd| 0.421 ft, max 1.563 ft, max elevation 13.7 deg.
+  // The paper's Table 2, non-fitted: mean |dd| 0.421 ft, max 1.563 ft, max elevation 13.7 deg.
   EXPECT_GT(before.d.mean, 0.3);
   EXPECT_LT(before.d.mean, 0.55);
   EXPECT_GT(before.d.max, 1.0);
   EXPECT_LT(before.d.max, 2.0);
   EXPECT_GT(before.elevation.max, 7.0);
   EXPECT_LT(before.elevation.max, 20.0);
-  // An order-3 fit helps, as in the seed (0.194 ft mean after).
-  const ErrorStatistics after = correctedStatistics(fitCalibration(cal, {3, RotationMode::Euler}), val);
+  // An order-3 fit helps, as in the paper (0.194 ft mean after).
+  const ErrorStatistics after = correctedStatistics(fitPolynomial(cal, {3}, {RotationMode::Euler}).calibration, val);
   EXPECT_LT(after.d.mean, 0.6 * before.d.mean);
 }
 

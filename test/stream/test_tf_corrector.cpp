@@ -15,9 +15,9 @@ std::shared_ptr<const Calibrationd> offsetCalibration() {
   c(0, 1) = -0.2;
   c(0, 2) = 0.3;
   c(0, 5) = 0.05;
-  auto cal = std::make_shared<Calibrationd>(0, RotationMode::RotVec, LengthUnit::Foot, BoxNormalization<double>{}, c);
-  cal->setVolume(Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-5), Eigen::Vector3d::Constant(5)));
-  return cal;
+  BoxNormalization<double> box;  // the volume: [-5, 5]^3 ft
+  box.half_extent.setConstant(5);
+  return std::make_shared<const Calibrationd>(Calibrationd::polynomial(0, RotationMode::RotVec, LengthUnit::Foot, box, c));
 }
 
 TfCorrector::Config filterConfig() {
@@ -27,11 +27,12 @@ TfCorrector::Config filterConfig() {
   return c;
 }
 
+// A reading at `stamp` seconds (stamps are integer nanoseconds).
 FrameTransform reading(const std::string& child, double stamp, const Eigen::Vector3d& p_m = {0.3, 0.2, 0.1}) {
   FrameTransform t;
   t.parent = "polhemus_base";
   t.child = child;
-  t.stamp = stamp;
+  t.stamp_ns = std::int64_t(std::llround(stamp * 1e9));
   t.pose.position = p_m;
   t.pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
   return t;
@@ -46,7 +47,7 @@ TEST(TfCorrector, CorrectsSensorFramesInMetresWithTheLibrary) {
   ASSERT_EQ(tc.process(in, &out), TfCorrector::Outcome::Corrected);
   EXPECT_EQ(out.child, "polhemus_station_1");  // filter mode: same name by default
   EXPECT_EQ(out.parent, "polhemus_base");
-  EXPECT_EQ(out.stamp, 1.0);
+  EXPECT_EQ(out.stamp_ns, 1000000000);
   // Same as the library in the calibration's unit, converted: + (0.1, -0.2, 0.3) ft.
   const Eigen::Vector3d want = in.pose.position + 0.3048 * Eigen::Vector3d(0.1, -0.2, 0.3);
   EXPECT_LT((out.pose.position - want).norm(), 1e-12);
@@ -117,17 +118,22 @@ TEST(Calibration, ClampEvaluatesTheCorrectionAtTheNearestPointOfTheBox) {
   // Linear correction dx = x (normalised, box [-1, 1] ft): inside it is x, beyond x = 1 it stays 1.
   Calibrationd::Coefficients c = Calibrationd::Coefficients::Zero(4, 6);
   c(1, 0) = 1.0;
-  Calibrationd cal(1, RotationMode::None, LengthUnit::Foot, BoxNormalization<double>{}, c);
-  cal.setVolume(Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1), Eigen::Vector3d::Constant(1)));
-  Posed p, out;
+  // The normalisation's box [-1, 1]^3 ft is the volume.
+  const Calibrationd cal = Calibrationd::polynomial(1, RotationMode::None, LengthUnit::Foot, BoxNormalization<double>{}, c);
+  Posed p;
   p.position = {3, 0.5, 0};
-  bool inside = true;
-  ASSERT_TRUE(cal.correct(p, OutOfVolume::Clamp, &out, &inside));
-  EXPECT_FALSE(inside);
-  EXPECT_DOUBLE_EQ(out.position.x(), 4.0);  // 3 + correction at x = 1
-  ASSERT_TRUE(cal.correct(p, OutOfVolume::Extrapolate, &out));
-  EXPECT_DOUBLE_EQ(out.position.x(), 6.0);  // 3 + 3
-  EXPECT_FALSE(cal.correct(p, OutOfVolume::Drop, &out));
+  const Correction<double> clamped = cal.correct(p, OutOfVolume::Clamp);
+  ASSERT_TRUE(clamped.kept);
+  EXPECT_FALSE(clamped.inside);
+  EXPECT_DOUBLE_EQ(clamped.pose.position.x(), 4.0);  // 3 + correction at x = 1
+  const Correction<double> extrapolated = cal.correct(p, OutOfVolume::Extrapolate);
+  ASSERT_TRUE(extrapolated.kept);
+  EXPECT_DOUBLE_EQ(extrapolated.pose.position.x(), 6.0);  // 3 + 3
+  EXPECT_FALSE(cal.correct(p, OutOfVolume::Drop).kept);
+  p.position = {0.5, 0.5, 0};
+  const Correction<double> inside = cal.correct(p, OutOfVolume::Drop);
+  EXPECT_TRUE(inside.kept && inside.inside);
+  EXPECT_DOUBLE_EQ(inside.pose.position.x(), 1.0);  // 0.5 + 0.5
   EXPECT_EQ(parseOutOfVolume("passthrough"), OutOfVolume::Passthrough);
   EXPECT_FALSE(parseOutOfVolume("wrap"));
 }

@@ -10,7 +10,7 @@
 #include <random>
 #include <sstream>
 
-#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/table_csv.hpp"
 #include "test_support.hpp"
@@ -78,7 +78,7 @@ class Tools : public ::testing::Test {
     fs::remove_all(g_dir);
     fs::create_directories(g_dir);
     // A tiny table in mm: 30 stations, distortion linear in the measured position, so order 1
-    // corrects it exactly; orientation from seed angles with true (0,0,0).
+    // corrects it exactly; orientation from paper angles with true (0,0,0).
     std::mt19937 rng(4);
     std::ofstream t(g_dir / "tiny.csv");
     t << "# tiny test table\ntrue_x,true_y,true_z,meas_x,meas_y,meas_z,meas_azimuth,meas_elevation,meas_roll\n";
@@ -228,19 +228,21 @@ TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
   const std::size_t star = fit.out.find("\n* ");
   ASSERT_NE(star, std::string::npos) << fit.out;
   EXPECT_EQ(fit.out.find("\n* ", star + 1), std::string::npos);
-  const Calibrationd c = io::readCalibration(path("auto.yaml"));
-  const FitSummary& f = c.fitSummary();
+  const io::CalibrationFile c = io::readCalibrationFile(path("auto.yaml"));
+  ASSERT_TRUE(c.report.has_value());
+  const FitReport& f = *c.report;
   ASSERT_GE(f.chosen, 0);
   EXPECT_EQ(fit.out.substr(star + 3, f.candidates[std::size_t(f.chosen)].label.size()), f.candidates[std::size_t(f.chosen)].label);
   for (const auto& row : f.candidates) {
     if (std::isfinite(row.cv_mean_d)) EXPECT_GE(row.cv_mean_d, f.candidates[std::size_t(f.chosen)].cv_mean_d) << row.label;
   }
-  // An explicit --order N keeps meaning the seed's polynomial, with no model selection.
+  // An explicit --order N keeps meaning the paper's polynomial, with no model selection.
   ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("o3.yaml") + " --order 3 --length-unit ft").code, 0);
-  const Calibrationd o3 = io::readCalibration(path("o3.yaml"));
+  const io::CalibrationFile o3_file = io::readCalibrationFile(path("o3.yaml"));
+  const Calibrationd& o3 = o3_file.calibration;
   EXPECT_EQ(o3.modelType(), ModelType::Polynomial);
   EXPECT_EQ(o3.order(), 3);
-  EXPECT_TRUE(o3.fitSummary().candidates.empty());
+  EXPECT_TRUE(o3_file.report->candidates.empty());
   // --model with settings fixed fits exactly that; a bad setting is refused by name.
   ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("g.yaml") + " --model grid --grid-nodes 4 --smoothing 0.1 --length-unit ft").code, 0);
   const Calibrationd g = io::readCalibration(path("g.yaml"));

@@ -27,11 +27,13 @@ struct Registration {
 
   /// A true pose in the reference frame, in the tracker frame.
   Pose<Scalar> toTracker(const Pose<Scalar>& reference_pose) const {
-    Pose<Scalar> p;
-    p.position = rotation * reference_pose.position + translation;
-    p.orientation = (rotation * reference_pose.orientation * sensor_offset).normalized();
+    Pose<Scalar> p = trackerFromReference() * reference_pose;
+    p.orientation = (p.orientation * sensor_offset).normalized();
     return p;
   }
+
+  /// The reference frame in the tracker frame.
+  Pose<Scalar> trackerFromReference() const { return Pose<Scalar>(rotation, translation); }
 
   template <typename Other>
   Registration<Other> cast() const {

@@ -6,23 +6,16 @@
 #include <string>
 #include <vector>
 
+#include "emtc/core/pose.hpp"
 #include "emtc/core/units.hpp"
 
 namespace emtc {
-
-/// A pose in the tracker frame: position (table length unit) and sensor rotation R
-/// (v_tracker = R v_sensor).
-template <typename Scalar>
-struct Pose {
-  Eigen::Matrix<Scalar, 3, 1> position = Eigen::Matrix<Scalar, 3, 1>::Zero();
-  Eigen::Quaternion<Scalar> orientation = Eigen::Quaternion<Scalar>::Identity();
-};
 
 /// Where a table's orientations came from.
 enum class OrientationColumns {
   None,        ///< positions only
   Quaternion,  ///< true_q*, meas_q* columns
-  SeedAngles,  ///< true_/meas_ azimuth, elevation, roll in degrees (the seed's convention)
+  PaperAngles,  ///< true_/meas_ azimuth, elevation, roll in degrees (the paper's convention)
 };
 
 /// One station: where the sensor truly was, and what the tracker reported there.
@@ -59,8 +52,6 @@ CalibrationTable<Scalar> selectStations(const CalibrationTable<Scalar>& table, K
   return out;
 }
 
-using Posed = Pose<double>;
-using Posef = Pose<float>;
 using Stationd = Station<double>;
 using Stationf = Station<float>;
 

@@ -1,7 +1,7 @@
 // emtc: rotations in the tracker frame.
 //
 // R is the sensor's rotation in the tracker frame (v_tracker = R v_sensor, as in tf).
-// The seed paper (Kindratenko, "Calibration of electromagnetic tracking devices") uses
+// The paper paper (Kindratenko, "Calibration of electromagnetic tracking devices") uses
 // azimuth alpha, elevation beta, roll gamma (radians here) and the matrix M = R^T with
 // R = Rz(alpha) Ry(beta) Rx(gamma).
 #pragma once
@@ -20,9 +20,9 @@ Scalar wrapAngle(Scalar a) {
   return a <= -Scalar(EIGEN_PI) ? a + two_pi : a;
 }
 
-/// The seed's matrix M(alpha, beta, gamma), element by element as printed in the paper.
+/// The paper's matrix M(alpha, beta, gamma), element by element as printed in the paper.
 template <typename Scalar>
-Eigen::Matrix<Scalar, 3, 3> seedMatrix(Scalar azimuth, Scalar elevation, Scalar roll) {
+Eigen::Matrix<Scalar, 3, 3> paperMatrix(Scalar azimuth, Scalar elevation, Scalar roll) {
   using std::cos;
   using std::sin;
   const Scalar ca = cos(azimuth), sa = sin(azimuth);
@@ -35,10 +35,10 @@ Eigen::Matrix<Scalar, 3, 3> seedMatrix(Scalar azimuth, Scalar elevation, Scalar 
   return m;
 }
 
-/// (azimuth, elevation, roll) from the seed's matrix: atan(M12/M11), -asin(M13), atan(M23/M33).
+/// (azimuth, elevation, roll) from the paper's matrix: atan(M12/M11), -asin(M13), atan(M23/M33).
 /// atan2 keeps the quadrant, so azimuth and roll cover (-pi, pi].
 template <typename Derived>
-Eigen::Matrix<typename Derived::Scalar, 3, 1> anglesFromSeedMatrix(
+Eigen::Matrix<typename Derived::Scalar, 3, 1> anglesFromPaperMatrix(
     const Eigen::MatrixBase<Derived>& m) {
   using Scalar = typename Derived::Scalar;
   using std::asin;
@@ -47,17 +47,17 @@ Eigen::Matrix<typename Derived::Scalar, 3, 1> anglesFromSeedMatrix(
   return {atan2(m(0, 1), m(0, 0)), -asin(s), atan2(m(1, 2), m(2, 2))};
 }
 
-/// Sensor rotation R = M^T from seed angles (radians).
+/// Sensor rotation R = M^T from paper angles (radians).
 template <typename Scalar>
-Eigen::Quaternion<Scalar> rotationFromSeedAngles(Scalar azimuth, Scalar elevation, Scalar roll) {
-  Eigen::Matrix<Scalar, 3, 3> r = seedMatrix(azimuth, elevation, roll).transpose();
+Eigen::Quaternion<Scalar> rotationFromPaperAngles(Scalar azimuth, Scalar elevation, Scalar roll) {
+  Eigen::Matrix<Scalar, 3, 3> r = paperMatrix(azimuth, elevation, roll).transpose();
   return Eigen::Quaternion<Scalar>(r).normalized();
 }
 
 /// Seed angles (azimuth, elevation, roll) in radians of the sensor rotation q.
 template <typename Scalar>
-Eigen::Matrix<Scalar, 3, 1> seedAnglesFromRotation(const Eigen::Quaternion<Scalar>& q) {
-  return anglesFromSeedMatrix(q.toRotationMatrix().transpose());
+Eigen::Matrix<Scalar, 3, 1> paperAnglesFromRotation(const Eigen::Quaternion<Scalar>& q) {
+  return anglesFromPaperMatrix(q.toRotationMatrix().transpose());
 }
 
 /// exp: rotation vector w (axis times angle, radians) to unit quaternion.

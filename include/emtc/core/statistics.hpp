@@ -1,4 +1,4 @@
-// emtc: error statistics of estimated poses against true poses (the seed's Table 2 rows, and more).
+// emtc: error statistics of estimated poses against true poses (the paper's Table 2 rows, and more).
 #pragma once
 
 #include <algorithm>
@@ -48,7 +48,7 @@ inline Summary summarise(std::vector<double> v) {
 /// Absolute errors of one estimate: lengths in the table unit, angles in degrees.
 struct PoseError {
   double x = 0, y = 0, z = 0, d = 0;                   ///< |dx|, |dy|, |dz|, distance
-  double azimuth = 0, elevation = 0, roll = 0, angle = 0;  ///< |d seed angle|, geodesic angle
+  double azimuth = 0, elevation = 0, roll = 0, angle = 0;  ///< |d paper angle|, geodesic angle
 };
 
 template <typename Scalar>
@@ -63,7 +63,7 @@ PoseError poseError(const Pose<Scalar>& truth, const Pose<Scalar>& estimate, boo
   if (orientation) {
     const Eigen::Quaterniond qt = truth.orientation.template cast<double>();
     const Eigen::Quaterniond qe = estimate.orientation.template cast<double>();
-    const Eigen::Vector3d at = seedAnglesFromRotation(qt), ae = seedAnglesFromRotation(qe);
+    const Eigen::Vector3d at = paperAnglesFromRotation(qt), ae = paperAnglesFromRotation(qe);
     e.azimuth = std::abs(wrapAngle(at.x() - ae.x())) * kDeg;
     e.elevation = std::abs(wrapAngle(at.y() - ae.y())) * kDeg;
     e.roll = std::abs(wrapAngle(at.z() - ae.z())) * kDeg;

@@ -1,4 +1,4 @@
-// emtc: before/after error reports, as a text table (the seed's Table 2 rows, and more) and as JSON.
+// emtc: before/after error reports, as a text table (the paper's Table 2 rows, and more) and as JSON.
 #pragma once
 
 #include <ostream>
@@ -29,10 +29,6 @@ inline const ReportRow kReportRows[] = {
     {"angle", "rotation angle", &ErrorStatistics::angle, true},
 };
 
-inline std::string pad(const std::string& s, std::size_t w, bool left = false) {
-  if (s.size() >= w) return s;
-  return left ? s + std::string(w - s.size(), ' ') : std::string(w - s.size(), ' ') + s;
-}
 }  // namespace detail
 
 /// One JSON object {"mean":..,"std":..,"min":..,"max":..,"rms":..,"p95":..}; numbers exact.
@@ -61,7 +57,6 @@ inline std::string beforeAfterJson(const ErrorStatistics& before, const ErrorSta
 /// Text table: one row per error kind, mean +- std, min - max, rms and p95 before and after.
 inline void printBeforeAfter(std::ostream& out, const ErrorStatistics& before, const ErrorStatistics& after,
                              LengthUnit unit, const std::string& after_label = "corrected") {
-  using detail::pad;
   const std::string u(toString(unit));
   auto cells = [&](const Summary& s, bool angle) {
     const int dig = angle ? 2 : 3;

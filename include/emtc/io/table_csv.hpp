@@ -9,6 +9,7 @@
 // which are refused as likely typos.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -129,7 +130,7 @@ CalibrationTable<Scalar> parseCalibrationTable(std::istream& in, const std::stri
     }
   }
   table.orientation = nq == 8 ? OrientationColumns::Quaternion
-                              : (na > 0 ? OrientationColumns::SeedAngles : OrientationColumns::None);
+                              : (na > 0 ? OrientationColumns::PaperAngles : OrientationColumns::None);
 
   std::vector<std::string_view> fields;
   while (std::getline(in, line)) {
@@ -167,13 +168,13 @@ CalibrationTable<Scalar> parseCalibrationTable(std::istream& in, const std::stri
     if (table.orientation == OrientationColumns::Quaternion) {
       s.true_pose.orientation = quaternion(0);
       s.measured.orientation = quaternion(4);
-    } else if (table.orientation == OrientationColumns::SeedAngles) {
+    } else if (table.orientation == OrientationColumns::PaperAngles) {
       const Scalar rad = Scalar(EIGEN_PI / 180.0);
       if (na == 6) {
-        s.true_pose.orientation = rotationFromSeedAngles<Scalar>(
+        s.true_pose.orientation = rotationFromPaperAngles<Scalar>(
             value("true_azimuth") * rad, value("true_elevation") * rad, value("true_roll") * rad);
       }
-      s.measured.orientation = rotationFromSeedAngles<Scalar>(
+      s.measured.orientation = rotationFromPaperAngles<Scalar>(
           value("meas_azimuth") * rad, value("meas_elevation") * rad, value("meas_roll") * rad);
     }
     table.stations.push_back(s);
@@ -191,11 +192,11 @@ CalibrationTable<Scalar> readCalibrationTable(const std::string& path, LengthUni
   return parseCalibrationTable<Scalar>(in, path, unit);
 }
 
-/// The header line of a table with `orientation` columns (quaternions, or seed angles).
+/// The header line of a table with `orientation` columns (quaternions, or paper angles).
 inline std::string tableHeader(OrientationColumns orientation) {
   std::string h = "true_x,true_y,true_z,meas_x,meas_y,meas_z";
   if (orientation == OrientationColumns::Quaternion) h += ",true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,meas_qz";
-  if (orientation == OrientationColumns::SeedAngles) h += ",true_azimuth,true_elevation,true_roll,meas_azimuth,meas_elevation,meas_roll";
+  if (orientation == OrientationColumns::PaperAngles) h += ",true_azimuth,true_elevation,true_roll,meas_azimuth,meas_elevation,meas_roll";
   return h + "\n";
 }
 
@@ -210,8 +211,8 @@ std::string tableRow(const Station<Scalar>& s, OrientationColumns orientation) {
   for (const auto* o : {&s.true_pose.orientation, &s.measured.orientation}) {
     if (orientation == OrientationColumns::Quaternion) {
       out += formatExact(o->w()) + "," + formatExact(o->x()) + "," + formatExact(o->y()) + "," + formatExact(o->z()) + ",";
-    } else if (orientation == OrientationColumns::SeedAngles) {
-      const Eigen::Vector3d ang = seedAnglesFromRotation(*o).template cast<double>() * kDeg +
+    } else if (orientation == OrientationColumns::PaperAngles) {
+      const Eigen::Vector3d ang = paperAnglesFromRotation(*o).template cast<double>() * kDeg +
                                   Eigen::Vector3d::Zero();  // + 0 turns -0 into 0
       out += formatExact(ang.x()) + "," + formatExact(ang.y()) + "," + formatExact(ang.z()) + ",";
     }
@@ -220,8 +221,8 @@ std::string tableRow(const Station<Scalar>& s, OrientationColumns orientation) {
   return out;
 }
 
-/// Writes a table atomically: orientation as quaternions, or as seed angles in degrees when the
-/// table's orientation came from seed angles; numbers exact to the bit.
+/// Writes a table atomically: orientation as quaternions, or as paper angles in degrees when the
+/// table's orientation came from paper angles; numbers exact to the bit.
 template <typename Scalar>
 void writeCalibrationTable(const std::string& path, const CalibrationTable<Scalar>& table,
                            const std::string& comment = {}) {
@@ -233,6 +234,48 @@ void writeCalibrationTable(const std::string& path, const CalibrationTable<Scala
   out << tableHeader(table.orientation);
   for (const auto& s : table.stations) out << tableRow(s, table.orientation);
   writeFileAtomically(path, out.str());
+}
+
+/// A station list: the true poses a collection visits, one per line under a header naming
+/// true_x, true_y, true_z and optionally true_qw, true_qx, true_qy, true_qz (identity if absent).
+inline std::vector<Posed> readStationList(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open station list");
+  std::string line;
+  int line_no = 0;
+  std::vector<std::string> names;
+  std::vector<Posed> out;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const auto t = trim(line);
+    if (t.empty() || t.front() == '#') continue;
+    const auto fields = detail::splitCsv(t);
+    if (names.empty()) {
+      for (auto f : fields) names.emplace_back(f);
+      for (const char* c : {"true_x", "true_y", "true_z"}) {
+        if (std::find(names.begin(), names.end(), c) == names.end()) throw InputError(path + ":" + std::to_string(line_no) + ": missing column '" + c + "'");
+      }
+      continue;
+    }
+    if (fields.size() != names.size()) throw InputError(path + ":" + std::to_string(line_no) + ": expected " + std::to_string(names.size()) + " fields");
+    auto value = [&](const std::string& c, double fallback, bool required) {
+      const auto it = std::find(names.begin(), names.end(), c);
+      if (it == names.end()) {
+        if (required) throw InputError(path + ": missing column '" + c + "'");
+        return fallback;
+      }
+      const auto v = parseFinite(fields[std::size_t(it - names.begin())]);
+      if (!v) throw InputError(path + ":" + std::to_string(line_no) + ": column '" + c + "' is not a finite number");
+      return *v;
+    };
+    Posed p;
+    p.position = {value("true_x", 0, true), value("true_y", 0, true), value("true_z", 0, true)};
+    p.orientation = Eigen::Quaterniond(value("true_qw", 1, false), value("true_qx", 0, false), value("true_qy", 0, false),
+                                       value("true_qz", 0, false)).normalized();
+    out.push_back(p);
+  }
+  if (out.empty()) throw InputError(path + ": no stations");
+  return out;
 }
 
 }  // namespace emtc::io

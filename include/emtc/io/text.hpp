@@ -41,4 +41,10 @@ inline std::optional<double> parseFinite(std::string_view s) {
   return v;
 }
 
+/// `s` padded with spaces to width w, right-aligned (or left), for report columns.
+inline std::string pad(const std::string& s, std::size_t w, bool left = false) {
+  if (s.size() >= w) return s;
+  return left ? s + std::string(w - s.size(), ' ') : std::string(w - s.size(), ' ') + s;
+}
+
 }  // namespace emtc::io

@@ -1,4 +1,4 @@
-// emtc: the seed's polynomial basis, all monomials x^p y^q z^r with p + q + r <= order,
+// emtc: the paper's polynomial basis, all monomials x^p y^q z^r with p + q + r <= order,
 // evaluated on coordinates normalised to the calibration box.
 #pragma once
 
@@ -28,7 +28,7 @@ using BasisVector = Eigen::Matrix<Scalar, Eigen::Dynamic, 1, Eigen::ColMajor, kM
 /// Exponents (p, q, r) of one term x^p y^q z^r.
 using Exponents = std::array<std::uint8_t, 3>;
 
-/// The functions of each term: the seed's monomials x^p y^q z^r, or tensor Legendre polynomials
+/// The functions of each term: the paper's monomials x^p y^q z^r, or tensor Legendre polynomials
 /// P_p(x) P_q(y) P_r(z). Both span the polynomials of total degree <= order (the same fits), but
 /// Legendre polynomials are nearly orthogonal on the normalised box, so high orders stay well
 /// conditioned.
@@ -39,10 +39,10 @@ inline std::string_view toString(BasisType t) { return t == BasisType::Legendre 
 /// The terms of total degree <= order, in graded order: degree 0, then 1 (x, y, z),
 /// then 2 (x^2, xy, xz, y^2, yz, z^2), ...; within a degree by descending p, then q. A lower
 /// order's basis is a prefix of a higher one's.
-class MonomialBasis {
+class PolynomialBasis {
  public:
-  MonomialBasis() : MonomialBasis(0) {}
-  explicit MonomialBasis(int order, BasisType type = BasisType::Monomial) : order_(order), type_(type) {
+  PolynomialBasis() : PolynomialBasis(0) {}
+  explicit PolynomialBasis(int order, BasisType type = BasisType::Monomial) : order_(order), type_(type) {
     if (order < 0 || order > kMaxOrder) {
       throw FitError("polynomial order " + std::to_string(order) + " is outside 0.." +
                      std::to_string(kMaxOrder));

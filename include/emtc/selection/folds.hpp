@@ -24,8 +24,9 @@ inline std::vector<int> foldAssignment(std::size_t stations, int folds, unsigned
 }
 
 /// k-fold cross-validation: for each fold, model = fit(the other stations), then visit(model, i)
-/// for each held-out station i. False as soon as a fold cannot be fitted (fit throws FitError
-/// or InputError: too few stations for the model, a rank-deficient fold, ...).
+/// for each held-out station i. False as soon as a fold cannot be fitted (fit throws FitError:
+/// too few stations for the model, a rank-deficient fold, ...); any other error is a bug and
+/// propagates.
 template <typename Scalar, typename Fit, typename Visit>
 bool forEachHeldOut(const CalibrationTable<Scalar>& table, int folds, unsigned seed, Fit&& fit, Visit&& visit) {
   const std::vector<int> fold = foldAssignment(table.size(), folds, seed);
@@ -36,8 +37,6 @@ bool forEachHeldOut(const CalibrationTable<Scalar>& table, int folds, unsigned s
       for (std::size_t i = 0; i < table.size(); ++i)
         if (fold[i] == f) visit(model, i);
     } catch (const FitError&) {
-      return false;
-    } catch (const InputError&) {
       return false;
     }
   }

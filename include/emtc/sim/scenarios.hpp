@@ -26,43 +26,33 @@ struct Scenario {
   Pose<double> transmitter;                ///< transmitter pose in the room
   double workable_range = 1e9;             ///< readings reporting a larger range are dropped
   double placement_position = 0;           ///< true sensor offset, uniform in +- this per axis
-  double placement_angle_deg = 0;          ///< true sensor tilt, uniform in +- this per seed angle
+  double placement_angle_deg = 0;          ///< true sensor tilt, uniform in +- this per paper angle
   std::vector<Pose<double>> calibration;   ///< nominal (recorded as true) calibration stations
   std::vector<Pose<double>> validation;    ///< nominal validation points
-  bool seed_angles = false;                ///< write orientation as seed angles (true = (0,0,0))
+  bool paper_angles = false;                ///< write orientation as paper angles (true = (0,0,0))
 
-  Pose<double> toTransmitter(const Pose<double>& room) const {
-    Pose<double> p;
-    p.position = transmitter.orientation.conjugate() * (room.position - transmitter.position);
-    p.orientation = transmitter.orientation.conjugate() * room.orientation;
-    return p;
-  }
-  Pose<double> toRoom(const Pose<double>& tx) const {
-    Pose<double> p;
-    p.position = transmitter.position + transmitter.orientation * tx.position;
-    p.orientation = transmitter.orientation * tx.orientation;
-    return p;
-  }
+  Pose<double> toTransmitter(const Pose<double>& room) const { return transmitter.inverseTimes(room); }
+  Pose<double> toRoom(const Pose<double>& tx) const { return transmitter * tx; }
 };
 
 /// Records a table: for each nominal pose, the sensor really sits within the placement precision
 /// of it; the tracker measures where it really is; the table stores nominal as true, as a person
 /// with a sensor holder would. Stations whose reported range exceeds the workable range are
-/// dropped (as in the seed's CAVE table) when `drop_out_of_range`.
+/// dropped (as in the paper's CAVE table) when `drop_out_of_range`.
 template <typename Rng>
 CalibrationTabled recordTable(const Scenario& sc, const std::vector<Pose<double>>& nominal, Rng& rng,
                               bool drop_out_of_range, const std::string& source) {
   CalibrationTabled t;
   t.source = source;
   t.length_unit = sc.unit;
-  t.orientation = sc.seed_angles ? OrientationColumns::SeedAngles : OrientationColumns::Quaternion;
+  t.orientation = sc.paper_angles ? OrientationColumns::PaperAngles : OrientationColumns::Quaternion;
   std::uniform_real_distribution<double> u(-1, 1);
   const double rad = EIGEN_PI / 180;
   for (const Pose<double>& n : nominal) {
     Pose<double> real = n;
     real.position += sc.placement_position * Eigen::Vector3d(u(rng), u(rng), u(rng));
-    const Eigen::Vector3d a = seedAnglesFromRotation(n.orientation);
-    real.orientation = rotationFromSeedAngles(a.x() + sc.placement_angle_deg * rad * u(rng),
+    const Eigen::Vector3d a = paperAnglesFromRotation(n.orientation);
+    real.orientation = rotationFromPaperAngles(a.x() + sc.placement_angle_deg * rad * u(rng),
                                               a.y() + sc.placement_angle_deg * rad * u(rng),
                                               a.z() + sc.placement_angle_deg * rad * u(rng));
     const Pose<double> reported_tx = sc.tracker.measure(sc.toTransmitter(real), rng);
@@ -110,7 +100,7 @@ inline Eigen::Matrix3d isotropic(double chi) { return chi * Eigen::Matrix3d::Ide
 
 }  // namespace detail
 
-/// The seed's CAVE (feet; origin mid-floor, x right, y up, z away from the front wall), with a
+/// The paper's CAVE (feet; origin mid-floor, x right, y up, z away from the front wall), with a
 /// Flock of Birds extended-range transmitter at (0.06, 8.42, -2.32) hung below the ceiling.
 inline Scenario caveScene() {
   Scenario sc;
@@ -123,10 +113,10 @@ inline Scenario caveScene() {
   sc.workable_range = 8.09;  // ft; 88 of the 100 stations report a range within it, as in the seed
   sc.placement_position = 0.5 / 30.48;  // +- 0.5 cm
   sc.placement_angle_deg = 1;
-  sc.seed_angles = true;
+  sc.paper_angles = true;
   auto tx = [&](const Eigen::Vector3d& room) { return Eigen::Vector3d(room - sc.transmitter.position); };
   // Metal (room coordinates, converted to the transmitter frame). Strengths and places were chosen
-  // by a search for uncorrected and order-3 corrected validation statistics of the seed's
+  // by a search for uncorrected and order-3 corrected validation statistics of the paper's
   // magnitude (docs/reproducing-the-paper.md); each stands for something a CAVE has:
   // the concrete floor's rebar, a permeable plane 0.75 ft below the floor;
   ImagePlane<double> floor;
@@ -196,7 +186,7 @@ inline Scenario makeScenario(const std::string& name, unsigned seed, int station
   if (name == "random-orientation") {
     Scenario sc = caveScene();
     sc.name = name;
-    sc.seed_angles = false;
+    sc.paper_angles = false;
     for (auto& p : sc.calibration) p.orientation = detail::uniformRotation(rng);
     sc.validation = detail::randomPoses(200, lo, hi, true, rng);
     sc.description = "the CAVE, 2 ft grid stations at uniformly random true orientations; 200 random validation poses";
@@ -206,7 +196,7 @@ inline Scenario makeScenario(const std::string& name, unsigned seed, int station
     if (stations < 1) throw InputError("--stations must be positive");
     Scenario sc = caveScene();
     sc.name = name;
-    sc.seed_angles = false;
+    sc.paper_angles = false;
     sc.calibration = detail::randomPoses(stations, lo, hi, true, rng);
     sc.validation = detail::randomPoses(500, lo, hi, true, rng);
     sc.description = "the CAVE, " + std::to_string(stations) +

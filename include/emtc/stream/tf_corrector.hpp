@@ -5,12 +5,15 @@
 // stamp order, bad values, the loop guard) live here, where they are unit-tested.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "emtc/calibration/calibration.hpp"
@@ -18,11 +21,12 @@
 
 namespace emtc {
 
-/// One transform: `child` in `parent`, at `stamp` (seconds), lengths in metres (ROS).
+/// One transform: `child` in `parent`, at `stamp_ns` (integer nanoseconds, as ros::Time holds
+/// it), lengths in metres (ROS). The owning form, for tests and tools; the hot path takes views.
 struct FrameTransform {
   std::string parent;
   std::string child;
-  double stamp = 0;
+  std::int64_t stamp_ns = 0;
   Posed pose;
 };
 
@@ -96,9 +100,14 @@ class TfCorrector {
       }
     }
     for (std::size_t i = 0; i < config_.sensors.size(); ++i) {
-      index_[config_.sensors[i].frame] = i;
-      outputs_.insert(config_.sensors[i].output_frame);
+      by_frame_.push_back(i);
+      outputs_.push_back(config_.sensors[i].output_frame);
     }
+    std::sort(by_frame_.begin(), by_frame_.end(),
+              [&](std::size_t a, std::size_t b) { return config_.sensors[a].frame < config_.sensors[b].frame; });
+    std::sort(outputs_.begin(), outputs_.end());
+    if (config_.calibration_from_tracker) tracker_from_calibration_ = config_.calibration_from_tracker->inverse();
+    state_.resize(config_.sensors.size());
     counters_.resize(config_.sensors.size());
   }
 
@@ -108,73 +117,99 @@ class TfCorrector {
   /// Replaces the calibrations (after a reload); sensors keep their frames and counters.
   void setCalibration(std::size_t sensor, std::shared_ptr<const Calibrationd> c) { config_.sensors.at(sensor).calibration = std::move(c); }
 
-  /// Decides what to publish for one input transform: `out` is set when Outcome is Corrected or
-  /// PassedThrough.
-  Outcome process(const FrameTransform& in, FrameTransform* out) {
-    const auto it = index_.find(in.child);
-    if (it == index_.end()) {
+  /// What to publish for one input transform. For Corrected, `pose` and `child` (the output
+  /// frame, a view into the configuration) are set; for PassedThrough the input goes out as it
+  /// came, untouched. `sensor` is the configured sensor's index, or npos for other frames.
+  struct Result {
+    Outcome outcome = Outcome::Ignored;
+    std::size_t sensor = npos;
+    std::string_view child;
+    Posed pose;
+  };
+  static constexpr std::size_t npos = std::size_t(-1);
+
+  /// Decides what to publish for one input transform. No heap use: frame names are compared as
+  /// views, each sensor's state is found by one search, pass-through frames are not converted.
+  Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, const Posed& pose) {
+    return process(parent, child, stamp_ns, [&] { return pose; });
+  }
+
+  /// The same, with the pose read (`pose()`, e.g. from a message) only for a configured sensor.
+  template <typename GetPose, typename = decltype(std::declval<GetPose>()())>
+  Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose) {
+    Result r;
+    const std::size_t i = sensorIndex(child);
+    if (i == npos) {
       // Our own corrected frames, read back when listening on the output topic: never again.
-      if (!config_.republish_others || outputs_.count(in.child)) return Outcome::Ignored;
-      *out = in;
-      return Outcome::PassedThrough;
+      r.outcome = !config_.republish_others || isOutputFrame(child) ? Outcome::Ignored : Outcome::PassedThrough;
+      return r;
     }
-    const std::size_t i = it->second;
+    r.sensor = i;
     const SensorFrame& s = config_.sensors[i];
+    SensorState& state = state_[i];
     SensorCounters& c = counters_[i];
     ++c.received;
-    if (in.parent != config_.tracker_frame) {
+    if (parent != config_.tracker_frame) {
       ++c.wrong_parent;
-      return Outcome::WrongParent;
+      r.outcome = Outcome::WrongParent;
+      return r;
     }
-    Posed measured = in.pose;
+    Posed measured = get_pose();
     if (!valid(measured)) {
       ++c.dropped_invalid;
-      return Outcome::DroppedInvalid;
+      r.outcome = Outcome::DroppedInvalid;
+      return r;
     }
     measured.orientation.normalize();
-    auto last = last_stamp_.find(s.output_frame);
-    if (last != last_stamp_.end() && !(in.stamp > last->second)) {
+    if (state.published && !(stamp_ns > state.last_stamp_ns)) {
       ++c.dropped_stale;
-      return Outcome::DroppedStale;
+      r.outcome = Outcome::DroppedStale;
+      return r;
     }
     // Into the calibration frame, and metres to the calibration's unit; back after correcting.
     const Calibrationd& cal = *s.calibration;
     const double to_cal = 1.0 / metresPer(cal.lengthUnit());
     Posed m_cal = measured;
-    if (config_.calibration_from_tracker) m_cal = compose(*config_.calibration_from_tracker, measured);
-    m_cal.position *= to_cal;
-    Posed corrected;
-    bool inside = true;
-    if (!cal.correct(m_cal, config_.out_of_volume, &corrected, &inside)) {
-      ++c.out_of_volume;
-      ++c.dropped_out_of_volume;
-      return Outcome::DroppedOutOfVolume;
+    if (config_.calibration_from_tracker) {
+      m_cal = *config_.calibration_from_tracker * measured;
+      m_cal.orientation.normalize();
     }
-    if (!inside) ++c.out_of_volume;
+    m_cal.position *= to_cal;
+    const Correction<double> corr = cal.correct(m_cal, config_.out_of_volume);
+    if (!corr.inside) ++c.out_of_volume;
+    if (!corr.kept) {
+      ++c.dropped_out_of_volume;
+      r.outcome = Outcome::DroppedOutOfVolume;
+      return r;
+    }
+    Posed corrected = corr.pose;
     corrected.position /= to_cal;
-    if (config_.calibration_from_tracker) corrected = compose(inverse(*config_.calibration_from_tracker), corrected);
-    out->parent = in.parent;
-    out->child = s.output_frame;
-    out->stamp = in.stamp;
-    out->pose = corrected;
-    last_stamp_[s.output_frame] = in.stamp;
+    if (config_.calibration_from_tracker) {
+      corrected = tracker_from_calibration_ * corrected;
+      corrected.orientation.normalize();
+    }
+    r.outcome = Outcome::Corrected;
+    r.child = s.output_frame;
+    r.pose = corrected;
+    state.last_stamp_ns = stamp_ns;
+    state.published = true;
     ++c.published;
     c.correction_sum += (corrected.position - measured.position).norm();
-    return Outcome::Corrected;
+    return r;
   }
 
-  /// a * b: the pose b expressed through the transform a.
-  static Posed compose(const Posed& a, const Posed& b) {
-    Posed out;
-    out.position = a.position + a.orientation * b.position;
-    out.orientation = (a.orientation * b.orientation).normalized();
-    return out;
-  }
-  static Posed inverse(const Posed& a) {
-    Posed out;
-    out.orientation = a.orientation.conjugate();
-    out.position = -(out.orientation * a.position);
-    return out;
+  /// The same decision for an owned transform; `out` is set when Outcome is Corrected or
+  /// PassedThrough (a copy of `in`).
+  Outcome process(const FrameTransform& in, FrameTransform* out) {
+    const Result r = process(in.parent, in.child, in.stamp_ns, in.pose);
+    if (r.outcome == Outcome::PassedThrough) *out = in;
+    if (r.outcome == Outcome::Corrected) {
+      out->parent = in.parent;
+      out->child = std::string(r.child);
+      out->stamp_ns = in.stamp_ns;
+      out->pose = r.pose;
+    }
+    return r.outcome;
   }
 
   /// Finite position, finite quaternion within 1e-3 of unit norm.
@@ -184,10 +219,27 @@ class TfCorrector {
   }
 
  private:
+  /// Per sensor: the stamp of the last transform published under its output frame.
+  struct SensorState {
+    std::int64_t last_stamp_ns = 0;
+    bool published = false;
+  };
+
+  /// Index of the sensor whose input frame is `frame`, or npos: binary search of the sorted names.
+  std::size_t sensorIndex(std::string_view frame) const {
+    const auto it = std::lower_bound(by_frame_.begin(), by_frame_.end(), frame,
+                                     [&](std::size_t i, std::string_view f) { return std::string_view(config_.sensors[i].frame) < f; });
+    return it != by_frame_.end() && config_.sensors[*it].frame == frame ? *it : npos;
+  }
+  bool isOutputFrame(std::string_view frame) const {
+    return std::binary_search(outputs_.begin(), outputs_.end(), frame, std::less<>());
+  }
+
   Config config_;
-  std::map<std::string, std::size_t> index_;
-  std::set<std::string> outputs_;
-  std::map<std::string, double> last_stamp_;
+  std::vector<std::size_t> by_frame_;   ///< sensor indices sorted by input frame name
+  std::vector<std::string> outputs_;    ///< output frame names, sorted
+  Posed tracker_from_calibration_;      ///< the inverse of calibration_from_tracker, once
+  std::vector<SensorState> state_;
   std::vector<SensorCounters> counters_;
 };
 

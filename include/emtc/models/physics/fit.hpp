@@ -1,12 +1,7 @@
-// emtc: a model of the metal itself. Fits the parameters of sim/dipole_tracker.hpp's physics
-// (a few isotropic induced dipoles and image planes; the transmitter pose is given) to the
-// calibration table by Levenberg-Marquardt, then corrects a reading by solving for the true
-// position whose simulated reading is the measured one (Newton, warm-started at the reading),
-// tabulated on a dense grid so that a correction costs a trilinear look-up.
-//
-// Both errors of a dipole-model tracker depend only on the sensor's position: S^T S = F^T F
-// does not see the sensor's rotation, and the orientation error is a left rotation
-// E(p) = polar(F(p) F0(p_est)^-1)^T, so R_meas = E R_true, which is the rotvec model.
+// emtc: fitting the physics (metal) model: a few isotropic induced dipoles and image planes of
+// sim/dipole_tracker.hpp's physics (the transmitter pose is given) fitted to the calibration
+// table by Levenberg-Marquardt; a reading is then corrected by the forward model's inverse,
+// tabulated on a dense grid (forward.hpp), so that a correction costs a trilinear look-up.
 #pragma once
 
 #include <Eigen/Dense>
@@ -17,15 +12,13 @@
 #include <string>
 #include <vector>
 
-#include "emtc/calibration/calibration.hpp"
-#include "emtc/models/polynomial/fit.hpp"
-#include "emtc/core/parallel.hpp"
-#include "emtc/models/physics/parameters.hpp"
-#include "emtc/sim/dipole_tracker.hpp"
+#include "emtc/models/common.hpp"
+#include "emtc/models/physics/forward.hpp"
 
 namespace emtc {
 
-struct PhysicsFitOptions {
+/// The physics model's settings: what to fit and where the transmitter is.
+struct PhysicsSpec {
   int distorters = 4;  ///< induced dipoles, added one at a time
   int planes = 2;      ///< image planes, normal along the hemisphere axis
   int starts = 12;     ///< random starting places tried for each new dipole
@@ -37,80 +30,12 @@ struct PhysicsFitOptions {
   Eigen::Quaterniond transmitter_orientation = Eigen::Quaterniond::Identity();
   int grid_nodes = 24;
   double grid_extension = 0.5;
+
+  std::string label() const { return "physics"; }
+  std::string family() const { return "physics"; }
 };
 
-/// The forward model of PhysicsParameters: what the tracker reports for a true pose.
-class PhysicsForward {
- public:
-  explicit PhysicsForward(const PhysicsParameters& p) : p_(p) {
-    tracker_.k = 1;  // the source constant cancels: metal terms scale with it
-    tracker_.hemisphere = p.hemisphere;
-    const Eigen::Matrix3d rt = p.transmitter_orientation.conjugate().toRotationMatrix();
-    for (const auto& d : p.dipoles) {
-      tracker_.metal.dipoles.push_back({rt * (d.position - p.transmitter_position), d.polarisability * Eigen::Matrix3d::Identity()});
-    }
-    for (const auto& pl : p.planes) {
-      sim::ImagePlane<double> q;
-      q.normal = rt * pl.normal.normalized();
-      q.offset = pl.offset - pl.normal.normalized().dot(p.transmitter_position);
-      q.strength = pl.strength;
-      q.material = sim::ImagePlane<double>::Material::Permeable;
-      tracker_.metal.planes.push_back(q);
-    }
-  }
-
-  /// Reported pose (table frame) of a sensor at `truth` (table frame).
-  Posed measure(const Posed& truth) const {
-    Posed tx;
-    tx.position = p_.transmitter_orientation.conjugate() * (truth.position - p_.transmitter_position);
-    tx.orientation = p_.transmitter_orientation.conjugate() * truth.orientation;
-    const Posed r = tracker_.measure(tx);
-    Posed out;
-    out.position = p_.transmitter_position + p_.transmitter_orientation * r.position;
-    out.orientation = (p_.transmitter_orientation * r.orientation).normalized();
-    return out;
-  }
-
-  /// The true position whose reported position is `measured` (Newton on 3 unknowns with a
-  /// finite-difference Jacobian, warm-started at `start`), and the error rotation there.
-  /// False when Newton does not converge.
-  bool invert(const Eigen::Vector3d& measured, const Eigen::Vector3d& start, Eigen::Vector3d* truth,
-              Eigen::Quaterniond* error_rotation, double tolerance) const {
-    Eigen::Vector3d x = start;
-    const double scale = std::max(1e-9, (measured - p_.transmitter_position).norm());
-    for (int it = 0; it < 30; ++it) {
-      Posed t;
-      t.position = x;
-      const Eigen::Vector3d f = measure(t).position - measured;
-      if (!f.allFinite()) return false;
-      if (f.norm() < tolerance) {
-        *truth = x;
-        *error_rotation = measure(t).orientation;  // R_meas for R_true = I is E itself
-        return true;
-      }
-      Eigen::Matrix3d j;
-      const double h = 1e-6 * scale;
-      for (int a = 0; a < 3; ++a) {
-        Posed tp = t, tm = t;
-        tp.position[a] += h;
-        tm.position[a] -= h;
-        j.col(a) = (measure(tp).position - measure(tm).position) / (2 * h);
-      }
-      Eigen::Vector3d step = j.colPivHouseholderQr().solve(-f);
-      if (!step.allFinite()) return false;
-      const double cap = 0.25 * scale;  // no jumps through the transmitter
-      if (step.norm() > cap) step *= cap / step.norm();
-      x += step;
-    }
-    return false;
-  }
-
- private:
-  PhysicsParameters p_;
-  sim::DipoleTrackerd tracker_;
-};
-
-namespace detail {
+namespace physics_detail {
 
 /// Parameter vector <-> PhysicsParameters: dipoles x y z chi; planes offset and strength (their
 /// normals stay as started: floors, ceilings and table tops are normal to the hemisphere axis,
@@ -226,71 +151,11 @@ inline bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsPar
   return true;
 }
 
-}  // namespace detail
-
-/// The physics model's tabulated inverse over `box` (grown by p.grid_extension) as a
-/// calibration: the field holds, per node (a measured position), the position error and the
-/// rotation vector of E^-1 at the true position found by Newton.
-inline Calibrationd tabulatePhysics(const PhysicsParameters& p, LengthUnit unit, const CalibratedVolume<double>& volume) {
-  const Eigen::Vector3d lo = volume.box.min(), hi = volume.box.max();
-  const Eigen::Vector3d grow = (hi - lo) * p.grid_extension;
-  const auto norm = BoxNormalization<double>::fromBox(lo - grow, hi + grow);
-  const int n = std::max(2, p.grid_nodes);
-  const std::array<int, 3> nodes{{n, n, n}};
-  GridField<double>::Values values = GridField<double>::Values::Zero(long(GridField<double>::nodeCount(nodes)), 6);
-  GridField<double> shape(nodes, values);
-  std::vector<char> ok(std::size_t(values.rows()), 0);
-  const PhysicsForward forward(p);
-  const double tol = 1e-10 * std::max(1.0, (hi - lo).norm());
-  parallelFor(std::size_t(n), [&](std::size_t k) {
-    for (int j = 0; j < n; ++j)
-      for (int i = 0; i < n; ++i) {
-        const Eigen::Vector3d u(shape.nodeCoordinate(0, i), shape.nodeCoordinate(1, j), shape.nodeCoordinate(2, int(k)));
-        const Eigen::Vector3d m = norm.center + u.cwiseProduct(norm.half_extent);
-        Eigen::Vector3d t;
-        Eigen::Quaterniond e;
-        if (forward.invert(m, m, &t, &e, tol)) {
-          const int row = shape.index(i, j, int(k));
-          values.row(row).head<3>() = (t - m).transpose();
-          values.row(row).tail<3>() = logRotation(Eigen::Quaterniond(e.conjugate())).transpose();
-          ok[std::size_t(row)] = 1;
-        }
-      }
-  });
-  // Nodes where Newton failed (at the transmitter, beyond its range) take the nearest good node.
-  for (long r = 0; r < values.rows(); ++r) {
-    if (ok[std::size_t(r)]) continue;
-    long best = -1, bd = std::numeric_limits<long>::max();
-    const long ri = r % n, rj = (r / n) % n, rk = r / (long(n) * n);
-    for (long q = 0; q < values.rows(); ++q) {
-      if (!ok[std::size_t(q)]) continue;
-      const long d = std::abs(q % n - ri) + std::abs((q / n) % n - rj) + std::abs(q / (long(n) * n) - rk);
-      if (d < bd) bd = d, best = q;
-    }
-    if (best >= 0) values.row(r) = values.row(best);
-  }
-  Calibrationd cal(0, RotationMode::RotVec, unit, norm, Calibrationd::Coefficients::Zero(1, 6));
-  cal.setField(ModelType::Physics, GridField<double>(nodes, values));
-  cal.setVolume(volume);
-  cal.setPhysics(p);
-  return cal;
-}
-
-/// The same physics calibration correcting position only (rotation mode none, zero rotations).
-inline Calibrationd positionOnlyPhysics(const Calibrationd& cal) {
-  const auto& g = std::get<GridField<double>>(cal.field());
-  GridField<double>::Values v = g.values();
-  v.rightCols<3>().setZero();
-  Calibrationd out(0, RotationMode::None, cal.lengthUnit(), cal.normalization(), cal.coefficients());
-  out.setField(ModelType::Physics, GridField<double>(g.nodes(), v));
-  out.setVolume(cal.volume());
-  out.setPhysics(cal.physics());
-  return out;
-}
+}  // namespace physics_detail
 
 /// Fits the physics model to the table (rotvec; position only without orientation columns).
-inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOptions& options, const PhysicsFitOptions& po) {
-  detail::checkTable(table, options.rotation);
+inline FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& po, const FitOptions& options) {
+  checkTable(table, options.rotation);
   if (options.rotation == RotationMode::Euler) throw FitError("the physics model corrects orientation the rotvec way; use --rotation rotvec");
   const long per = table.hasOrientation() ? 6 : 3;
   const long params = 4L * po.distorters + 2L * po.planes;
@@ -298,7 +163,7 @@ inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOpt
     throw FitError(table.source + ": the physics model with " + std::to_string(po.distorters) + " dipoles and " + std::to_string(po.planes) +
                    " planes has " + std::to_string(params) + " parameters; " + std::to_string(table.size()) + " stations are too few");
   }
-  const Eigen::AlignedBox3d box = detail::measuredBox(table);
+  const Eigen::AlignedBox3d box = measuredBox(table);
   PhysicsParameters p;
   p.transmitter_position = po.transmitter_position;
   p.transmitter_orientation = po.transmitter_orientation.normalized();
@@ -329,7 +194,7 @@ inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOpt
     near = std::min(near, up.dot(s.measured.position));
   }
   const double tx_at = up.dot(p.transmitter_position);
-  double cost = detail::physicsResiduals(table, p, rotation_weight).squaredNorm();
+  double cost = physics_detail::physicsResiduals(table, p, rotation_weight).squaredNorm();
   std::vector<double> offsets;
   for (double f : {0.05, 0.15, 0.3, 0.5}) {
     offsets.push_back(far + f * extent);
@@ -344,7 +209,7 @@ inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOpt
       pl.strength = 0.1;
       tries[i].planes.push_back(pl);
     }
-    if (!detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another plane explains nothing more
+    if (!physics_detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another plane explains nothing more
   }
   // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
   // calibrated volume), the best fit kept.
@@ -363,28 +228,37 @@ inline Calibrationd fitPhysicsModel(const CalibrationTabled& table, const FitOpt
       d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
       t.dipoles.push_back(d);
     }
-    if (!detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another dipole explains nothing more
+    if (!physics_detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another dipole explains nothing more
   }
   // A last joint refinement of everything.
-  cost = detail::levenbergMarquardt(table, &p, rotation_weight, 2 * po.iterations);
+  cost = physics_detail::levenbergMarquardt(table, &p, rotation_weight, 2 * po.iterations);
   p.rms_residual = std::sqrt(cost / double(per * long(table.size())));
-  Calibrationd cal = tabulatePhysics(p, table.length_unit, detail::calibratedVolume(table, RotationMode::RotVec, options));
+  // Position only (rotation none): the tabulated rotations are zero, the volume's cap too.
+  CalibrationParts<double> parts;
+  parts.order = 0;
+  parts.rotation = options.rotation;
+  parts.length_unit = table.length_unit;
+  parts.volume = calibratedVolume(table, RotationMode::RotVec, options);
+  PhysicsField<double> field = tabulatePhysics(p, parts.volume, &parts.normalization);
   if (options.rotation == RotationMode::None) {
-    cal = positionOnlyPhysics(cal);
-    cal.setVolume(detail::calibratedVolume(table, RotationMode::None, options));
+    GridField<double>::Values v = field.inverse().values();
+    v.rightCols<3>().setZero();
+    field = PhysicsField<double>(GridField<double>(field.inverse().nodes(), v), p);
+    parts.volume = calibratedVolume(table, RotationMode::None, options);
   }
-  FitSummary summary;
+  parts.field = std::move(field);
+  FitResult<double> out{Calibrationd(std::move(parts)), FitReport{}};
+  FitReport& summary = out.report;
   summary.design.rows = long(table.size());
   summary.design.terms = int(4 * p.dipoles.size() + 2 * p.planes.size());
   summary.design.rank = summary.design.terms;
   summary.design.condition = std::numeric_limits<double>::quiet_NaN();
   summary.residuals_before = uncorrectedStatistics(table);
-  summary.residuals_after = correctedStatistics(cal, table);
+  summary.residuals_after = correctedStatistics(out.calibration, table);
   summary.settings = "physics: " + std::to_string(p.dipoles.size()) + " dipoles, " + std::to_string(p.planes.size()) +
                      " planes, weighted RMS residual " + std::to_string(p.rms_residual) + ", inverse tabulated on " +
                      std::to_string(p.grid_nodes) + "^3 nodes";
-  cal.setFitSummary(summary);
-  return cal;
+  return out;
 }
 
 }  // namespace emtc

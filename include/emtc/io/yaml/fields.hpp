@@ -1,0 +1,163 @@
+// emtc calibration files: the model field of each model (keys `grid`, `lookup`, `rbf`,
+// `physics`), one emit/read pair per Field alternative, dispatched by std::visit / ModelType.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "emtc/calibration/calibration.hpp"
+#include "emtc/io/yaml/reader.hpp"
+
+namespace emtc::io::yaml {
+
+// --- grid ---------------------------------------------------------------------------------
+inline void emitLattice(YAML::Emitter& out, const GridField<double>& f, RotationMode mode) {
+  out << YAML::Key << "nodes" << YAML::Value << YAML::Flow << YAML::BeginSeq << f.nodes()[0] << f.nodes()[1] << f.nodes()[2] << YAML::EndSeq;
+  out << YAML::Key << "values" << YAML::Value;
+  emitOutputColumns(out, f.values(), mode);
+}
+
+inline GridField<double> readLattice(const Reader& r, const YAML::Node& g, const std::string& key, RotationMode mode) {
+  const auto nd = r.numbers(r.child(g, key, "nodes"), key + ".nodes", 3);
+  std::array<int, 3> nodes{};
+  for (std::size_t a = 0; a < 3; ++a) {
+    if (nd[a] < 2 || nd[a] > 256 || nd[a] != double(int(nd[a]))) r.fail(key + ".nodes", g["nodes"], "nodes per axis must be integers 2..256");
+    nodes[a] = int(nd[a]);
+  }
+  return GridField<double>(nodes, r.outputColumns(r.child(g, key, "values"), key + ".values", long(GridField<double>::nodeCount(nodes)), mode));
+}
+
+inline void emitField(YAML::Emitter&, const NoField<double>&, RotationMode) {}
+
+inline void emitField(YAML::Emitter& out, const GridField<double>& f, RotationMode mode) {
+  out << YAML::Key << "grid" << YAML::Value << YAML::BeginMap;
+  emitLattice(out, f, mode);
+  out << YAML::EndMap;
+}
+
+// --- lookup -------------------------------------------------------------------------------
+inline void emitField(YAML::Emitter& out, const LookupField<double>& f, RotationMode mode) {
+  out << YAML::Key << "lookup" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "weight" << YAML::Value << std::string(toString(f.weight()));
+  out << YAML::Key << "radius" << YAML::Value << formatExact(f.radius());
+  out << YAML::Key << "centers" << YAML::Value;
+  emitRows3(out, f.centers());
+  out << YAML::Key << "values" << YAML::Value;
+  emitOutputColumns(out, f.values(), mode);
+  out << YAML::EndMap;
+}
+
+inline LookupField<double> readLookup(const Reader& r, const YAML::Node& root, RotationMode mode) {
+  const YAML::Node l = r.child(root, "", "lookup");
+  const std::string w = r.text(r.child(l, "lookup", "weight"), "lookup.weight");
+  const auto weight = parseLookupWeight(w);
+  if (!weight) r.fail("lookup.weight", l["weight"], "unknown weight '" + w + "' (linear, bump)");
+  const double radius = r.number(r.child(l, "lookup", "radius"), "lookup.radius");
+  if (!(radius > 0)) r.fail("lookup.radius", l["radius"], "must be positive");
+  const auto centers = r.rows3(r.child(l, "lookup", "centers"), "lookup.centers");
+  return LookupField<double>(centers, r.outputColumns(r.child(l, "lookup", "values"), "lookup.values", centers.rows(), mode), *weight, radius);
+}
+
+// --- rbf ----------------------------------------------------------------------------------
+inline void emitField(YAML::Emitter& out, const RbfField<double>& f, RotationMode mode) {
+  out << YAML::Key << "rbf" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "kernel" << YAML::Value << std::string(toString(f.kernel()));
+  out << YAML::Key << "smoothing" << YAML::Value << formatExact(f.smoothing());
+  out << YAML::Key << "centers" << YAML::Value;
+  emitRows3(out, f.centers());
+  out << YAML::Key << "weights" << YAML::Value;
+  emitOutputColumns(out, f.weights(), mode);
+  out << YAML::EndMap;
+}
+
+inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, RotationMode mode) {
+  const YAML::Node b = r.child(root, "", "rbf");
+  const std::string kt = r.text(r.child(b, "rbf", "kernel"), "rbf.kernel");
+  const auto kernel = parseRbfKernel(kt);
+  if (!kernel) r.fail("rbf.kernel", b["kernel"], "unknown kernel '" + kt + "' (r, r3)");
+  const double smoothing = r.number(r.child(b, "rbf", "smoothing"), "rbf.smoothing");
+  const auto centers = r.rows3(r.child(b, "rbf", "centers"), "rbf.centers");
+  return RbfField<double>(centers, r.outputColumns(r.child(b, "rbf", "weights"), "rbf.weights", centers.rows(), mode), *kernel, smoothing);
+}
+
+// --- physics ------------------------------------------------------------------------------
+/// The fitted metal and (format 2) the tabulated inverse, so that reading solves nothing.
+inline void emitField(YAML::Emitter& out, const PhysicsField<double>& f, RotationMode mode) {
+  const PhysicsParameters& ph = f.parameters();
+  out << YAML::Key << "physics" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "transmitter_position" << YAML::Value;
+  emitNumbers(out, ph.transmitter_position.data(), 3);
+  out << YAML::Key << "transmitter_orientation" << YAML::Value;
+  emitQuaternion(out, ph.transmitter_orientation);
+  out << YAML::Key << "hemisphere" << YAML::Value;
+  emitNumbers(out, ph.hemisphere.data(), 3);
+  out << YAML::Key << "dipoles" << YAML::Value << YAML::BeginSeq;
+  for (const auto& d : ph.dipoles) {
+    out << YAML::Flow << YAML::BeginMap << YAML::Key << "position" << YAML::Value;
+    emitNumbers(out, d.position.data(), 3);
+    out << YAML::Key << "polarisability" << YAML::Value << formatExact(d.polarisability) << YAML::EndMap;
+  }
+  out << YAML::EndSeq;
+  out << YAML::Key << "planes" << YAML::Value << YAML::BeginSeq;
+  for (const auto& pl : ph.planes) {
+    out << YAML::Flow << YAML::BeginMap << YAML::Key << "normal" << YAML::Value;
+    emitNumbers(out, pl.normal.data(), 3);
+    out << YAML::Key << "offset" << YAML::Value << formatExact(pl.offset);
+    out << YAML::Key << "strength" << YAML::Value << formatExact(pl.strength) << YAML::EndMap;
+  }
+  out << YAML::EndSeq;
+  out << YAML::Key << "grid_nodes" << YAML::Value << ph.grid_nodes;
+  out << YAML::Key << "grid_extension" << YAML::Value << formatExact(ph.grid_extension);
+  out << YAML::Key << "rms_residual" << YAML::Value << formatExact(ph.rms_residual);
+  out << YAML::Key << "inverse" << YAML::Value << YAML::BeginMap;
+  emitLattice(out, f.inverse(), mode);
+  out << YAML::EndMap;
+  out << YAML::EndMap;
+}
+
+inline PhysicsParameters readPhysicsParameters(const Reader& r, const YAML::Node& ph) {
+  PhysicsParameters p;
+  p.transmitter_position = r.vector3(ph, "physics", "transmitter_position");
+  p.transmitter_orientation = r.quaternion(ph, "physics", "transmitter_orientation");
+  p.hemisphere = r.vector3(ph, "physics", "hemisphere");
+  const YAML::Node ds = r.child(ph, "physics", "dipoles");
+  if (!ds.IsSequence()) r.fail("physics.dipoles", ds, "expected a list");
+  for (std::size_t i = 0; i < ds.size(); ++i) {
+    const std::string key = "physics.dipoles[" + std::to_string(i) + "]";
+    PhysicsParameters::Dipole d;
+    d.position = r.vector3(ds[i], key, "position");
+    d.polarisability = r.number(r.child(ds[i], key, "polarisability"), key + ".polarisability");
+    p.dipoles.push_back(d);
+  }
+  const YAML::Node ps = r.child(ph, "physics", "planes");
+  if (!ps.IsSequence()) r.fail("physics.planes", ps, "expected a list");
+  for (std::size_t i = 0; i < ps.size(); ++i) {
+    const std::string key = "physics.planes[" + std::to_string(i) + "]";
+    PhysicsParameters::Plane pl;
+    pl.normal = r.vector3(ps[i], key, "normal");
+    if (std::abs(pl.normal.norm() - 1) > 1e-6) r.fail(key + ".normal", ps[i], "is not a unit vector");
+    pl.offset = r.number(r.child(ps[i], key, "offset"), key + ".offset");
+    pl.strength = r.number(r.child(ps[i], key, "strength"), key + ".strength");
+    p.planes.push_back(pl);
+  }
+  p.grid_nodes = int(r.integer(r.child(ph, "physics", "grid_nodes"), "physics.grid_nodes"));
+  if (p.grid_nodes < 2 || p.grid_nodes > 256) r.fail("physics.grid_nodes", ph["grid_nodes"], "must be 2..256");
+  p.grid_extension = r.number(r.child(ph, "physics", "grid_extension"), "physics.grid_extension");
+  const YAML::Node rms = r.optional(ph, "rms_residual");
+  if (rms.IsDefined()) p.rms_residual = r.number(rms, "physics.rms_residual");
+  return p;
+}
+
+/// A format-2 physics section (with its stored inverse).
+inline PhysicsField<double> readPhysics(const Reader& r, const YAML::Node& root, RotationMode mode) {
+  const YAML::Node ph = r.child(root, "", "physics");
+  if (mode == RotationMode::Euler) r.fail("rotation", root["rotation"], "the physics model corrects orientation the rotvec way (rotvec or none)");
+  PhysicsParameters p = readPhysicsParameters(r, ph);
+  GridField<double> inverse = readLattice(r, r.child(ph, "physics", "inverse"), "physics.inverse", mode);
+  if (inverse.nodes() != std::array<int, 3>{{p.grid_nodes, p.grid_nodes, p.grid_nodes}}) {
+    r.fail("physics.inverse.nodes", ph["inverse"], "does not match physics.grid_nodes " + std::to_string(p.grid_nodes));
+  }
+  return PhysicsField<double>(std::move(inverse), std::move(p));
+}
+
+}  // namespace emtc::io::yaml

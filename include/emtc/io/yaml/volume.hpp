@@ -1,0 +1,82 @@
+// emtc calibration files: the calibrated volume (key `volume`) and the registration (key
+// `registration`).
+#pragma once
+
+#include <cmath>
+#include <optional>
+
+#include "emtc/calibration/registration.hpp"
+#include "emtc/calibration/volume.hpp"
+#include "emtc/io/yaml/reader.hpp"
+
+namespace emtc::io::yaml {
+
+inline void emitVolume(YAML::Emitter& out, const CalibratedVolume<double>& vol) {
+  out << YAML::Key << "volume" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "min" << YAML::Value;
+  emitNumbers(out, vol.box.min().data(), 3);
+  out << YAML::Key << "max" << YAML::Value;
+  emitNumbers(out, vol.box.max().data(), 3);
+  out << YAML::Key << "margin" << YAML::Value << formatExact(vol.margin);
+  if (std::isfinite(vol.max_position_correction)) {
+    out << YAML::Key << "max_position_correction" << YAML::Value << formatExact(vol.max_position_correction);
+  }
+  if (std::isfinite(vol.max_rotation_correction)) {
+    out << YAML::Key << "max_rotation_correction" << YAML::Value << formatExact(vol.max_rotation_correction);
+  }
+  out << YAML::Key << "hull_center" << YAML::Value;
+  emitNumbers(out, vol.hull_center.data(), 3);
+  out << YAML::Key << "hull" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const auto& h : vol.hull) emitNumbers(out, h.data(), 4);
+  out << YAML::EndSeq;
+  out << YAML::EndMap;
+}
+
+inline CalibratedVolume<double> readVolume(const Reader& r, const YAML::Node& root) {
+  const YAML::Node vol = r.child(root, "", "volume");
+  CalibratedVolume<double> v;
+  v.box = Eigen::AlignedBox3d(r.vector3(vol, "volume", "min"), r.vector3(vol, "volume", "max"));
+  v.hull_center = v.box.center();
+  const YAML::Node margin = r.optional(vol, "margin");
+  if (margin.IsDefined()) v.margin = r.number(margin, "volume.margin");
+  const YAML::Node mp = r.optional(vol, "max_position_correction"), mr = r.optional(vol, "max_rotation_correction");
+  if (mp.IsDefined()) v.max_position_correction = r.number(mp, "volume.max_position_correction");
+  if (mr.IsDefined()) v.max_rotation_correction = r.number(mr, "volume.max_rotation_correction");
+  if (r.optional(vol, "hull_center").IsDefined()) v.hull_center = r.vector3(vol, "volume", "hull_center");
+  const YAML::Node h = r.optional(vol, "hull");
+  if (h.IsDefined()) {
+    if (!h.IsSequence()) r.fail("volume.hull", h, "expected a list of facets [nx, ny, nz, d]");
+    for (std::size_t i = 0; i < h.size(); ++i) {
+      const auto f = r.numbers(h[i], "volume.hull[" + std::to_string(i) + "]", 4);
+      v.hull.emplace_back(f[0], f[1], f[2], f[3]);
+    }
+    if (!v.hull.empty() && !v.contains(v.hull_center)) r.fail("volume.hull_center", vol, "is not inside the hull");
+  }
+  return v;
+}
+
+inline void emitRegistration(YAML::Emitter& out, const Registrationd& reg) {
+  out << YAML::Key << "registration" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "type" << YAML::Value << "rigid";
+  out << YAML::Key << "rotation" << YAML::Value;
+  emitQuaternion(out, reg.rotation);
+  out << YAML::Key << "translation" << YAML::Value;
+  emitNumbers(out, reg.translation.data(), 3);
+  out << YAML::Key << "sensor_offset" << YAML::Value;
+  emitQuaternion(out, reg.sensor_offset);
+  out << YAML::EndMap;
+}
+
+inline std::optional<Registrationd> readRegistration(const Reader& r, const YAML::Node& root) {
+  const YAML::Node rg = r.optional(root, "registration");
+  if (!rg.IsDefined()) return std::nullopt;
+  const std::string type = r.text(r.child(rg, "registration", "type"), "registration.type");
+  if (type != "rigid") r.fail("registration.type", rg["type"], "unknown registration '" + type + "' (rigid)");
+  Registrationd reg;
+  reg.rotation = r.quaternion(rg, "registration", "rotation");
+  reg.translation = r.vector3(rg, "registration", "translation");
+  reg.sensor_offset = r.quaternion(rg, "registration", "sensor_offset");
+  return reg;
+}
+
+}  // namespace emtc::io::yaml

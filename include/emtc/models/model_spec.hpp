@@ -1,0 +1,60 @@
+// emtc: a model and its settings, as one variant over the models' specs, and the one fit that
+// dispatches on it. Adding a model is a folder models/<model>/ (field.hpp, fit.hpp) plus one
+// entry here and one in calibration.hpp's Field: std::visit makes the compiler list what is
+// missing.
+#pragma once
+
+#include <string>
+#include <type_traits>
+#include <variant>
+
+#include "emtc/models/grid/fit.hpp"
+#include "emtc/models/lookup/fit.hpp"
+#include "emtc/models/physics/fit.hpp"
+#include "emtc/models/polynomial/fit.hpp"
+#include "emtc/models/rbf/fit.hpp"
+
+namespace emtc {
+
+/// A model and its settings. The alternatives are in ModelType's order.
+using ModelSpec = std::variant<PolynomialSpec, GridSpec, LookupSpec, RbfSpec, PhysicsSpec>;
+static_assert(std::variant_size_v<ModelSpec> == std::variant_size_v<Field<double>>, "one spec per model field");
+
+/// The model a spec fits.
+inline ModelType modelType(const ModelSpec& spec) { return ModelType(spec.index()); }
+
+/// e.g. "polynomial order 3", "ridge order 6 lambda 1e-05 legendre", "rbf r3 smoothing 0.001".
+inline std::string label(const ModelSpec& spec) {
+  return std::visit([](const auto& s) { return s.label(); }, spec);
+}
+
+/// The family a learning curve or a comparison row groups it in: polynomial, auto, ridge, grid,
+/// lookup, rbf or physics.
+inline std::string family(const ModelSpec& spec) {
+  return std::visit([](const auto& s) { return s.family(); }, spec);
+}
+
+template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const PolynomialSpec& s, const FitOptions& o) { return fitPolynomial(table, s, o); }
+template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const GridSpec& s, const FitOptions& o) { return fitGrid(table, s, o); }
+template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const LookupSpec& s, const FitOptions& o) { return fitLookup(table, s, o); }
+template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const RbfSpec& s, const FitOptions& o) { return fitRbf(table, s, o); }
+template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const PhysicsSpec& s, const FitOptions& o) {
+  if constexpr (std::is_same_v<Scalar, double>) {
+    return fitPhysics(table, s, o);
+  } else {
+    throw FitError("the physics model is fitted in double precision; fit in double and cast()");
+  }
+}
+
+/// Fits `spec` to the table; options carries the rotation mode, margin and headroom.
+template <typename Scalar>
+FitResult<Scalar> fitModel(const CalibrationTable<Scalar>& table, const ModelSpec& spec, const FitOptions& options = {}) {
+  return std::visit([&](const auto& s) { return fit(table, s, options); }, spec);
+}
+
+}  // namespace emtc

@@ -1,0 +1,137 @@
+// emtc: the physics (metal) model's forward part: what a dipole-model tracker with the fitted
+// metal reports for a true pose, its inverse by Newton, and the inverse tabulated on a lattice.
+//
+// Both errors of a dipole-model tracker depend only on the sensor's position: S^T S = F^T F
+// does not see the sensor's rotation, and the orientation error is a left rotation
+// E(p) = polar(F(p) F0(p_est)^-1)^T, so R_meas = E R_true, which is the rotvec model.
+#pragma once
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "emtc/calibration/volume.hpp"
+#include "emtc/core/parallel.hpp"
+#include "emtc/core/rotation.hpp"
+#include "emtc/models/physics/field.hpp"
+#include "emtc/numerics/polynomial_basis.hpp"
+#include "emtc/sim/dipole_tracker.hpp"
+
+namespace emtc {
+
+/// The forward model of PhysicsParameters: what the tracker reports for a true pose.
+class PhysicsForward {
+ public:
+  explicit PhysicsForward(const PhysicsParameters& p) : p_(p) {
+    tracker_.k = 1;  // the source constant cancels: metal terms scale with it
+    tracker_.hemisphere = p.hemisphere;
+    const Eigen::Matrix3d rt = p.transmitter_orientation.conjugate().toRotationMatrix();
+    for (const auto& d : p.dipoles) {
+      tracker_.metal.dipoles.push_back({rt * (d.position - p.transmitter_position), d.polarisability * Eigen::Matrix3d::Identity()});
+    }
+    for (const auto& pl : p.planes) {
+      sim::ImagePlane<double> q;
+      q.normal = rt * pl.normal.normalized();
+      q.offset = pl.offset - pl.normal.normalized().dot(p.transmitter_position);
+      q.strength = pl.strength;
+      q.material = sim::ImagePlane<double>::Material::Permeable;
+      tracker_.metal.planes.push_back(q);
+    }
+  }
+
+  /// Reported pose (table frame) of a sensor at `truth` (table frame).
+  Posed measure(const Posed& truth) const {
+    const Posed transmitter(p_.transmitter_orientation, p_.transmitter_position);
+    Posed out = transmitter * tracker_.measure(transmitter.inverseTimes(truth));
+    out.orientation.normalize();
+    return out;
+  }
+
+  /// The true position whose reported position is `measured` (Newton on 3 unknowns with a
+  /// finite-difference Jacobian, warm-started at `start`), and the error rotation there.
+  /// False when Newton does not converge.
+  bool invert(const Eigen::Vector3d& measured, const Eigen::Vector3d& start, Eigen::Vector3d* truth,
+              Eigen::Quaterniond* error_rotation, double tolerance) const {
+    Eigen::Vector3d x = start;
+    const double scale = std::max(1e-9, (measured - p_.transmitter_position).norm());
+    for (int it = 0; it < 30; ++it) {
+      Posed t;
+      t.position = x;
+      const Eigen::Vector3d f = measure(t).position - measured;
+      if (!f.allFinite()) return false;
+      if (f.norm() < tolerance) {
+        *truth = x;
+        *error_rotation = measure(t).orientation;  // R_meas for R_true = I is E itself
+        return true;
+      }
+      Eigen::Matrix3d j;
+      const double h = 1e-6 * scale;
+      for (int a = 0; a < 3; ++a) {
+        Posed tp = t, tm = t;
+        tp.position[a] += h;
+        tm.position[a] -= h;
+        j.col(a) = (measure(tp).position - measure(tm).position) / (2 * h);
+      }
+      Eigen::Vector3d step = j.colPivHouseholderQr().solve(-f);
+      if (!step.allFinite()) return false;
+      const double cap = 0.25 * scale;  // no jumps through the transmitter
+      if (step.norm() > cap) step *= cap / step.norm();
+      x += step;
+    }
+    return false;
+  }
+
+ private:
+  PhysicsParameters p_;
+  sim::DipoleTrackerd tracker_;
+};
+
+/// The physics model's tabulated inverse over `volume`'s box (grown by p.grid_extension): per
+/// node (a measured position), the position error and the rotation vector of E^-1 at the true
+/// position found by Newton; `normalization` is set to the grown box.
+inline PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const CalibratedVolume<double>& volume,
+                                            BoxNormalization<double>* normalization) {
+  const Eigen::Vector3d lo = volume.box.min(), hi = volume.box.max();
+  const Eigen::Vector3d grow = (hi - lo) * p.grid_extension;
+  const auto norm = BoxNormalization<double>::fromBox(lo - grow, hi + grow);
+  const int n = std::max(2, p.grid_nodes);
+  const std::array<int, 3> nodes{{n, n, n}};
+  GridField<double>::Values values = GridField<double>::Values::Zero(long(GridField<double>::nodeCount(nodes)), 6);
+  GridField<double> shape(nodes, values);
+  std::vector<char> ok(std::size_t(values.rows()), 0);
+  const PhysicsForward forward(p);
+  const double tol = 1e-10 * std::max(1.0, (hi - lo).norm());
+  parallelFor(std::size_t(n), [&](std::size_t k) {
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d u(shape.nodeCoordinate(0, i), shape.nodeCoordinate(1, j), shape.nodeCoordinate(2, int(k)));
+        const Eigen::Vector3d m = norm.center + u.cwiseProduct(norm.half_extent);
+        Eigen::Vector3d t;
+        Eigen::Quaterniond e;
+        if (forward.invert(m, m, &t, &e, tol)) {
+          const int row = shape.index(i, j, int(k));
+          values.row(row).head<3>() = (t - m).transpose();
+          values.row(row).tail<3>() = logRotation(Eigen::Quaterniond(e.conjugate())).transpose();
+          ok[std::size_t(row)] = 1;
+        }
+      }
+  });
+  // Nodes where Newton failed (at the transmitter, beyond its range) take the nearest good node.
+  for (long r = 0; r < values.rows(); ++r) {
+    if (ok[std::size_t(r)]) continue;
+    long best = -1, bd = std::numeric_limits<long>::max();
+    const long ri = r % n, rj = (r / n) % n, rk = r / (long(n) * n);
+    for (long q = 0; q < values.rows(); ++q) {
+      if (!ok[std::size_t(q)]) continue;
+      const long d = std::abs(q % n - ri) + std::abs((q / n) % n - rj) + std::abs(q / (long(n) * n) - rk);
+      if (d < bd) bd = d, best = q;
+    }
+    if (best >= 0) values.row(r) = values.row(best);
+  }
+  *normalization = norm;
+  return PhysicsField<double>(GridField<double>(nodes, values), p);
+}
+
+}  // namespace emtc

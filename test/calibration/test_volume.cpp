@@ -1,0 +1,63 @@
+// The calibrated volume: convex hull facets, inside/outside with margin, the nearest point inside.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "emtc/calibration/volume.hpp"
+#include "emtc/numerics/convex_hull.hpp"
+#include "test_support.hpp"
+
+using namespace emtc;
+using test::RawPolynomial;
+
+namespace {
+
+const Eigen::Vector3d kLo(-4, 2, -4), kHi(4, 8, 4);
+
+}  // namespace
+
+TEST(Volume, ConvexHullOfACubeIsTheCubeAndHoldsEveryStation) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 4; ++k) pts.emplace_back(i, j, k);  // a grid: many coplanar points
+  const auto planes = convexHullPlanes(pts);
+  EXPECT_EQ(planes.size(), 6u);
+  for (const auto& p : planes) {
+    EXPECT_NEAR(p.head<3>().cwiseAbs().maxCoeff(), 1.0, 1e-12);
+    EXPECT_TRUE(std::abs(p[3] - 3) < 1e-12 || std::abs(p[3]) < 1e-12) << p.transpose();
+  }
+  // Random points: every point inside, hull vertices on it, points beyond a facet outside.
+  std::mt19937 rng(7);
+  std::vector<Eigen::Vector3d> cloud;
+  for (int i = 0; i < 500; ++i) cloud.push_back(test::randomPoint(rng, kLo, kHi));
+  CalibratedVolume<double> v;
+  for (const auto& p : cloud) v.box.extend(p);
+  v.hull = convexHullPlanes(cloud);
+  v.hull_center = v.box.center();
+  ASSERT_GE(v.hull.size(), 4u);
+  for (const auto& p : cloud) {
+    for (const auto& h : v.hull) EXPECT_LE(h.head<3>().dot(p), h[3] + 1e-9);
+  }
+  for (const auto& h : v.hull) {
+    int on = 0;
+    for (const auto& p : cloud) on += std::abs(h.head<3>().dot(p) - h[3]) < 1e-9 ? 1 : 0;
+    EXPECT_GE(on, 3);  // a facet is spanned by stations
+    // A point just beyond a facet's centre of stations is outside, and nearestInside is inside.
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (const auto& p : cloud)
+      if (std::abs(h.head<3>().dot(p) - h[3]) < 1e-9) c += p / on;
+    const Eigen::Vector3d out = c + 0.01 * h.head<3>();
+    EXPECT_FALSE(v.contains(out));
+    const Eigen::Vector3d in = v.nearestInside(out);
+    EXPECT_TRUE(v.contains(in + 1e-9 * (v.hull_center - in)));
+    v.margin = 0.02;
+    EXPECT_TRUE(v.contains(out));  // within the margin
+    v.margin = 0;
+  }
+  // Points in a plane have no hull: the volume is the box alone.
+  std::vector<Eigen::Vector3d> flat;
+  for (int i = 0; i < 20; ++i) flat.emplace_back(i, i * i % 7, 0);
+  EXPECT_TRUE(convexHullPlanes(flat).empty());
+}
