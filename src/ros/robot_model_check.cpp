@@ -57,7 +57,8 @@ std::optional<Posed> fixedTransformFromUrdf(const std::string& urdf_xml, const s
       Posed joint;
       joint.position = {o.position.x, o.position.y, o.position.z};
       joint.orientation = Eigen::Quaterniond(o.rotation.w, o.rotation.x, o.rotation.y, o.rotation.z).normalized();
-      pose = TfCorrector::compose(joint, pose);
+      pose = joint * pose;
+      pose.orientation.normalize();
       link = model->getLink(link->parent_joint->parent_link_name);
       if (!link) return std::nullopt;
     }
@@ -68,7 +69,9 @@ std::optional<Posed> fixedTransformFromUrdf(const std::string& urdf_xml, const s
   const auto t = inAncestor(target, &a_target);
   const auto s = inAncestor(source, &a_source);
   if (!t || !s || a_target != a_source) return std::nullopt;
-  return TfCorrector::compose(TfCorrector::inverse(*t), *s);
+  Posed target_from_source = t->inverse() * *s;
+  target_from_source.orientation.normalize();
+  return target_from_source;
 }
 
 }  // namespace emtc

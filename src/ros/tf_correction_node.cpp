@@ -1,5 +1,7 @@
 #include "emtc/ros/tf_correction_node.h"
 
+#include <boost/make_shared.hpp>
+
 #include <ros/package.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
@@ -251,31 +253,44 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
 }
 
 void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
-  tf2_msgs::TFMessage out;
-  out.transforms.reserve(msg->transforms.size());
+  // The output is built lazily: while every transform passes through, the input message itself
+  // is republished (no copy of its frame names; zero-copy between nodelets).
+  tf2_msgs::TFMessage::Ptr out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    for (const geometry_msgs::TransformStamped& t : msg->transforms) {
+    const auto& in = msg->transforms;
+    for (std::size_t k = 0; k < in.size(); ++k) {
+      const geometry_msgs::TransformStamped& t = in[k];
       const TfCorrector::Result r =
           corrector_->process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); });
-      const TfCorrector::Outcome o = r.outcome;
-      if (o == TfCorrector::Outcome::PassedThrough) {
-        out.transforms.push_back(t);  // unchanged, bit for bit
-      } else if (o == TfCorrector::Outcome::Corrected) {
-        out.transforms.emplace_back();
-        geometry_msgs::TransformStamped& c = out.transforms.back();
+      if (r.outcome == TfCorrector::Outcome::PassedThrough) {
+        if (out) out->transforms.push_back(t);  // unchanged, bit for bit
+        continue;
+      }
+      if (!out) {  // the first transform that is not passed through: copy those before it
+        out = boost::make_shared<tf2_msgs::TFMessage>();
+        out->transforms.reserve(in.size());
+        out->transforms.assign(in.begin(), in.begin() + long(k));
+      }
+      if (r.outcome == TfCorrector::Outcome::Corrected) {
+        out->transforms.emplace_back();
+        geometry_msgs::TransformStamped& c = out->transforms.back();
         c.header = t.header;  // the input stamp
         c.child_frame_id.assign(r.child.data(), r.child.size());
         poseToMsg(r.pose, &c.transform.translation, &c.transform.rotation);
-      } else if (o == TfCorrector::Outcome::WrongParent) {
+      } else if (r.outcome == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",
                           t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());
-      } else if (o == TfCorrector::Outcome::DroppedInvalid) {
+      } else if (r.outcome == TfCorrector::Outcome::DroppedInvalid) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s': NaN or non-unit quaternion; dropped", t.child_frame_id.c_str());
       }
     }
   }
-  if (!out.transforms.empty()) pub_.publish(out);
+  if (!out) {
+    if (!msg->transforms.empty()) pub_.publish(msg);
+  } else if (!out->transforms.empty()) {
+    pub_.publish(out);
+  }
 }
 
 bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {

@@ -322,3 +322,17 @@ TEST_F(Tools, CompareAndLearningCurvePrintEveryModel) {
   EXPECT_NE(lc.out.find("learning curve"), std::string::npos) << lc.out;
   EXPECT_NE(lc.out.find(" 88 "), std::string::npos) << lc.out;  // the whole table is the last point
 }
+
+TEST_F(Tools, FormatOneCalibrationsEvaluateExactlyAsAtF85cff0) {
+  // test/data/v1: files written by the last format-1 emtc and emtc_eval --json of each there.
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  for (const char* name : {"cave_order3", "cave_auto", "cave_grid", "cave_lookup", "cave_order_auto_euler", "cave_physics"}) {
+    const std::string v1 = std::string("data/v1/") + name;
+    const ToolResult e = runTool(kEval + " " + v1 + ".yaml " + data + "cave_validation.csv --json");
+    ASSERT_EQ(e.code, 0) << e.err;
+    std::ifstream in(v1 + ".eval.json");
+    std::stringstream want;
+    want << in.rdbuf();
+    EXPECT_EQ(e.out, want.str()) << name;
+  }
+}
