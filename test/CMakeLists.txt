@@ -1,13 +1,7 @@
-# emtc tests. Under catkin they are catkin gtests (catkin_make run_tests); otherwise ctest.
-if(EMTC_CATKIN)
-  function(emtc_add_gtest name)
-    catkin_add_gtest(${name} ${ARGN} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-    # catkin links GTest::gtest only; our tests use gtest's main.
-    target_link_libraries(${name} emtc::io GTest::gtest_main)
-    target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
-    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # test_support.hpp
-  endfunction()
-else()
+# emtc tests. The library's GoogleTest suites, the tool tests and the golden outputs run in the
+# plain CMake build (ctest); under catkin the same code would only be compiled and run a second
+# time, so catkin_make run_tests runs the ROS tests (rostests, launch file checks).
+if(NOT EMTC_CATKIN)
   find_package(GTest REQUIRED)
   function(emtc_add_gtest name)
     add_executable(${name} ${ARGN})
@@ -16,37 +10,38 @@ else()
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # test_support.hpp
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   endfunction()
+
+  # One translation unit per public header (ROS headers need ROS: they compile with the nodes).
+  file(GLOB_RECURSE EMTC_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/emtc/*.hpp)
+  set(EMTC_HEADER_TUS)
+  foreach(header ${EMTC_PUBLIC_HEADERS})
+    string(REPLACE "/" "_" tu ${header})
+    set(tu ${CMAKE_CURRENT_BINARY_DIR}/headers/${tu}.cpp)
+    file(WRITE ${tu}.in "#include \"${header}\"\n")
+    configure_file(${tu}.in ${tu} COPYONLY)
+    list(APPEND EMTC_HEADER_TUS ${tu})
+  endforeach()
+
+  # One folder per layer of include/emtc/.
+  emtc_add_gtest(test_rotation core/test_rotation.cpp)
+  emtc_add_gtest(test_pose core/test_pose.cpp)
+  emtc_add_gtest(test_polynomial_basis numerics/test_polynomial_basis.cpp)
+  emtc_add_gtest(test_volume calibration/test_volume.cpp)
+  emtc_add_gtest(test_registration calibration/test_registration.cpp)
+  emtc_add_gtest(test_no_alloc calibration/test_no_alloc.cpp)
+  emtc_add_gtest(test_polynomial_fit models/test_polynomial_fit.cpp)
+  emtc_add_gtest(test_models models/test_models.cpp)
+  emtc_add_gtest(test_model_contract models/test_model_contract.cpp)
+  emtc_add_gtest(test_selection selection/test_selection.cpp)
+  emtc_add_gtest(test_io io/test_io.cpp)
+  emtc_add_gtest(test_tf_corrector stream/test_tf_corrector.cpp)
+  emtc_add_gtest(test_tf_corrector_no_alloc stream/test_tf_corrector_no_alloc.cpp)
+  emtc_add_gtest(test_sim sim/test_sim.cpp)
+  # Every public header compiles alone, and the float templates instantiate (one TU each).
+  emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
 endif()
 
-# One translation unit per public header (ROS headers need ROS: they compile with the nodes).
-file(GLOB_RECURSE EMTC_PUBLIC_HEADERS RELATIVE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/include/emtc/*.hpp)
-set(EMTC_HEADER_TUS)
-foreach(header ${EMTC_PUBLIC_HEADERS})
-  string(REPLACE "/" "_" tu ${header})
-  set(tu ${CMAKE_CURRENT_BINARY_DIR}/headers/${tu}.cpp)
-  file(WRITE ${tu}.in "#include \"${header}\"\n")
-  configure_file(${tu}.in ${tu} COPYONLY)
-  list(APPEND EMTC_HEADER_TUS ${tu})
-endforeach()
-
-# One folder per layer of include/emtc/.
-emtc_add_gtest(test_rotation core/test_rotation.cpp)
-emtc_add_gtest(test_pose core/test_pose.cpp)
-emtc_add_gtest(test_polynomial_basis numerics/test_polynomial_basis.cpp)
-emtc_add_gtest(test_volume calibration/test_volume.cpp)
-emtc_add_gtest(test_registration calibration/test_registration.cpp)
-emtc_add_gtest(test_no_alloc calibration/test_no_alloc.cpp)
-emtc_add_gtest(test_polynomial_fit models/test_polynomial_fit.cpp)
-emtc_add_gtest(test_models models/test_models.cpp)
-emtc_add_gtest(test_model_contract models/test_model_contract.cpp)
-emtc_add_gtest(test_selection selection/test_selection.cpp)
-emtc_add_gtest(test_io io/test_io.cpp)
-emtc_add_gtest(test_tf_corrector stream/test_tf_corrector.cpp)
-emtc_add_gtest(test_tf_corrector_no_alloc stream/test_tf_corrector_no_alloc.cpp)
-emtc_add_gtest(test_sim sim/test_sim.cpp)
-# Every public header compiles alone, and the float templates instantiate (one TU each).
-emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
-if(EMTC_BUILD_TOOLS)
+if(EMTC_BUILD_TOOLS AND NOT EMTC_CATKIN)
   emtc_add_gtest(test_tools tools/test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE
     EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"

@@ -1,5 +1,13 @@
-// emtc command-line tools: argument handling shared by emtc_fit and emtc_eval.
+// emtc command-line tools: argument handling shared by the tools, on CLI11 (Debian's
+// libcli11-dev): CLI11 splits the command line (options with values, flags, `--opt=value`,
+// positionals); the tools turn the texts into values with the parsers below, so that every error
+// is one line naming the option, and exit status 2.
 #pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <deque>
+#include <map>
 
 #include <cstdlib>
 #include <exception>
@@ -41,21 +49,55 @@ inline int run(const char* tool, const std::function<int()>& body) {
   return kBadInput;
 }
 
-/// Walks argv: options with a value, flags and positionals.
-class Args {
+/// The command line of one tool: declare its options and flags, parse, then read them by their
+/// long name. -h / --help prints the tool's usage text.
+class Parser {
  public:
-  Args(int argc, char** argv) : args_(argv + 1, argv + argc) {}
-  bool done() const { return i_ >= args_.size(); }
-  const std::string& next() { return args_[i_++]; }
-  /// The value after option `name`.
-  std::string value(const std::string& name) {
-    if (done()) throw UsageError("option " + name + " needs a value");
-    return next();
+  explicit Parser(std::string usage) : usage_(std::move(usage)) {
+    app_.set_help_flag();  // the tool's own usage text, not CLI11's
+    app_.add_flag("-h,--help", help_);
+    app_.add_option("arguments", positionals_);
+  }
+
+  /// An option with a value, e.g. "-o,--output"; given twice, the last one counts.
+  void option(const std::string& names) {
+    values_.emplace_back();
+    const CLI::Option* o = app_.add_option(names, values_.back())->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+    index_[o->get_name()] = values_.size() - 1;
+  }
+  void flag(const std::string& names) { app_.add_flag(names); }
+
+  /// False when --help was asked for (the usage is printed); throws UsageError for anything
+  /// CLI11 cannot use (an unknown option, a missing value).
+  bool parse(int argc, char** argv) {
+    try {
+      app_.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      throw UsageError(e.what());
+    }
+    if (help_) std::cout << usage_;
+    return !help_;
+  }
+
+  /// Whether the option or flag (by its long name, e.g. "--order") was given.
+  bool given(const std::string& name) const { return app_.count(name) > 0; }
+  /// The option's value (empty when not given).
+  const std::string& value(const std::string& name) const { return values_.at(index_.at(name)); }
+  /// The positional arguments, in order.
+  const std::vector<std::string>& positionals() const { return positionals_; }
+  /// The positional arguments, at most `max` of them (else "unexpected argument X").
+  const std::vector<std::string>& positionals(std::size_t max) const {
+    if (positionals_.size() > max) throw UsageError("unexpected argument " + positionals_[max]);
+    return positionals_;
   }
 
  private:
-  std::vector<std::string> args_;
-  std::size_t i_ = 0;
+  CLI::App app_;
+  std::string usage_;
+  bool help_ = false;
+  std::deque<std::string> values_;  // stable addresses for CLI11
+  std::map<std::string, std::size_t> index_;
+  std::vector<std::string> positionals_;
 };
 
 inline int parseInt(const std::string& option, const std::string& text) {

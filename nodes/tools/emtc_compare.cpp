@@ -33,42 +33,30 @@ struct Row {
 
 int compareMain(int argc, char** argv) {
   using namespace emtc;
-  cli::Args args(argc, argv);
+  cli::Parser args(kUsage);
+  for (const char* o : {"--length-unit", "--rotation", "--folds", "--transmitter"}) args.option(o);
+  args.flag("--physics");
+  args.flag("--markdown");
+  if (!args.parse(argc, argv)) return 0;
   std::string cal_path, val_path;
   LengthUnit unit = LengthUnit::Metre;
   FitOptions options;
-  bool rotation_given = false, markdown = false, physics = false;
+  const bool rotation_given = args.given("--rotation"), markdown = args.given("--markdown"), physics = args.given("--physics");
   PhysicsSpec physics_options;
   SelectionOptions sel;
-  while (!args.done()) {
-    const std::string a = args.next();
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--length-unit") {
-      unit = cli::parseLengthUnitOption(a, args.value(a));
-    } else if (a == "--rotation") {
-      options.rotation = cli::parseRotationOption(a, args.value(a));
-      rotation_given = true;
-    } else if (a == "--folds") {
-      sel.folds = cli::parseInt(a, args.value(a));
-      if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
-    } else if (a == "--physics") {
-      physics = true;
-    } else if (a == "--transmitter") {
-      cli::parseTransmitter(a, args.value(a), &physics_options.transmitter_position, &physics_options.transmitter_orientation);
-    } else if (a == "--markdown") {
-      markdown = true;
-    } else if (!a.empty() && a[0] == '-') {
-      throw cli::UsageError("unknown option " + a);
-    } else if (cal_path.empty()) {
-      cal_path = a;
-    } else if (val_path.empty()) {
-      val_path = a;
-    } else {
-      throw cli::UsageError("unexpected argument " + a);
-    }
+  if (args.given("--length-unit")) unit = cli::parseLengthUnitOption("--length-unit", args.value("--length-unit"));
+  if (rotation_given) options.rotation = cli::parseRotationOption("--rotation", args.value("--rotation"));
+  if (args.given("--folds")) {
+    sel.folds = cli::parseInt("--folds", args.value("--folds"));
+    if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
   }
+  if (args.given("--transmitter")) {
+    cli::parseTransmitter("--transmitter", args.value("--transmitter"), &physics_options.transmitter_position,
+                          &physics_options.transmitter_orientation);
+  }
+  const auto& positionals = args.positionals(2);
+  if (positionals.size() > 0) cal_path = positionals[0];
+  if (positionals.size() > 1) val_path = positionals[1];
   if (val_path.empty()) throw cli::UsageError("need a calibration table and a validation table");
   const CalibrationTabled table = io::readCalibrationTable<double>(cal_path, unit);
   const CalibrationTabled val = io::readCalibrationTable<double>(val_path, unit);

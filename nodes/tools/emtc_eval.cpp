@@ -66,37 +66,25 @@ std::string residualsCsv(const emtc::CalibrationTabled& table, const std::vector
 
 int evalMain(int argc, char** argv) {
   using namespace emtc;
-  cli::Args args(argc, argv);
+  cli::Parser args(kUsage);
+  for (const char* o : {"--out-of-volume", "--residuals", "--length-unit"}) args.option(o);
+  args.flag("--json");
+  if (!args.parse(argc, argv)) return 0;
   std::string cal_path, table_path, residuals_path;
-  bool json = false;
+  const bool json = args.given("--json");
   std::optional<LengthUnit> unit;
   OutOfVolume policy = OutOfVolume::Clamp;
-  while (!args.done()) {
-    const std::string a = args.next();
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--out-of-volume") {
-      const std::string v = args.value(a);
-      const auto p = parseOutOfVolume(v);
-      if (!p) throw cli::UsageError("--out-of-volume: unknown policy '" + v + "' (clamp, extrapolate, passthrough, drop)");
-      policy = *p;
-    } else if (a == "--residuals") {
-      residuals_path = args.value(a);
-    } else if (a == "--length-unit") {
-      unit = cli::parseLengthUnitOption(a, args.value(a));
-    } else if (!a.empty() && a[0] == '-') {
-      throw cli::UsageError("unknown option " + a);
-    } else if (cal_path.empty()) {
-      cal_path = a;
-    } else if (table_path.empty()) {
-      table_path = a;
-    } else {
-      throw cli::UsageError("unexpected argument " + a);
-    }
+  if (args.given("--out-of-volume")) {
+    const std::string v = args.value("--out-of-volume");
+    const auto p = parseOutOfVolume(v);
+    if (!p) throw cli::UsageError("--out-of-volume: unknown policy '" + v + "' (clamp, extrapolate, passthrough, drop)");
+    policy = *p;
   }
+  if (args.given("--residuals")) residuals_path = args.value("--residuals");
+  if (args.given("--length-unit")) unit = cli::parseLengthUnitOption("--length-unit", args.value("--length-unit"));
+  const auto& positionals = args.positionals(2);
+  if (positionals.size() > 0) cal_path = positionals[0];
+  if (positionals.size() > 1) table_path = positionals[1];
   if (table_path.empty()) throw cli::UsageError("need a calibration file and a table");
 
   const io::CalibrationFile file = io::readCalibrationFile(cal_path);

@@ -54,104 +54,110 @@ std::string utcNow() {
 
 int fitMain(int argc, char** argv) {
   using namespace emtc;
-  cli::Args args(argc, argv);
+  cli::Parser args(kUsage);
+  for (const char* o : {"-o,--output", "--model", "--order", "--max-order", "--rotation", "--basis", "--length-unit", "--ridge",
+                        "--kernel", "--smoothing", "--grid-nodes", "--weight", "--radius", "--distorters", "--transmitter",
+                        "--register", "--margin", "--folds", "--provenance"}) {
+    args.option(o);
+  }
+  args.flag("--learning-curve");
+  if (!args.parse(argc, argv)) return 0;
   std::string table_path, out_path, provenance;
   FitOptions options;
   SelectionOptions sel;
   FitRequest request;  // what was asked for; the rest is chosen by cross-validation
-  bool register_rigid = false, learning_curve = false, rotation_given = false;
   LengthUnit unit = LengthUnit::Metre;
   std::ostringstream command;
   command << "emtc_fit";
   for (int i = 1; i < argc; ++i) command << ' ' << argv[i];
-  while (!args.done()) {
-    const std::string a = args.next();
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "-o" || a == "--output") {
-      out_path = args.value(a);
-    } else if (a == "--model") {
-      const std::string v = args.value(a);
-      if (v == "auto") {
-        request.model_auto = true;
-      } else if (v == "ridge" || parseModelType(v)) {
-        request.model = v;
-      } else {
-        throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
-      }
-    } else if (a == "--ridge") {
-      request.ridge = cli::parseDouble(a, args.value(a));
-      if (!(*request.ridge > 0)) throw cli::UsageError("--ridge must be positive");
-    } else if (a == "--smoothing") {
-      request.smoothing = cli::parseDouble(a, args.value(a));
-      if (!(*request.smoothing >= 0)) throw cli::UsageError("--smoothing must be 0 or positive");
-    } else if (a == "--radius") {
-      request.radius = cli::parseDouble(a, args.value(a));
-      if (!(*request.radius > 0)) throw cli::UsageError("--radius must be positive");
-    } else if (a == "--grid-nodes") {
-      request.grid_nodes = cli::parseInt(a, args.value(a));
-      if (*request.grid_nodes < 2 || *request.grid_nodes > 64) throw cli::UsageError("--grid-nodes must be 2..64");
-    } else if (a == "--distorters") {
-      request.distorters = cli::parseInt(a, args.value(a));
-      if (*request.distorters < 0 || *request.distorters > 8) throw cli::UsageError("--distorters must be 0..8");
-    } else if (a == "--transmitter") {
-      cli::parseTransmitter(a, args.value(a), &request.physics.transmitter_position, &request.physics.transmitter_orientation);
-    } else if (a == "--kernel") {
-      const std::string v = args.value(a);
-      request.kernel = parseRbfKernel(v);
-      if (!request.kernel) throw cli::UsageError("--kernel: unknown kernel '" + v + "' (r, r3)");
-    } else if (a == "--weight") {
-      const std::string v = args.value(a);
-      request.weight = parseLookupWeight(v);
-      if (!request.weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
-    } else if (a == "--register") {
-      const std::string v = args.value(a);
-      if (v != "rigid") throw cli::UsageError("--register: unknown registration '" + v + "' (rigid)");
-      register_rigid = true;
-    } else if (a == "--margin") {
-      options.volume_margin = cli::parseDouble(a, args.value(a));
-      if (!(options.volume_margin >= 0)) throw cli::UsageError("--margin must be 0 or positive");
-    } else if (a == "--folds") {
-      sel.folds = cli::parseInt(a, args.value(a));
-      if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
-    } else if (a == "--learning-curve") {
-      learning_curve = true;
-    } else if (a == "--order") {
-      const std::string v = args.value(a);
-      if (v == "auto") {
-        request.auto_order = true;
-      } else {
-        request.order = cli::parseInt(a, v);
-        if (*request.order < 0 || *request.order > kMaxOrder) {
-          throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder) + " or auto");
-        }
-      }
-    } else if (a == "--max-order") {
-      request.max_order = cli::parseInt(a, args.value(a));
-      if (request.max_order < 0 || request.max_order > kMaxOrder) {
-        throw cli::UsageError("--max-order must be 0.." + std::to_string(kMaxOrder));
-      }
-    } else if (a == "--rotation") {
-      options.rotation = cli::parseRotationOption(a, args.value(a));
-      rotation_given = true;
-    } else if (a == "--length-unit") {
-      unit = cli::parseLengthUnitOption(a, args.value(a));
-    } else if (a == "--basis") {
-      const std::string v = args.value(a);
-      if (v == "monomial") request.basis = BasisType::Monomial;
-      else if (v == "legendre") request.basis = BasisType::Legendre;
-      else throw cli::UsageError("--basis: unknown basis '" + v + "' (monomial, legendre)");
-    } else if (a == "--provenance") {
-      provenance = args.value(a);
-    } else if (!a.empty() && a[0] == '-') {
-      throw cli::UsageError("unknown option " + a);
-    } else if (table_path.empty()) {
-      table_path = a;
+  auto given = [&](const char* name) { return args.given(name); };
+  auto text = [&](const char* name) { return args.value(name); };
+  if (given("--output")) out_path = text("--output");
+  if (given("--model")) {
+    const std::string v = text("--model");
+    if (v == "auto") {
+      request.model_auto = true;
+    } else if (v == "ridge" || parseModelType(v)) {
+      request.model = v;
     } else {
-      throw cli::UsageError("unexpected argument " + a);
+      throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
     }
   }
+  if (given("--ridge")) {
+    request.ridge = cli::parseDouble("--ridge", text("--ridge"));
+    if (!(*request.ridge > 0)) throw cli::UsageError("--ridge must be positive");
+  }
+  if (given("--smoothing")) {
+    request.smoothing = cli::parseDouble("--smoothing", text("--smoothing"));
+    if (!(*request.smoothing >= 0)) throw cli::UsageError("--smoothing must be 0 or positive");
+  }
+  if (given("--radius")) {
+    request.radius = cli::parseDouble("--radius", text("--radius"));
+    if (!(*request.radius > 0)) throw cli::UsageError("--radius must be positive");
+  }
+  if (given("--grid-nodes")) {
+    request.grid_nodes = cli::parseInt("--grid-nodes", text("--grid-nodes"));
+    if (*request.grid_nodes < 2 || *request.grid_nodes > 64) throw cli::UsageError("--grid-nodes must be 2..64");
+  }
+  if (given("--distorters")) {
+    request.distorters = cli::parseInt("--distorters", text("--distorters"));
+    if (*request.distorters < 0 || *request.distorters > 8) throw cli::UsageError("--distorters must be 0..8");
+  }
+  if (given("--transmitter")) {
+    cli::parseTransmitter("--transmitter", text("--transmitter"), &request.physics.transmitter_position, &request.physics.transmitter_orientation);
+  }
+  if (given("--kernel")) {
+    const std::string v = text("--kernel");
+    request.kernel = parseRbfKernel(v);
+    if (!request.kernel) throw cli::UsageError("--kernel: unknown kernel '" + v + "' (r, r3)");
+  }
+  if (given("--weight")) {
+    const std::string v = text("--weight");
+    request.weight = parseLookupWeight(v);
+    if (!request.weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
+  }
+  const bool register_rigid = given("--register");
+  if (register_rigid && text("--register") != "rigid") {
+    throw cli::UsageError("--register: unknown registration '" + text("--register") + "' (rigid)");
+  }
+  if (given("--margin")) {
+    options.volume_margin = cli::parseDouble("--margin", text("--margin"));
+    if (!(options.volume_margin >= 0)) throw cli::UsageError("--margin must be 0 or positive");
+  }
+  if (given("--folds")) {
+    sel.folds = cli::parseInt("--folds", text("--folds"));
+    if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
+  }
+  const bool learning_curve = given("--learning-curve");
+  if (given("--order")) {
+    const std::string v = text("--order");
+    if (v == "auto") {
+      request.auto_order = true;
+    } else {
+      request.order = cli::parseInt("--order", v);
+      if (*request.order < 0 || *request.order > kMaxOrder) {
+        throw cli::UsageError("--order must be 0.." + std::to_string(kMaxOrder) + " or auto");
+      }
+    }
+  }
+  if (given("--max-order")) {
+    request.max_order = cli::parseInt("--max-order", text("--max-order"));
+    if (request.max_order < 0 || request.max_order > kMaxOrder) {
+      throw cli::UsageError("--max-order must be 0.." + std::to_string(kMaxOrder));
+    }
+  }
+  const bool rotation_given = given("--rotation");
+  if (rotation_given) options.rotation = cli::parseRotationOption("--rotation", text("--rotation"));
+  if (given("--length-unit")) unit = cli::parseLengthUnitOption("--length-unit", text("--length-unit"));
+  if (given("--basis")) {
+    const std::string v = text("--basis");
+    if (v == "monomial") request.basis = BasisType::Monomial;
+    else if (v == "legendre") request.basis = BasisType::Legendre;
+    else throw cli::UsageError("--basis: unknown basis '" + v + "' (monomial, legendre)");
+  }
+  if (given("--provenance")) provenance = text("--provenance");
+  const auto& positionals = args.positionals(1);
+  if (!positionals.empty()) table_path = positionals[0];
   if (table_path.empty()) throw cli::UsageError("no calibration table given");
   if (out_path.empty()) throw cli::UsageError("no output file given (-o CAL.yaml)");
 

@@ -18,29 +18,17 @@ const char* const kUsage =
 
 int simulateMain(int argc, char** argv) {
   using namespace emtc;
-  cli::Args args(argc, argv);
+  cli::Parser args(kUsage);
+  for (const char* o : {"-o,--output-dir", "--seed", "--stations"}) args.option(o);
+  if (!args.parse(argc, argv)) return 0;
   std::string scenario, dir = ".";
   unsigned seed = 1;
   int stations = 1000;
-  while (!args.done()) {
-    const std::string a = args.next();
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "-o" || a == "--output-dir") {
-      dir = args.value(a);
-    } else if (a == "--seed") {
-      seed = unsigned(cli::parseInt(a, args.value(a)));
-    } else if (a == "--stations") {
-      stations = cli::parseInt(a, args.value(a));
-    } else if (!a.empty() && a[0] == '-') {
-      throw cli::UsageError("unknown option " + a);
-    } else if (scenario.empty()) {
-      scenario = a;
-    } else {
-      throw cli::UsageError("unexpected argument " + a);
-    }
-  }
+  if (args.given("--output-dir")) dir = args.value("--output-dir");
+  if (args.given("--seed")) seed = unsigned(cli::parseInt("--seed", args.value("--seed")));
+  if (args.given("--stations")) stations = cli::parseInt("--stations", args.value("--stations"));
+  const auto& positionals = args.positionals(1);
+  if (!positionals.empty()) scenario = positionals[0];
   if (scenario.empty()) throw cli::UsageError("no scenario given (cave, aurora, random-orientation, dense)");
   const sim::Scenario sc = sim::makeScenario(scenario, seed, stations);
   // Calibration and validation draw placement and noise from their own streams of the seed.

@@ -1,5 +1,6 @@
-// Uses only emtc::emtc (Eigen, no yaml-cpp): fit a table in memory and correct one pose.
-#include <emtc/fitting.hpp>
+// Uses only emtc::emtc (Eigen, no yaml-cpp): fit a table in memory with the paper's polynomial and
+// correct one pose (<emtc/fitting.hpp> has every model, at twice the compile time).
+#include <emtc/models/polynomial/fit.hpp>
 #include <iostream>
 
 int main() {
