@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   cmake g++ make pkg-config
   libeigen3-dev libyaml-cpp-dev libgtest-dev libbenchmark-dev libcli11-dev
-  python3-numpy python3-matplotlib
+  python3-numpy python3-matplotlib python3-yaml
   # ROS 1 as Debian 12 packages it (see README): catkin, roscpp, nodelet, tf2, rostest, roslaunch
   catkin rosbash rospack-tools python3-catkin-pkg ros-core-dev
   libnodeletlib-dev libnodelet-dev libnodeletlib-tools pluginlib-dev
