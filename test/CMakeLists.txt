@@ -51,6 +51,9 @@ if(EMTC_BUILD_TOOLS AND NOT EMTC_CATKIN)
 endif()
 
 if(EMTC_CATKIN)
+  # The node's parameter reading, without a roscore.
+  catkin_add_gtest(test_node_config ros/test_node_config.cpp)
+  target_link_libraries(test_node_config emtc_ros GTest::gtest_main)
   # rostests: a real roscore, the node, real tf2 listeners (catkin_make run_tests).
   find_package(rostest REQUIRED)
   find_package(tf2_ros REQUIRED)

@@ -31,38 +31,31 @@ std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location)
 
 namespace {
 
-std::string stringField(XmlRpc::XmlRpcValue& entry, const char* key, const std::string& where) {
-  if (!entry.hasMember(key)) return "";
-  if (entry[key].getType() != XmlRpc::XmlRpcValue::TypeString) throw InputError(where + ": '" + key + "' must be a string");
-  return static_cast<std::string>(entry[key]);
-}
-
 /// ros::Time as integer nanoseconds (exact, unlike seconds as a double).
 std::int64_t stampNs(const ros::Time& t) { return std::int64_t(t.toNSec()); }
 
 }  // namespace
 
-TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh_(nh), pnh_(pnh), updater_(nh, pnh) {
-  TfCorrector::Config config;
-  if (!pnh_.getParam("tracker_frame", config.tracker_frame)) {
-    throw InputError("parameter '" + pnh_.resolveName("tracker_frame") + "' is not set (the parent frame of the tracker's sensor transforms)");
-  }
-  std::string policy = "clamp";
-  pnh_.param<std::string>("out_of_volume", policy, "clamp");
-  const auto p = parseOutOfVolume(policy);
-  if (!p) throw InputError("parameter '" + pnh_.resolveName("out_of_volume") + "': '" + policy + "' is not one of clamp, extrapolate, passthrough, drop");
-  config.out_of_volume = *p;
-  std::string default_calibration;
-  pnh_.param<std::string>("calibration", default_calibration, "");
+NodeConfig readNodeConfig(const ros::NodeHandle& pnh) {
+  XmlRpc::XmlRpcValue params;
+  ros::param::get(pnh.getNamespace(), params);  // the whole private namespace, one dictionary
+  return readNodeConfig(params, pnh.getNamespace());
+}
 
+TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh)
+    : TfCorrectionNode(nh, pnh, readNodeConfig(pnh)) {}
+
+TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, const NodeConfig& node)
+    : nh_(nh), pnh_(pnh), updater_(nh, pnh), node_(node) {
+  TfCorrector::Config config;
+  config.tracker_frame = node.tracker_frame;
+  config.out_of_volume = node.out_of_volume;
   // Same topic in and out: publish only corrected frames, under new names (loop guard).
   config.republish_others = nh_.resolveName("tf_raw") != nh_.resolveName("tf");
 
+  // Each file read once, however many sensors share it.
   std::map<std::string, std::shared_ptr<const Calibrationd>> loaded;
   auto calibrationFor = [&](const std::string& location, const std::string& where) {
-    if (location.empty()) {
-      throw InputError(where + ": no calibration (set '" + pnh_.resolveName("calibration") + "' or the entry's 'calibration')");
-    }
     if (!loaded.count(location)) {
       try {
         loaded[location] = loadCalibration(location);
@@ -72,65 +65,30 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
     }
     return loaded[location];
   };
-
-  XmlRpc::XmlRpcValue sensors, poses;
-  const bool have_sensors = pnh_.getParam("sensors", sensors);
-  const bool have_poses = pnh_.getParam("poses", poses);
-  if (!have_sensors && !have_poses) {
-    throw InputError("parameter '" + pnh_.resolveName("sensors") + "' must be a list of {frame, output_frame, calibration} (or set '" +
-                     pnh_.resolveName("poses") + "')");
+  for (std::size_t i = 0; i < node.sensors.size(); ++i) {
+    const NodeConfig::Sensor& s = node.sensors[i];
+    const std::string where = "parameter '" + pnh_.resolveName("sensors") + "[" + std::to_string(i) + "]'";
+    config.sensors.push_back({s.frame, s.output_frame, calibrationFor(s.calibration, where)});
+    calibration_locations_.push_back(s.calibration);
   }
-  if (have_sensors) {
-    if (sensors.getType() != XmlRpc::XmlRpcValue::TypeArray) {
-      throw InputError("parameter '" + pnh_.resolveName("sensors") + "' must be a list of {frame, output_frame, calibration}");
-    }
-    for (int i = 0; i < sensors.size(); ++i) {
-      const std::string where = "parameter '" + pnh_.resolveName("sensors") + "[" + std::to_string(i) + "]'";
-      SensorFrame s;
-      std::string location = default_calibration;
-      if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeString) {
-        s.frame = static_cast<std::string>(sensors[i]);
-      } else if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeStruct) {
-        s.frame = stringField(sensors[i], "frame", where);
-        s.output_frame = stringField(sensors[i], "output_frame", where);
-        const std::string own = stringField(sensors[i], "calibration", where);
-        if (!own.empty()) location = own;
-      } else {
-        throw InputError(where + ": expected {frame, output_frame, calibration} or a frame name");
-      }
-      s.calibration = calibrationFor(location, where);
-      calibration_locations_.push_back(location);
-      config.sensors.push_back(s);
-    }
-  }
-  if (have_poses) {
-    if (poses.getType() != XmlRpc::XmlRpcValue::TypeArray) {
-      throw InputError("parameter '" + pnh_.resolveName("poses") + "' must be a list of {input, output, calibration}");
-    }
-    for (int i = 0; i < poses.size(); ++i) {
-      const std::string where = "parameter '" + pnh_.resolveName("poses") + "[" + std::to_string(i) + "]'";
-      if (poses[i].getType() != XmlRpc::XmlRpcValue::TypeStruct) throw InputError(where + ": expected {input, output, calibration}");
-      const std::string input = stringField(poses[i], "input", where);
-      if (input.empty()) throw InputError(where + ": 'input' (a geometry_msgs/PoseStamped topic) is not set");
-      std::string output = stringField(poses[i], "output", where);
-      if (output.empty()) output = input + "_corrected";
-      if (nh_.resolveName(output) == nh_.resolveName(input)) throw InputError(where + ": 'output' is the input topic");
-      const std::string own = stringField(poses[i], "calibration", where);
-      TfCorrector::Config pc;
-      pc.tracker_frame = config.tracker_frame;
-      pc.out_of_volume = config.out_of_volume;
-      pc.republish_others = false;
-      pc.sensors.push_back({nh_.resolveName(input), nh_.resolveName(output), calibrationFor(own.empty() ? default_calibration : own, where)});
-      auto topic = std::make_unique<PoseTopic>();
-      topic->corrector = std::make_unique<TfCorrector>(std::move(pc));
-      topic->pub = nh_.advertise<geometry_msgs::PoseStamped>(output, 100);
-      PoseTopic* raw = topic.get();
-      topic->sub = nh_.subscribe<geometry_msgs::PoseStamped>(
-          input, 100, [this, raw](const geometry_msgs::PoseStamped::ConstPtr& m) { onPose(*raw, m); }, ros::VoidConstPtr(),
-          ros::TransportHints().tcpNoDelay());
-      pose_topics_.push_back(std::move(topic));
-      pose_locations_.push_back(own.empty() ? default_calibration : own);
-    }
+  for (std::size_t i = 0; i < node.poses.size(); ++i) {
+    const NodeConfig::PoseTopic& t = node.poses[i];
+    const std::string where = "parameter '" + pnh_.resolveName("poses") + "[" + std::to_string(i) + "]'";
+    if (nh_.resolveName(t.output) == nh_.resolveName(t.input)) throw InputError(where + ": 'output' is the input topic");
+    TfCorrector::Config pc;
+    pc.tracker_frame = config.tracker_frame;
+    pc.out_of_volume = config.out_of_volume;
+    pc.republish_others = false;
+    pc.sensors.push_back({nh_.resolveName(t.input), nh_.resolveName(t.output), calibrationFor(t.calibration, where)});
+    auto topic = std::make_unique<PoseTopic>();
+    topic->corrector = std::make_unique<TfCorrector>(std::move(pc));
+    topic->pub = nh_.advertise<geometry_msgs::PoseStamped>(t.output, 100);
+    PoseTopic* raw = topic.get();
+    topic->sub = nh_.subscribe<geometry_msgs::PoseStamped>(
+        t.input, 100, [this, raw](const geometry_msgs::PoseStamped::ConstPtr& m) { onPose(*raw, m); }, ros::VoidConstPtr(),
+        ros::TransportHints().tcpNoDelay());
+    pose_topics_.push_back(std::move(topic));
+    pose_locations_.push_back(t.calibration);
   }
   if (config.sensors.empty()) {
     ROS_INFO("emtc: correcting %zu pose topic(s), no tf frames", pose_topics_.size());
@@ -140,8 +98,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
   config.calibration_from_tracker = calibrationFrameTransform(config.tracker_frame);
   // A calibration fitted with --register rigid knows where the tracker frame sits in the frame
   // its table was recorded in (a robot base, the room): published once, latched, on tf_static.
-  std::string registration_frame;
-  pnh_.param<std::string>("registration_frame", registration_frame, "");
+  const std::string& registration_frame = node.registration_frame;
   std::optional<geometry_msgs::TransformStamped> registration_tf;
   if (!registration_frame.empty()) {
     const std::string where = "parameter '" + pnh_.resolveName("registration_frame") + "'";
@@ -180,15 +137,13 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh) : nh
   ROS_INFO("emtc: correcting%s in '%s' (%s -> %s, %s, out_of_volume %s)", frames.c_str(),
            corrector_->config().tracker_frame.c_str(), nh_.resolveName("tf_raw").c_str(), nh_.resolveName("tf").c_str(),
            corrector_->config().republish_others ? "republishing all other frames" : "corrected frames only",
-           policy.c_str());
+           std::string(toString(node_.out_of_volume)).c_str());
 }
 
 std::optional<Posed> TfCorrectionNode::calibrationFrameTransform(const std::string& tracker_frame) {
-  std::string calibration_frame;
-  pnh_.param<std::string>("calibration_frame", calibration_frame, tracker_frame);
+  const std::string& calibration_frame = node_.calibration_frame;
   if (calibration_frame.empty() || calibration_frame == tracker_frame) return std::nullopt;
-  double timeout = 5.0;
-  pnh_.param("calibration_frame_timeout", timeout, 5.0);
+  const double timeout = node_.calibration_frame_timeout;
   // From tf first (a static transform, a robot_state_publisher), then from the URDF's fixed joints.
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer, nh_);
@@ -213,8 +168,9 @@ std::optional<Posed> TfCorrectionNode::calibrationFrameTransform(const std::stri
 
 void TfCorrectionNode::checkRobotModel() {
   // ~urdf names a file; otherwise robot_description, as robot_state_publisher reads it.
-  std::string xml, source, file;
-  if (pnh_.getParam("urdf", file) && !file.empty()) {
+  const std::string& file = node_.urdf;
+  std::string xml, source;
+  if (!file.empty()) {
     std::ifstream in(file);
     if (!in) throw InputError("parameter '" + pnh_.resolveName("urdf") + "': cannot open '" + file + "'");
     std::stringstream buf;

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "emtc/ros/node_config.h"
 #include "emtc/stream/tf_corrector.hpp"
 
 namespace emtc {
@@ -27,10 +28,16 @@ namespace emtc {
 /// Reads a calibration file; `location` is a path or a package:// URL.
 std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location);
 
+/// The node's configuration from the parameter server: pnh's whole namespace, read by
+/// readNodeConfig (node_config.h).
+NodeConfig readNodeConfig(const ros::NodeHandle& pnh);
+
 class TfCorrectionNode {
  public:
   /// Reads the private parameters; throws emtc::InputError naming the parameter when one is wrong.
   TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh);
+  /// Wires a node for a configuration already read (loads its calibration files, subscribes).
+  TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, const NodeConfig& config);
 
   /// The tf corrector (null when only pose topics are configured).
   const TfCorrector* corrector() const { return corrector_.get(); }
@@ -48,6 +55,7 @@ class TfCorrectionNode {
   ros::ServiceServer reload_srv_;
   ros::Timer diag_timer_;
   diagnostic_updater::Updater updater_;
+  NodeConfig node_;
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
   /// ~registration_frame: the calibration's registration as a static tf, reference -> tracker.

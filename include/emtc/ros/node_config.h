@@ -1,0 +1,42 @@
+// emtc ROS layer: the correction node's private parameters, read and checked before any wiring.
+//
+// readNodeConfig takes the private namespace's parameters as one XmlRpc dictionary (what the
+// parameter server returns for the namespace), so it runs, and is tested, without a roscore;
+// every error names the parameter by its full name.
+#pragma once
+
+#include <xmlrpcpp/XmlRpcValue.h>
+
+#include <string>
+#include <vector>
+
+#include "emtc/calibration/policies.hpp"
+
+namespace emtc {
+
+struct NodeConfig {
+  std::string tracker_frame;                 ///< ~tracker_frame: the parent of the sensor transforms
+  OutOfVolume out_of_volume = OutOfVolume::Clamp;
+  std::string calibration;                   ///< ~calibration: the default calibration file or package:// URL
+  /// ~sensors: tf frames to correct; `calibration` is the file for this sensor (the default if unset).
+  struct Sensor {
+    std::string frame, output_frame, calibration;
+  };
+  std::vector<Sensor> sensors;
+  /// ~poses: geometry_msgs/PoseStamped topics to correct (names as given; the node resolves them).
+  struct PoseTopic {
+    std::string input, output, calibration;
+  };
+  std::vector<PoseTopic> poses;
+  std::string calibration_frame;             ///< ~calibration_frame (empty: the tracker frame)
+  double calibration_frame_timeout = 5.0;    ///< seconds to wait for its transform in tf
+  std::string registration_frame;            ///< ~registration_frame (empty: none)
+  std::string urdf;                          ///< ~urdf: a URDF file to check output frames against
+};
+
+/// The node's configuration from its private parameters `params` (a dictionary; missing keys take
+/// their defaults) in namespace `ns` (e.g. "/correction_node", for messages). Throws InputError
+/// naming the parameter when one is missing or has the wrong type or value.
+NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& ns);
+
+}  // namespace emtc

@@ -1,0 +1,110 @@
+// emtc ROS layer: reading the correction node's private parameters (no roscore needed).
+#include "emtc/ros/node_config.h"
+
+#include "emtc/core/error.hpp"
+
+namespace emtc {
+
+namespace {
+
+class Params {
+ public:
+  Params(const XmlRpc::XmlRpcValue& p, std::string ns) : p_(const_cast<XmlRpc::XmlRpcValue&>(p)), ns_(std::move(ns)) {}
+
+  std::string name(const std::string& key) const { return ns_ + "/" + key; }
+  bool has(const std::string& key) const { return p_.getType() == XmlRpc::XmlRpcValue::TypeStruct && p_.hasMember(key); }
+  XmlRpc::XmlRpcValue& at(const std::string& key) const { return p_[key]; }
+
+  std::string text(const std::string& key, const std::string& fallback) const {
+    if (!has(key)) return fallback;
+    if (p_[key].getType() != XmlRpc::XmlRpcValue::TypeString) throw InputError("parameter '" + name(key) + "' must be a string");
+    return static_cast<std::string>(p_[key]);
+  }
+  double number(const std::string& key, double fallback) const {
+    if (!has(key)) return fallback;
+    XmlRpc::XmlRpcValue& v = p_[key];
+    if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) return static_cast<double>(v);
+    if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) return double(static_cast<int>(v));
+    throw InputError("parameter '" + name(key) + "' must be a number");
+  }
+
+ private:
+  XmlRpc::XmlRpcValue& p_;  // XmlRpcValue's accessors are not const
+  std::string ns_;
+};
+
+std::string stringField(XmlRpc::XmlRpcValue& entry, const char* key, const std::string& where) {
+  if (!entry.hasMember(key)) return "";
+  if (entry[key].getType() != XmlRpc::XmlRpcValue::TypeString) throw InputError(where + ": '" + key + "' must be a string");
+  return static_cast<std::string>(entry[key]);
+}
+
+}  // namespace
+
+NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& ns) {
+  const Params p(params, ns);
+  NodeConfig c;
+  if (!p.has("tracker_frame")) {
+    throw InputError("parameter '" + p.name("tracker_frame") + "' is not set (the parent frame of the tracker's sensor transforms)");
+  }
+  c.tracker_frame = p.text("tracker_frame", "");
+  const std::string policy = p.text("out_of_volume", "clamp");
+  const auto o = parseOutOfVolume(policy);
+  if (!o) throw InputError("parameter '" + p.name("out_of_volume") + "': '" + policy + "' is not one of clamp, extrapolate, passthrough, drop");
+  c.out_of_volume = *o;
+  c.calibration = p.text("calibration", "");
+  c.calibration_frame = p.text("calibration_frame", "");
+  c.calibration_frame_timeout = p.number("calibration_frame_timeout", 5.0);
+  c.registration_frame = p.text("registration_frame", "");
+  c.urdf = p.text("urdf", "");
+  if (!p.has("sensors") && !p.has("poses")) {
+    throw InputError("parameter '" + p.name("sensors") + "' must be a list of {frame, output_frame, calibration} (or set '" + p.name("poses") + "')");
+  }
+  auto calibrationOr = [&](const std::string& own, const std::string& where) {
+    const std::string location = own.empty() ? c.calibration : own;
+    if (location.empty()) throw InputError(where + ": no calibration (set '" + p.name("calibration") + "' or the entry's 'calibration')");
+    return location;
+  };
+  if (p.has("sensors")) {
+    XmlRpc::XmlRpcValue& sensors = p.at("sensors");
+    if (sensors.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+      throw InputError("parameter '" + p.name("sensors") + "' must be a list of {frame, output_frame, calibration}");
+    }
+    for (int i = 0; i < sensors.size(); ++i) {
+      const std::string where = "parameter '" + p.name("sensors") + "[" + std::to_string(i) + "]'";
+      NodeConfig::Sensor s;
+      std::string own;
+      if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeString) {
+        s.frame = static_cast<std::string>(sensors[i]);
+      } else if (sensors[i].getType() == XmlRpc::XmlRpcValue::TypeStruct) {
+        s.frame = stringField(sensors[i], "frame", where);
+        s.output_frame = stringField(sensors[i], "output_frame", where);
+        own = stringField(sensors[i], "calibration", where);
+      } else {
+        throw InputError(where + ": expected {frame, output_frame, calibration} or a frame name");
+      }
+      s.calibration = calibrationOr(own, where);
+      c.sensors.push_back(s);
+    }
+  }
+  if (p.has("poses")) {
+    XmlRpc::XmlRpcValue& poses = p.at("poses");
+    if (poses.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+      throw InputError("parameter '" + p.name("poses") + "' must be a list of {input, output, calibration}");
+    }
+    for (int i = 0; i < poses.size(); ++i) {
+      const std::string where = "parameter '" + p.name("poses") + "[" + std::to_string(i) + "]'";
+      if (poses[i].getType() != XmlRpc::XmlRpcValue::TypeStruct) throw InputError(where + ": expected {input, output, calibration}");
+      NodeConfig::PoseTopic t;
+      t.input = stringField(poses[i], "input", where);
+      if (t.input.empty()) throw InputError(where + ": 'input' (a geometry_msgs/PoseStamped topic) is not set");
+      t.output = stringField(poses[i], "output", where);
+      if (t.output.empty()) t.output = t.input + "_corrected";
+      t.calibration = calibrationOr(stringField(poses[i], "calibration", where), where);
+      c.poses.push_back(t);
+    }
+  }
+  return c;
+}
+
+}  // namespace emtc

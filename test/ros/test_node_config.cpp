@@ -1,0 +1,83 @@
+// The correction node's parameters, read without a roscore: defaults, per-sensor calibrations,
+// pose topics, and a refusal naming the parameter for every kind of bad value.
+#include <gtest/gtest.h>
+
+#include "emtc/core/error.hpp"
+#include "emtc/ros/node_config.h"
+
+using emtc::InputError;
+using emtc::NodeConfig;
+using emtc::readNodeConfig;
+
+namespace {
+XmlRpc::XmlRpcValue base() {
+  XmlRpc::XmlRpcValue p;
+  p["tracker_frame"] = std::string("polhemus_base");
+  p["calibration"] = std::string("cave.yaml");
+  XmlRpc::XmlRpcValue sensors;
+  sensors[0] = std::string("station_1");
+  sensors[1]["frame"] = std::string("station_2");
+  sensors[1]["output_frame"] = std::string("hand");
+  sensors[1]["calibration"] = std::string("hand.yaml");
+  p["sensors"] = sensors;
+  return p;
+}
+std::string error(const XmlRpc::XmlRpcValue& p) {
+  try {
+    readNodeConfig(p, "/correction");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(NodeConfig, ReadsSensorsWithTheirCalibrationsAndDefaults) {
+  XmlRpc::XmlRpcValue p = base();
+  p["calibration_frame_timeout"] = 2;  // an int is a number too
+  XmlRpc::XmlRpcValue poses;
+  poses[0]["input"] = std::string("/vrpn/rigid_body/pose");
+  p["poses"] = poses;
+  const NodeConfig c = readNodeConfig(p, "/correction");
+  EXPECT_EQ(c.tracker_frame, "polhemus_base");
+  EXPECT_EQ(c.out_of_volume, emtc::OutOfVolume::Clamp);
+  ASSERT_EQ(c.sensors.size(), 2u);
+  EXPECT_EQ(c.sensors[0].frame, "station_1");
+  EXPECT_EQ(c.sensors[0].output_frame, "");  // the corrector names it
+  EXPECT_EQ(c.sensors[0].calibration, "cave.yaml");
+  EXPECT_EQ(c.sensors[1].output_frame, "hand");
+  EXPECT_EQ(c.sensors[1].calibration, "hand.yaml");
+  ASSERT_EQ(c.poses.size(), 1u);
+  EXPECT_EQ(c.poses[0].output, "/vrpn/rigid_body/pose_corrected");
+  EXPECT_EQ(c.poses[0].calibration, "cave.yaml");
+  EXPECT_EQ(c.calibration_frame_timeout, 2.0);
+  EXPECT_EQ(c.calibration_frame, "");
+}
+
+TEST(NodeConfig, EveryBadValueIsRefusedNamingTheParameter) {
+  XmlRpc::XmlRpcValue p = base();
+  p["out_of_volume"] = std::string("wrap");
+  EXPECT_EQ(error(p), "parameter '/correction/out_of_volume': 'wrap' is not one of clamp, extrapolate, passthrough, drop");
+  p = base();
+  p["tracker_frame"] = 3;
+  EXPECT_EQ(error(p), "parameter '/correction/tracker_frame' must be a string");
+  XmlRpc::XmlRpcValue none;
+  EXPECT_EQ(error(none), "parameter '/correction/tracker_frame' is not set (the parent frame of the tracker's sensor transforms)");
+  p = base();
+  p["sensors"] = std::string("station_1");
+  EXPECT_EQ(error(p), "parameter '/correction/sensors' must be a list of {frame, output_frame, calibration}");
+  p = base();
+  p["sensors"][0] = 7;
+  EXPECT_EQ(error(p), "parameter '/correction/sensors[0]': expected {frame, output_frame, calibration} or a frame name");
+  p = base();
+  p["calibration"] = std::string("");
+  EXPECT_EQ(error(p), "parameter '/correction/sensors[0]': no calibration (set '/correction/calibration' or the entry's 'calibration')");
+  p = base();
+  p["calibration_frame_timeout"] = std::string("soon");
+  EXPECT_EQ(error(p), "parameter '/correction/calibration_frame_timeout' must be a number");
+  p = base();
+  XmlRpc::XmlRpcValue poses;
+  poses[0]["output"] = std::string("/x");
+  p["poses"] = poses;
+  EXPECT_EQ(error(p), "parameter '/correction/poses[0]': 'input' (a geometry_msgs/PoseStamped topic) is not set");
+}
