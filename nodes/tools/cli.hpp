@@ -83,8 +83,6 @@ class Parser {
   bool given(const std::string& name) const { return app_.count(name) > 0; }
   /// The option's value (empty when not given).
   const std::string& value(const std::string& name) const { return values_.at(index_.at(name)); }
-  /// The positional arguments, in order.
-  const std::vector<std::string>& positionals() const { return positionals_; }
   /// The positional arguments, at most `max` of them (else "unexpected argument X").
   const std::vector<std::string>& positionals(std::size_t max) const {
     if (positionals_.size() > max) throw UsageError("unexpected argument " + positionals_[max]);

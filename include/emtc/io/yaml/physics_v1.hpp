@@ -13,11 +13,8 @@ inline PhysicsField<double> readPhysicsV1(const Reader& r, const YAML::Node& roo
   const YAML::Node ph = r.child(root, "", "physics");
   const PhysicsParameters p = readPhysicsParameters(r, ph);
   if (mode == RotationMode::Euler) r.fail("rotation", root["rotation"], "the physics model corrects orientation the rotvec way (rotvec or none)");
-  PhysicsField<double> f = tabulatePhysics(p, volume, normalization);
-  if (mode != RotationMode::None) return f;
-  GridField<double>::Values v = f.inverse().values();  // position only: zero rotations
-  v.rightCols<3>().setZero();
-  return PhysicsField<double>(GridField<double>(f.inverse().nodes(), v), p);
+  const PhysicsField<double> f = tabulatePhysics(p, volume, normalization);
+  return mode == RotationMode::None ? f.positionOnly() : f;
 }
 
 }  // namespace emtc::io::yaml

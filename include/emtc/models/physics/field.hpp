@@ -22,6 +22,13 @@ class PhysicsField {
   const GridField<Scalar>& inverse() const { return inverse_; }
   const PhysicsParameters& parameters() const { return parameters_; }
 
+  /// The same model correcting position only (rotation mode none): the tabulated rotations zero.
+  PhysicsField positionOnly() const {
+    typename GridField<Scalar>::Values v = inverse_.values();
+    v.template rightCols<3>().setZero();
+    return PhysicsField(GridField<Scalar>(inverse_.nodes(), v), parameters_);
+  }
+
   /// Adds the tabulated errors at normalised point u to e[0..6). No heap use.
   void addTo(const Vector3& u, Scalar* e) const { inverse_.addTo(u, e); }
 

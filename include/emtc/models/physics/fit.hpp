@@ -241,9 +241,7 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
   parts.volume = calibratedVolume(table, RotationMode::RotVec, options);
   PhysicsField<double> field = tabulatePhysics(p, parts.volume, &parts.normalization);
   if (options.rotation == RotationMode::None) {
-    GridField<double>::Values v = field.inverse().values();
-    v.rightCols<3>().setZero();
-    field = PhysicsField<double>(GridField<double>(field.inverse().nodes(), v), p);
+    field = field.positionOnly();
     parts.volume = calibratedVolume(table, RotationMode::None, options);
   }
   parts.field = std::move(field);
