@@ -17,11 +17,15 @@ const char* const kUsage =
     "usage: emtc_fit TABLE.csv -o CAL.yaml [--model M] [--order N|auto] [--max-order N]\n"
     "                [--rotation rotvec|euler|none] [--basis monomial|legendre] [--length-unit m|mm|cm|ft|in]\n"
     "                [model settings] [--register rigid] [--margin LEN] [--folds K] [--learning-curve]\n"
-    "                [--provenance TEXT]\n"
+    "                [--max-correction-ns N] [--repeats R] [--provenance TEXT]\n"
     "  --model M        auto (default when neither --model nor --order is given): every model and\n"
-    "                   setting below, chosen by k-fold cross-validation on this table; or one of\n"
-    "                   polynomial, ridge, rbf, grid, lookup, physics, with the settings not given\n"
-    "                   chosen by cross-validation. Prints the table it chose from.\n"
+    "                   setting below, chosen by cross-validation on this table (spatial blocks\n"
+    "                   when the stations cluster, repeated, the worst 10% of stations left out of\n"
+    "                   the score, then the cheapest within one standard error of the best); or\n"
+    "                   one of polynomial, ridge, rbf, grid, lookup, gp (Gaussian process, with a\n"
+    "                   standard deviation per correction), physics, with the settings not given\n"
+    "                   chosen by cross-validation. Prints the table it chose from and the stations\n"
+    "                   that disagree with their neighbours.\n"
     "  --order N        total degree of the correction polynomials (alone: the seed's polynomial)\n"
     "  --order auto     each output at the order (0..--max-order, default 7, and at least 2\n"
     "                   stations per term) with the lowest cross-validated error (10-fold, held-out\n"
@@ -41,7 +45,10 @@ const char* const kUsage =
     "                   rigid transform to the tracker frame (and the sensor mounting rotation), store\n"
     "                   it, and fit the correction to the registered true poses\n"
     "  --margin LEN     readings this far outside the stations' box and hull still count as inside\n"
-    "  --folds K        k of the k-fold cross-validation (default 10)\n"
+    "  --folds K        k of the k-fold cross-validation of the model choice (default 5)\n"
+    "  --repeats R      fold splits the choice averages over (default 2)\n"
+    "  --max-correction-ns N  do not choose models estimated to cost more per correction\n"
+    "                   (default 5000: the node stays above 100,000 transforms/s; 0: no limit)\n"
     "  --learning-curve print the cross-validated error against the number of stations per model\n"
     "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
 
@@ -57,7 +64,7 @@ int fitMain(int argc, char** argv) {
   cli::Parser args(kUsage);
   for (const char* o : {"-o,--output", "--model", "--order", "--max-order", "--rotation", "--basis", "--length-unit", "--ridge",
                         "--kernel", "--smoothing", "--grid-nodes", "--weight", "--radius", "--distorters", "--transmitter",
-                        "--register", "--margin", "--folds", "--provenance"}) {
+                        "--register", "--margin", "--folds", "--provenance", "--repeats", "--max-correction-ns"}) {
     args.option(o);
   }
   args.flag("--learning-curve");
@@ -80,7 +87,7 @@ int fitMain(int argc, char** argv) {
     } else if (v == "ridge" || parseModelType(v)) {
       request.model = v;
     } else {
-      throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
+      throw cli::UsageError("--model: unknown model '" + v + "' (auto, polynomial, ridge, rbf, grid, lookup, gp, physics)");
     }
   }
   if (given("--ridge")) {
@@ -127,6 +134,14 @@ int fitMain(int argc, char** argv) {
   if (given("--folds")) {
     sel.folds = cli::parseInt("--folds", text("--folds"));
     if (sel.folds < 2) throw cli::UsageError("--folds must be at least 2");
+  }
+  if (given("--repeats")) {
+    sel.repeats = cli::parseInt("--repeats", text("--repeats"));
+    if (sel.repeats < 1) throw cli::UsageError("--repeats must be at least 1");
+  }
+  if (given("--max-correction-ns")) {
+    sel.max_correction_ns = cli::parseDouble("--max-correction-ns", text("--max-correction-ns"));
+    if (!(sel.max_correction_ns >= 0)) throw cli::UsageError("--max-correction-ns must be 0 (no limit) or positive");
   }
   const bool learning_curve = given("--learning-curve");
   if (given("--order")) {
@@ -190,15 +205,24 @@ int fitMain(int argc, char** argv) {
   if (!f.candidates.empty()) {
     // The cross-validation table the model was chosen from; * marks the choice.
     const bool o = table.hasOrientation();
-    std::cout << f.folds << "-fold cross-validation on the calibration table (held-out stations corrected as the\n"
-              << "node would, out_of_volume clamp; lengths in " << toString(unit) << "):\n";
-    std::cout << "  " << io::pad("model", 42, true) << io::pad("mean |dd|", 11) << io::pad("rms", 11) << io::pad("p95", 11)
-              << (o ? io::pad("mean deg", 10) : "") << "\n";
+    std::cout << "cross-validation on the calibration table (" << f.cv_scheme << "; held-out stations corrected as\n"
+              << "the node would, out_of_volume clamp; lengths in " << toString(unit)
+              << "; score: mean |dd| without the 10% of stations every model misses most; se: its paired\n"
+              << "standard error against the best; ns: estimated cost per correction):\n";
+    std::cout << "  " << io::pad("model", 42, true) << io::pad("score", 10) << io::pad("se", 9) << io::pad("mean |dd|", 11)
+              << io::pad("p95", 10) << (o ? io::pad("mean deg", 10) : "") << io::pad("ns", 8) << "\n";
     for (std::size_t i = 0; i < f.candidates.size(); ++i) {
       const auto& c = f.candidates[i];
-      std::cout << (int(i) == f.chosen ? "* " : "  ") << io::pad(c.label, 42, true) << io::pad(cell(c.cv_mean_d, 4), 11)
-                << io::pad(cell(c.cv_rms_d, 4), 11) << io::pad(cell(c.cv_p95_d, 4), 11)
-                << (o ? io::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << "\n";
+      std::cout << (int(i) == f.chosen ? "* " : "  ") << io::pad(c.label, 42, true) << io::pad(cell(c.cv_score, 4), 10)
+                << io::pad(cell(c.cv_se, 4), 9) << io::pad(cell(c.cv_mean_d, 4), 11) << io::pad(cell(c.cv_p95_d, 4), 10)
+                << (o ? io::pad(cell(c.cv_mean_angle * 180 / EIGEN_PI, 3), 10) : "") << io::pad(cell(c.correction_ns, 0), 8)
+                << (c.note.empty() ? "" : "  " + c.note) << "\n";
+    }
+    for (const auto& s : f.suspects) {
+      std::cout << "suspect station: " << table.source << (s.line > 0 ? ":" + std::to_string(s.line) : "") << " (station "
+                << s.index << "): every model misses it by about " << io::formatFixed(s.error, 4) << " " << toString(unit)
+                << " held out, " << io::formatFixed(s.error / s.typical, 1)
+                << "x the typical station; check its true pose, or metal next to it\n";
     }
   }
   if (learning_curve) {

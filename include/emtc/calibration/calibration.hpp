@@ -33,6 +33,7 @@
 #include "emtc/core/pose.hpp"
 #include "emtc/core/rotation.hpp"
 #include "emtc/core/units.hpp"
+#include "emtc/models/gp/field.hpp"
 #include "emtc/models/grid/field.hpp"
 #include "emtc/models/lookup/field.hpp"
 #include "emtc/models/physics/field.hpp"
@@ -50,11 +51,11 @@ struct NoField {
 
 /// The model field a calibration adds to its polynomial part. Its index is the ModelType.
 template <typename Scalar>
-using Field = std::variant<NoField<Scalar>, GridField<Scalar>, LookupField<Scalar>, RbfField<Scalar>, PhysicsField<Scalar>>;
+using Field = std::variant<NoField<Scalar>, GridField<Scalar>, LookupField<Scalar>, RbfField<Scalar>, PhysicsField<Scalar>, GpField<Scalar>>;
 
 /// Which model a calibration is (its `model` key in the file): the index of its Field.
-enum class ModelType { Polynomial, Grid, Lookup, Rbf, Physics };
-static_assert(std::variant_size_v<Field<double>> == 5, "one ModelType per Field alternative");
+enum class ModelType { Polynomial, Grid, Lookup, Rbf, Physics, Gp };
+static_assert(std::variant_size_v<Field<double>> == 6, "one ModelType per Field alternative");
 
 inline std::string_view toString(ModelType m) {
   switch (m) {
@@ -63,12 +64,13 @@ inline std::string_view toString(ModelType m) {
     case ModelType::Lookup: return "lookup";
     case ModelType::Rbf: return "rbf";
     case ModelType::Physics: return "physics";
+    case ModelType::Gp: return "gp";
   }
   return "polynomial";
 }
 
 inline std::optional<ModelType> parseModelType(std::string_view s) {
-  for (ModelType m : {ModelType::Polynomial, ModelType::Grid, ModelType::Lookup, ModelType::Rbf, ModelType::Physics}) {
+  for (ModelType m : {ModelType::Polynomial, ModelType::Grid, ModelType::Lookup, ModelType::Rbf, ModelType::Physics, ModelType::Gp}) {
     if (s == toString(m)) return m;
   }
   return std::nullopt;
@@ -246,6 +248,14 @@ class Calibration {
     }
     out.pose = applyError(measured, ev.e);
     return out;
+  }
+
+  /// Predictive standard deviation of the six error values at a measured position (the model's
+  /// own estimate of how wrong its correction may be there, noise included): the Gaussian
+  /// process's; none for models without one. Allocates.
+  std::optional<Eigen::Matrix<Scalar, 6, 1>> uncertaintyAt(const Vector3& measured_position) const {
+    if (const auto* gp = std::get_if<GpField<Scalar>>(&p_.field)) return gp->stddevAt(p_.normalization.normalise(measured_position));
+    return std::nullopt;
   }
 
   Vector3 correctPosition(const Vector3& measured_position) const {

@@ -60,7 +60,25 @@ struct FitReport {
     double cv_rms_d = 0;
     double cv_p95_d = 0;
     double cv_mean_angle = 0;  ///< mean rotation error of the held-out stations (rad; NaN without orientation)
+    /// The selection criterion: mean |dd| of the held-out stations without the few that every
+    /// model misses most (the same stations for every candidate; NaN: not cross-validated).
+    double cv_score = std::numeric_limits<double>::quiet_NaN();
+    /// Standard error of this candidate's score minus the best's (paired over the stations).
+    double cv_se = std::numeric_limits<double>::quiet_NaN();
+    /// Estimated cost of one correction (ns; calibration/cost.hpp), NaN when not fitted.
+    double correction_ns = std::numeric_limits<double>::quiet_NaN();
+    std::string note;  ///< why it was not chosen from: "too slow", "cannot be fitted", ...
   };
+  /// A station that disagrees with its neighbours: every candidate's held-out error there is far
+  /// above the table's typical one (a misplaced station, a reading near metal, a typo).
+  struct SuspectStation {
+    std::size_t index = 0;  ///< in the table
+    long line = 0;          ///< line of the table's file (0: not from a file)
+    double error = 0;       ///< median over candidates of its held-out |dd|
+    double typical = 0;     ///< median over stations of that
+  };
+  std::vector<SuspectStation> suspects;
+  std::string cv_scheme;  ///< e.g. "5-fold x 2, stations; held-out distance ..."
   std::vector<Candidate> candidates;
   int chosen = -1;   ///< index into candidates
   int folds = 0;     ///< k of the k-fold cross-validation

@@ -8,6 +8,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "emtc/models/gp/fit.hpp"
 #include "emtc/models/grid/fit.hpp"
 #include "emtc/models/lookup/fit.hpp"
 #include "emtc/models/physics/fit.hpp"
@@ -17,7 +18,7 @@
 namespace emtc {
 
 /// A model and its settings. The alternatives are in ModelType's order.
-using ModelSpec = std::variant<PolynomialSpec, GridSpec, LookupSpec, RbfSpec, PhysicsSpec>;
+using ModelSpec = std::variant<PolynomialSpec, GridSpec, LookupSpec, RbfSpec, PhysicsSpec, GpSpec>;
 static_assert(std::variant_size_v<ModelSpec> == std::variant_size_v<Field<double>>, "one spec per model field");
 
 /// The model a spec fits.
@@ -29,7 +30,7 @@ inline std::string label(const ModelSpec& spec) {
 }
 
 /// The family a learning curve or a comparison row groups it in: polynomial, auto, ridge, grid,
-/// lookup, rbf or physics.
+/// lookup, rbf, physics or gp.
 inline std::string family(const ModelSpec& spec) {
   return std::visit([](const auto& s) { return s.family(); }, spec);
 }
@@ -43,12 +44,29 @@ FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const LookupSpec& s
 template <typename Scalar>
 FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const RbfSpec& s, const FitOptions& o) { return fitRbf(table, s, o); }
 template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const GpSpec& s, const FitOptions& o) { return fitGp(table, s, o); }
+template <typename Scalar>
 FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const PhysicsSpec& s, const FitOptions& o) {
   if constexpr (std::is_same_v<Scalar, double>) {
     return fitPhysics(table, s, o);
   } else {
     throw FitError("the physics model is fitted in double precision; fit in double and cast()");
   }
+}
+
+/// The spec cross-validation fits to each fold once `full` was fitted to the whole table: the
+/// same, except that a Gaussian process keeps the whole table's hyperparameters (estimating them
+/// is most of its cost, and four numbers learn little from one fold's stations).
+template <typename Scalar>
+ModelSpec foldSpec(const ModelSpec& spec, const Calibration<Scalar>& full) {
+  if (const auto* g = std::get_if<GpSpec>(&spec)) {
+    if (const auto* f = std::get_if<GpField<Scalar>>(&full.field())) {
+      GpSpec fixed = *g;
+      fixed.fixed = f->hyperparameters();
+      return fixed;
+    }
+  }
+  return spec;
 }
 
 /// Fits `spec` to the table; options carries the rotation mode, margin and headroom.

@@ -125,6 +125,7 @@ struct BoxNormalization {
   }
 
   Vector3 normalise(const Vector3& p) const { return (p - center).cwiseQuotient(half_extent); }
+  Vector3 denormalise(const Vector3& u) const { return center + u.cwiseProduct(half_extent); }
 
   template <typename Other>
   BoxNormalization<Other> cast() const {

@@ -33,7 +33,7 @@ double medianSpacing(const CalibrationTable<Scalar>& table) {
 }
 
 /// Every model and setting --model auto considers for this table, or only those of one family
-/// (polynomial, auto, ridge, rbf, lookup, grid; empty: all). `tail` is the basis of the RBFs'
+/// (polynomial, auto, ridge, rbf, lookup, gp, grid; empty: all). `tail` is the basis of the RBFs'
 /// linear tail.
 template <typename Scalar>
 std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, const SelectionOptions& sel,
@@ -58,9 +58,9 @@ std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, co
     c.push_back(a);
   }
   if (want("ridge")) {
-    for (int order = 3; order <= std::min(sel.max_order, kMaxOrder); ++order) {
+    for (int order = 4; order <= std::min(sel.max_order, kMaxOrder); ++order) {
       if (train < long(termCount(order))) break;
-      for (double lambda : {1e-6, 1e-5, 1e-4, 1e-3, 1e-2}) {
+      for (double lambda : {1e-5, 1e-3}) {
         PolynomialSpec s;
         s.order = order;
         s.basis = BasisType::Legendre;  // the penalty means the same on every term only here
@@ -71,7 +71,7 @@ std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, co
   }
   if (want("rbf")) {
     for (RbfKernel kernel : {RbfKernel::Linear, RbfKernel::Cubic})
-      for (double smoothing : {0.0, 1e-4, 1e-3, 1e-2, 1e-1}) c.push_back(RbfSpec{kernel, smoothing, tail});
+      for (double smoothing : {0.0, 1e-3, 1e-1}) c.push_back(RbfSpec{kernel, smoothing, tail});
   }
   if (want("lookup")) {
     const double h = medianSpacing(table);
@@ -80,6 +80,7 @@ std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, co
         c.push_back(LookupSpec{weight, std::round(factor * h * 1e4) / 1e4});  // short in the report, exact in the file
       }
   }
+  if (want("gp") && m >= 10) c.push_back(GpSpec{});
   if (want("grid")) {
     // Up to 4 nodes per station (the smoothing fills the rest) and 8 per axis: the sparse QR's
     // fill-in makes a 10^3 lattice about 7x slower than 8^3.
@@ -96,7 +97,7 @@ std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, co
 /// cross-validation among the model's candidates.
 struct FitRequest {
   bool model_auto = false;          ///< --model auto (also when neither model nor order is given)
-  std::optional<std::string> model; ///< polynomial, ridge, rbf, grid, lookup, physics
+  std::optional<std::string> model; ///< polynomial, ridge, rbf, grid, lookup, gp, physics
   std::optional<int> order;         ///< --order N
   bool auto_order = false;          ///< --order auto
   int max_order = 7;                ///< --max-order
@@ -159,7 +160,8 @@ std::vector<ModelSpec> candidatesFor(const CalibrationTable<Scalar>& table, cons
     else if (model == "rbf") s = RbfSpec{RbfKernel::Cubic, 0, request.basis};
     else if (model == "grid") s = GridSpec{};
     else if (model == "lookup") s = LookupSpec{};
-    else throw InputError("unknown model '" + model + "' (auto, polynomial, ridge, rbf, grid, lookup, physics)");
+    else if (model == "gp") s = GpSpec{};
+    else throw InputError("unknown model '" + model + "' (auto, polynomial, ridge, rbf, grid, lookup, gp, physics)");
     applyGiven(s);
     out.push_back(s);
   }

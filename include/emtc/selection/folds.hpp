@@ -23,14 +23,15 @@ inline std::vector<int> foldAssignment(std::size_t stations, int folds, unsigned
   return fold;
 }
 
-/// k-fold cross-validation: for each fold, model = fit(the other stations), then visit(model, i)
-/// for each held-out station i. False as soon as a fold cannot be fitted (fit throws FitError:
-/// too few stations for the model, a rank-deficient fold, ...); any other error is a bug and
-/// propagates.
+/// Cross-validation over a given fold of each station (folds 0..max): for each fold, model =
+/// fit(the other stations), then visit(model, i) for each held-out station i. Empty folds are
+/// skipped. False as soon as a fold cannot be fitted (fit throws FitError: too few stations for
+/// the model, a rank-deficient fold, ...); any other error is a bug and propagates.
 template <typename Scalar, typename Fit, typename Visit>
-bool forEachHeldOut(const CalibrationTable<Scalar>& table, int folds, unsigned seed, Fit&& fit, Visit&& visit) {
-  const std::vector<int> fold = foldAssignment(table.size(), folds, seed);
+bool forEachHeldOut(const CalibrationTable<Scalar>& table, const std::vector<int>& fold, Fit&& fit, Visit&& visit) {
+  const int folds = fold.empty() ? 0 : *std::max_element(fold.begin(), fold.end()) + 1;
   for (int f = 0; f < folds; ++f) {
+    if (std::find(fold.begin(), fold.end(), f) == fold.end()) continue;
     const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
     try {
       const auto model = fit(train);
@@ -41,6 +42,12 @@ bool forEachHeldOut(const CalibrationTable<Scalar>& table, int folds, unsigned s
     }
   }
   return true;
+}
+
+/// k-fold cross-validation with the seeded shuffle of foldAssignment.
+template <typename Scalar, typename Fit, typename Visit>
+bool forEachHeldOut(const CalibrationTable<Scalar>& table, int folds, unsigned seed, Fit&& fit, Visit&& visit) {
+  return forEachHeldOut(table, foldAssignment(table.size(), folds, seed), std::forward<Fit>(fit), std::forward<Visit>(visit));
 }
 
 }  // namespace emtc

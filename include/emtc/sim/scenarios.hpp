@@ -167,8 +167,12 @@ inline Scenario auroraScene() {
   return sc;
 }
 
+/// A random scene drawn from `seed` (random_scene.hpp).
+inline Scenario randomScene(unsigned seed);
+
 /// A scenario by name: cave, aurora, random-orientation (the CAVE with random true orientations),
 /// dense (the CAVE with `stations` random poses, as recorded against a reference tracker).
+/// random (random_scene.hpp: the scene itself drawn from `seed`).
 /// Random stations and validation points are drawn from `seed`.
 inline Scenario makeScenario(const std::string& name, unsigned seed, int stations = 1000) {
   std::mt19937 rng(seed);
@@ -203,7 +207,10 @@ inline Scenario makeScenario(const std::string& name, unsigned seed, int station
                      " random poses in the calibrated box as from a reference tracker; 500 random validation poses";
     return sc;
   }
-  throw InputError("unknown scenario '" + name + "' (cave, aurora, random-orientation, dense)");
+  if (name == "random") return randomScene(seed);
+  throw InputError("unknown scenario '" + name + "' (cave, aurora, random-orientation, dense, random)");
 }
 
 }  // namespace emtc::sim
+
+#include "emtc/sim/random_scene.hpp"  // randomScene, declared above

@@ -80,6 +80,49 @@ inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, Rotatio
   return RbfField<double>(centers, r.outputColumns(r.child(b, "rbf", "weights"), "rbf.weights", centers.rows(), mode), *kernel, smoothing);
 }
 
+// --- gp -----------------------------------------------------------------------------------
+inline void emitField(YAML::Emitter& out, const GpField<double>& f, RotationMode mode) {
+  out << YAML::Key << "gp" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "kernel" << YAML::Value << std::string(toString(f.kernel()));
+  const auto& h = f.hyperparameters();
+  out << YAML::Key << "lengthscales" << YAML::Value;
+  emitNumbers(out, h.lengthscales.data(), 3);
+  out << YAML::Key << "noise_ratio" << YAML::Value << formatExact(h.noise_ratio);
+  out << YAML::Key << "amplitude" << YAML::Value;
+  emitNumbers(out, f.amplitude().data(), outputCount(mode));
+  out << YAML::Key << "centers" << YAML::Value;
+  emitRows3(out, f.centers());
+  out << YAML::Key << "weights" << YAML::Value;
+  emitOutputColumns(out, f.weights(), mode);
+  out << YAML::EndMap;
+}
+
+inline GpField<double> readGp(const Reader& r, const YAML::Node& root, RotationMode mode) {
+  const YAML::Node g = r.child(root, "", "gp");
+  const std::string kt = r.text(r.child(g, "gp", "kernel"), "gp.kernel");
+  const auto kernel = parseGpKernel(kt);
+  if (!kernel) r.fail("gp.kernel", g["kernel"], "unknown kernel '" + kt + "' (matern52, se)");
+  GpHyperparameters h;
+  const YAML::Node ls = r.child(g, "gp", "lengthscales");
+  if (!ls.IsSequence() || ls.size() != 3) r.fail("gp.lengthscales", ls, "expected 3 numbers");
+  for (int a = 0; a < 3; ++a) {
+    h.lengthscales[a] = r.number(ls[a], "gp.lengthscales[" + std::to_string(a) + "]");
+    if (!(h.lengthscales[a] > 0)) r.fail("gp.lengthscales[" + std::to_string(a) + "]", ls[a], "must be positive");
+  }
+  h.noise_ratio = r.number(r.child(g, "gp", "noise_ratio"), "gp.noise_ratio");
+  if (!(h.noise_ratio >= 0)) r.fail("gp.noise_ratio", g["noise_ratio"], "must not be negative");
+  const YAML::Node am = r.child(g, "gp", "amplitude");
+  const int k = outputCount(mode);
+  if (!am.IsSequence() || am.size() != std::size_t(k)) r.fail("gp.amplitude", am, "expected " + std::to_string(k) + " numbers");
+  Eigen::Matrix<double, 6, 1> amplitude = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int c = 0; c < k; ++c) {
+    amplitude[c] = r.number(am[c], "gp.amplitude[" + std::to_string(c) + "]");
+    if (!(amplitude[c] >= 0)) r.fail("gp.amplitude[" + std::to_string(c) + "]", am[c], "must not be negative");
+  }
+  const auto centers = r.rows3(r.child(g, "gp", "centers"), "gp.centers");
+  return GpField<double>(centers, r.outputColumns(r.child(g, "gp", "weights"), "gp.weights", centers.rows(), mode), *kernel, h, amplitude);
+}
+
 // --- physics ------------------------------------------------------------------------------
 /// The fitted metal and (format 2) the tabulated inverse, so that reading solves nothing.
 inline void emitField(YAML::Emitter& out, const PhysicsField<double>& f, RotationMode mode) {

@@ -38,15 +38,31 @@ inline void emitFitReport(YAML::Emitter& out, const FitReport& fit, RotationMode
     out << YAML::Key << "model_selection" << YAML::Value << YAML::BeginMap;
     out << YAML::Key << "folds" << YAML::Value << fit.folds;
     out << YAML::Key << "chosen" << YAML::Value << fit.chosen;
+    if (!fit.cv_scheme.empty()) out << YAML::Key << "scheme" << YAML::Value << fit.cv_scheme;
     out << YAML::Key << "candidates" << YAML::Value << YAML::BeginSeq;
     for (const auto& c : fit.candidates) {
       out << YAML::Flow << YAML::BeginMap << YAML::Key << "model" << YAML::Value << c.label;
       out << YAML::Key << "cv_mean_d" << YAML::Value << formatExact(c.cv_mean_d);
       out << YAML::Key << "cv_rms_d" << YAML::Value << formatExact(c.cv_rms_d);
       out << YAML::Key << "cv_p95_d" << YAML::Value << formatExact(c.cv_p95_d);
-      out << YAML::Key << "cv_mean_angle" << YAML::Value << formatExact(c.cv_mean_angle) << YAML::EndMap;
+      out << YAML::Key << "cv_mean_angle" << YAML::Value << formatExact(c.cv_mean_angle);
+      out << YAML::Key << "cv_score" << YAML::Value << formatExact(c.cv_score);
+      out << YAML::Key << "cv_se" << YAML::Value << formatExact(c.cv_se);
+      out << YAML::Key << "correction_ns" << YAML::Value << formatExact(c.correction_ns);
+      if (!c.note.empty()) out << YAML::Key << "note" << YAML::Value << c.note;
+      out << YAML::EndMap;
     }
-    out << YAML::EndSeq << YAML::EndMap;
+    out << YAML::EndSeq;
+    if (!fit.suspects.empty()) {
+      out << YAML::Key << "suspect_stations" << YAML::Value << YAML::BeginSeq;
+      for (const auto& s : fit.suspects) {
+        out << YAML::Flow << YAML::BeginMap << YAML::Key << "station" << YAML::Value << s.index << YAML::Key << "line" << YAML::Value
+            << s.line << YAML::Key << "error" << YAML::Value << formatExact(s.error) << YAML::Key << "typical" << YAML::Value
+            << formatExact(s.typical) << YAML::EndMap;
+      }
+      out << YAML::EndSeq;
+    }
+    out << YAML::EndMap;
   }
   out << YAML::EndMap;
 }
@@ -111,9 +127,33 @@ FitReport readFitReport(const Reader& r, const YAML::Node& root, RotationMode mo
       c.cv_rms_d = r.numberOrNan(r.child(cs[i], key, "cv_rms_d"), key + ".cv_rms_d");
       c.cv_p95_d = r.numberOrNan(r.child(cs[i], key, "cv_p95_d"), key + ".cv_p95_d");
       c.cv_mean_angle = r.numberOrNan(r.child(cs[i], key, "cv_mean_angle"), key + ".cv_mean_angle");
+      // (Files before robust selection have none of these.)
+      for (auto [name, v] : {std::pair<const char*, double*>{"cv_score", &c.cv_score}, {"cv_se", &c.cv_se}, {"correction_ns", &c.correction_ns}}) {
+        const YAML::Node x = r.optional(cs[i], name);
+        if (x.IsDefined()) *v = r.numberOrNan(x, key + "." + name);
+      }
+      const YAML::Node note = r.optional(cs[i], "note");
+      if (note.IsDefined()) c.note = r.text(note, key + ".note");
       f.candidates.push_back(c);
     }
     if (f.chosen < 0 || f.chosen >= int(f.candidates.size())) r.fail("fit.model_selection.chosen", ms, "is not a candidate's index");
+    const YAML::Node scheme = r.optional(ms, "scheme");
+    if (scheme.IsDefined()) f.cv_scheme = r.text(scheme, "fit.model_selection.scheme");
+    const YAML::Node sus = r.optional(ms, "suspect_stations");
+    if (sus.IsDefined()) {
+      if (!sus.IsSequence()) r.fail("fit.model_selection.suspect_stations", sus, "expected a list");
+      for (std::size_t i = 0; i < sus.size(); ++i) {
+        const std::string key = "fit.model_selection.suspect_stations[" + std::to_string(i) + "]";
+        FitReport::SuspectStation s;
+        const long station = r.integer(r.child(sus[i], key, "station"), key + ".station");
+        if (station < 0) r.fail(key + ".station", sus[i], "must not be negative");
+        s.index = std::size_t(station);
+        s.line = r.integer(r.child(sus[i], key, "line"), key + ".line");
+        s.error = r.number(r.child(sus[i], key, "error"), key + ".error");
+        s.typical = r.number(r.child(sus[i], key, "typical"), key + ".typical");
+        f.suspects.push_back(s);
+      }
+    }
   }
   return f;
 }

@@ -1,0 +1,243 @@
+// emtc: fitting the Gaussian-process model: universal kriging of the six station errors with a
+// linear mean (ordinary least squares, by QR), a shared anisotropic correlation whose three
+// lengthscales and noise share maximise the marginal likelihood (each output's amplitude profiled
+// out; Nelder-Mead on the log parameters), on at most max_centres stations spread over the
+// volume (farthest-point sampling; subset-of-data).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "emtc/models/common.hpp"
+#include "emtc/models/gp/field.hpp"
+
+namespace emtc {
+
+/// The Gaussian process's settings.
+struct GpSpec {
+  GpKernel kernel = GpKernel::Matern52;
+  int max_centres = 400;  ///< stations it interpolates (the rest are left out; cost grows with it)
+  /// Given: these hyperparameters instead of maximising the marginal likelihood (the folds of
+  /// cross-validation reuse the whole table's).
+  std::optional<GpHyperparameters> fixed;
+  BasisType basis = BasisType::Monomial;  ///< of the linear mean
+
+  std::string label() const { return std::string("gp ") + std::string(toString(kernel)); }
+  std::string family() const { return "gp"; }
+};
+
+namespace gp_detail {
+
+/// Farthest-point sampling: `count` of the rows of u, the first nearest the centroid, each next
+/// the farthest from those taken. Deterministic.
+inline std::vector<long> spreadSubset(const Eigen::Matrix<double, Eigen::Dynamic, 3>& u, long count) {
+  const long m = u.rows();
+  std::vector<long> out;
+  if (count >= m) {
+    for (long i = 0; i < m; ++i) out.push_back(i);
+    return out;
+  }
+  const Eigen::RowVector3d mean = u.colwise().mean();
+  long first = 0;
+  (u.rowwise() - mean).rowwise().squaredNorm().minCoeff(&first);
+  Eigen::VectorXd d = (u.rowwise() - u.row(first)).rowwise().squaredNorm();
+  out.push_back(first);
+  while (long(out.size()) < count) {
+    long next = 0;
+    d.maxCoeff(&next);
+    out.push_back(next);
+    d = d.cwiseMin((u.rowwise() - u.row(next)).rowwise().squaredNorm());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+/// Negative log marginal likelihood with each output's amplitude profiled out (constants dropped):
+/// (n/2) sum_k log(y_k^T K^-1 y_k / n) + (outputs/2) log|K|, K = C(l) + eta I. +inf when K is
+/// not positive definite.
+inline double negLogLikelihood(const Eigen::Matrix<double, Eigen::Dynamic, 3>& u, const Eigen::MatrixXd& y, GpKernel kernel,
+                               const GpHyperparameters& h) {
+  const long n = u.rows();
+  Eigen::MatrixXd k(n, n);
+  const Eigen::Array3d inv = h.lengthscales.cwiseInverse().array();
+  for (long i = 0; i < n; ++i)
+    for (long j = 0; j <= i; ++j) {
+      const double r2 = ((u.row(i) - u.row(j)).transpose().array() * inv).matrix().squaredNorm();
+      k(i, j) = k(j, i) = gpCorrelation(kernel, r2);
+    }
+  k.diagonal().array() += h.noise_ratio;
+  Eigen::LLT<Eigen::MatrixXd> llt(k);
+  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  const Eigen::MatrixXd ly = llt.matrixL().solve(y);
+  double logdet = 0;
+  for (long i = 0; i < n; ++i) logdet += 2 * std::log(llt.matrixL()(i, i));
+  double f = 0.5 * double(y.cols()) * logdet;
+  for (long c = 0; c < y.cols(); ++c) f += 0.5 * double(n) * std::log(std::max(ly.col(c).squaredNorm() / double(n), 1e-300));
+  return std::isfinite(f) ? f : std::numeric_limits<double>::infinity();
+}
+
+/// Nelder-Mead minimisation of f over x (dimension d), from x0 with initial steps `step`.
+template <typename F>
+Eigen::VectorXd nelderMead(F&& f, const Eigen::VectorXd& x0, double step, int max_evals, double* best_f) {
+  const long d = x0.size();
+  std::vector<Eigen::VectorXd> x(std::size_t(d + 1), x0);
+  std::vector<double> fx(std::size_t(d + 1));
+  for (long i = 0; i < d; ++i) x[std::size_t(i + 1)][i] += step;
+  int evals = 0;
+  for (std::size_t i = 0; i < x.size(); ++i, ++evals) fx[i] = f(x[i]);
+  std::vector<std::size_t> idx(x.size());
+  while (evals < max_evals) {
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return fx[a] < fx[b]; });
+    const std::size_t lo = idx.front(), hi = idx.back(), second = idx[idx.size() - 2];
+    if (std::abs(fx[hi] - fx[lo]) <= 1e-7 * (std::abs(fx[lo]) + 1e-9)) break;
+    Eigen::VectorXd centroid = Eigen::VectorXd::Zero(d);
+    for (std::size_t i = 0; i < x.size(); ++i)
+      if (i != hi) centroid += x[i];
+    centroid /= double(d);
+    const Eigen::VectorXd xr = centroid + (centroid - x[hi]);
+    const double fr = f(xr);
+    ++evals;
+    if (fr < fx[lo]) {
+      const Eigen::VectorXd xe = centroid + 2 * (centroid - x[hi]);
+      const double fe = f(xe);
+      ++evals;
+      if (fe < fr) x[hi] = xe, fx[hi] = fe;
+      else x[hi] = xr, fx[hi] = fr;
+    } else if (fr < fx[second]) {
+      x[hi] = xr, fx[hi] = fr;
+    } else {
+      const Eigen::VectorXd xc = fr < fx[hi] ? Eigen::VectorXd(centroid + 0.5 * (xr - centroid)) : Eigen::VectorXd(centroid + 0.5 * (x[hi] - centroid));
+      const double fc = f(xc);
+      ++evals;
+      if (fc < std::min(fr, fx[hi])) {
+        x[hi] = xc, fx[hi] = fc;
+      } else {
+        for (std::size_t i = 0; i < x.size(); ++i) {
+          if (i == lo) continue;
+          x[i] = x[lo] + 0.5 * (x[i] - x[lo]);
+          fx[i] = f(x[i]);
+          ++evals;
+        }
+      }
+    }
+  }
+  const std::size_t best = std::size_t(std::min_element(fx.begin(), fx.end()) - fx.begin());
+  *best_f = fx[best];
+  return x[best];
+}
+
+}  // namespace gp_detail
+
+/// Fits the Gaussian process (see the file comment) to the table.
+template <typename Scalar>
+FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spec, const FitOptions& options) {
+  const RotationMode mode = options.rotation;
+  checkTable(table, mode);
+  const ScatteredData<Scalar> d(table, mode, options);
+  const long m = d.u.rows();
+  const int outputs = mode == RotationMode::None ? 3 : 6;
+  const PolynomialBasis mean_basis(1, spec.basis);
+  const int p = mean_basis.size();
+  if (m < 2 * p + 2) {
+    throw FitError(table.source + ": the Gaussian process needs at least " + std::to_string(2 * p + 2) + " stations, the table has " +
+                   std::to_string(m));
+  }
+  Eigen::MatrixXd pm(m, p);
+  for (long i = 0; i < m; ++i) {
+    Scalar phi[kMaxTerms];
+    mean_basis.evaluate(d.u.row(i).transpose().eval(), phi);
+    for (int j = 0; j < p; ++j) pm(i, j) = double(phi[j]);
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(pm);
+  if (qr.rank() < p) {
+    throw FitError(table.source + ": the Gaussian process's linear mean needs stations spread in all three dimensions (rank " +
+                   std::to_string(qr.rank()) + " of " + std::to_string(p) + ")");
+  }
+  const Eigen::MatrixXd b = d.b.template cast<double>().leftCols(outputs);
+  const Eigen::MatrixXd beta = qr.solve(b);
+  const Eigen::MatrixXd resid = b - pm * beta;
+  const Eigen::Matrix<double, Eigen::Dynamic, 3> u_all = d.u.template cast<double>();
+  const std::vector<long> keep = gp_detail::spreadSubset(u_all, std::max(2L * p + 2, long(spec.max_centres)));
+  const long n = long(keep.size());
+  Eigen::Matrix<double, Eigen::Dynamic, 3> u(n, 3);
+  Eigen::MatrixXd y(n, outputs);
+  for (long i = 0; i < n; ++i) {
+    u.row(i) = u_all.row(keep[std::size_t(i)]);
+    y.row(i) = resid.row(keep[std::size_t(i)]);
+  }
+  // Standardise each output, so that one correlation serves position and rotation alike.
+  Eigen::VectorXd scale(outputs);
+  for (int c = 0; c < outputs; ++c) {
+    const double s = std::sqrt(y.col(c).squaredNorm() / double(n));
+    scale[c] = s > 0 ? s : 1;
+    y.col(c) /= scale[c];
+  }
+  GpHyperparameters h;
+  double nll = std::numeric_limits<double>::quiet_NaN();
+  if (spec.fixed) {
+    h = *spec.fixed;
+  } else {
+    // Log parameters, bounded: lengthscales 0.02..20 box half-widths, noise share 1e-8..1.
+    auto unpack = [](const Eigen::VectorXd& x) {
+      GpHyperparameters g;
+      for (int a = 0; a < 3; ++a) g.lengthscales[a] = std::exp(std::clamp(x[a], std::log(0.02), std::log(20.0)));
+      g.noise_ratio = std::exp(std::clamp(x[3], std::log(1e-8), 0.0));
+      return g;
+    };
+    auto f = [&](const Eigen::VectorXd& x) { return gp_detail::negLogLikelihood(u, y, spec.kernel, unpack(x)); };
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd best_x;
+    for (const auto& start : {std::array<double, 2>{0.5, 1e-2}, std::array<double, 2>{0.15, 1e-4}}) {
+      Eigen::VectorXd x0(4);
+      x0 << std::log(start[0]), std::log(start[0]), std::log(start[0]), std::log(start[1]);
+      double fx = 0;
+      const Eigen::VectorXd x = gp_detail::nelderMead(f, x0, 0.7, 160, &fx);
+      if (fx < best) best = fx, best_x = x;
+    }
+    if (!std::isfinite(best)) throw FitError(table.source + ": the Gaussian process's likelihood could not be evaluated (repeated stations?)");
+    h = unpack(best_x);
+    nll = best;
+  }
+  Eigen::MatrixXd k(n, n);
+  const Eigen::Array3d inv = h.lengthscales.cwiseInverse().array();
+  for (long i = 0; i < n; ++i)
+    for (long j = 0; j <= i; ++j)
+      k(i, j) = k(j, i) = gpCorrelation(spec.kernel, ((u.row(i) - u.row(j)).transpose().array() * inv).matrix().squaredNorm());
+  k.diagonal().array() += h.noise_ratio;
+  Eigen::LLT<Eigen::MatrixXd> llt(k);
+  if (llt.info() != Eigen::Success) throw FitError(table.source + ": the Gaussian process's correlation matrix is singular (repeated stations?)");
+  const Eigen::MatrixXd alpha = llt.solve(y);
+  typename GpField<Scalar>::Weights w = GpField<Scalar>::Weights::Zero(n, 6);
+  typename GpField<Scalar>::Vector6 amplitude = GpField<Scalar>::Vector6::Zero();
+  for (int c = 0; c < outputs; ++c) {
+    w.col(c) = (alpha.col(c) * scale[c]).template cast<Scalar>();
+    // The profiled amplitude: sigma_c^2 = y_c^T K^-1 y_c / n (standardised units).
+    amplitude[c] = Scalar(scale[c] * std::sqrt(y.col(c).dot(alpha.col(c)) / double(n)));
+  }
+  typename GpField<Scalar>::Centers centres = u.template cast<Scalar>();
+  typename Calibration<Scalar>::Coefficients coeff = Calibration<Scalar>::Coefficients::Zero(p, 6);
+  coeff.leftCols(outputs) = beta.template cast<Scalar>();
+  FitReport summary;
+  summary.design.rows = m;
+  summary.design.terms = int(n + p);
+  summary.design.rank = int(qr.rank());
+  summary.design.condition = std::numeric_limits<double>::quiet_NaN();
+  std::ostringstream s;
+  s.precision(4);
+  s << spec.label() << ": " << n << " of " << m << " stations, lengthscales " << h.lengthscales.transpose() << " (normalised), noise share "
+    << h.noise_ratio;
+  if (std::isfinite(nll)) s << ", -log likelihood " << nll;
+  return scatteredFit(table, d, options, GpField<Scalar>(centres, w, spec.kernel, h, amplitude), std::move(summary), s.str(), 1, &coeff,
+                      spec.basis);
+}
+
+}  // namespace emtc
