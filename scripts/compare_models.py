@@ -62,6 +62,10 @@ def mean_placement_offset(half_width):
     return half_width * s / n
 
 
+BENCH_BEGIN = "<!-- selection-benchmark: scripts/selection_benchmark.py -->"
+BENCH_END = "<!-- /selection-benchmark -->"
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", default=os.path.join(ROOT, "build", "plain"))
@@ -77,9 +81,10 @@ def main():
     w("")
     w("Written by `/usr/bin/python3 scripts/compare_models.py` (emtc_simulate SCENARIO --seed 1, then")
     w("`emtc_compare CAL VAL --physics --markdown`). Every model is fitted to the calibration table only;")
-    w("the settings of ridge, RBF, grid and look-up, and `--model auto`'s choice among all of them, come from")
-    w("10-fold cross-validation on that table, with each held-out station corrected as the node would")
-    w("(`out_of_volume` clamp). The errors are on the validation table, corrections as fitted (no")
+    w("the settings of ridge, RBF, grid and look-up, and `--model auto`'s choice among all of them (and their")
+    w("stacked ensemble), come from cross-validation on that table (README \"Choosing\": spatial folds, 5-fold")
+    w("x 2, trimmed score, one-standard-error rule toward the cheaper model), with each held-out station")
+    w("corrected as the node would (`out_of_volume` clamp). The errors are on the validation table, corrections as fitted (no")
     w("out-of-volume policy). *CV mean |dd|* is the cross-validated error the choice was made on. Fit")
     w("times include the cross-validation; correction times are per pose, one core, in this process.")
     w("The physics model is given the transmitter's position and is not among `--model auto`'s candidates")
@@ -127,8 +132,15 @@ def main():
             w("- " + c)
         w("")
         summary.append((name, checks))
-    with open(args.out, "w") as f:
-        f.write("\n".join(lines) + "\n")
+    # The random-scene benchmark's section (scripts/selection_benchmark.py) is kept as it was.
+    kept = ""
+    if os.path.exists(args.out):
+        old = open(args.out).read()
+        if BENCH_BEGIN in old and BENCH_END in old:
+            kept = old[old.index(BENCH_BEGIN):old.index(BENCH_END) + len(BENCH_END)] + "\n"
+    with open(args.out + ".tmp", "w") as f:
+        f.write("\n".join(lines) + "\n" + ("\n" + kept if kept else ""))
+    os.replace(args.out + ".tmp", args.out)
     for name, checks in summary:
         print(name)
         for c in checks:

@@ -16,8 +16,8 @@ const char* const kUsage =
     "usage: emtc_compare CAL_TABLE.csv VAL_TABLE.csv [--length-unit U] [--rotation rotvec|euler|none]\n"
     "                    [--folds K] [--physics [--transmitter X,Y,Z[,QW,QX,QY,QZ]]] [--markdown]\n"
     "  Fits the polynomials of orders 1-7 (where the table allows), --order auto, and ridge, RBF,\n"
-    "  grid and look-up models with their settings chosen by k-fold cross-validation on the\n"
-    "  calibration table, and --model auto; prints each one's errors on the validation table\n"
+    "  grid and look-up models with their settings chosen by cross-validation on the calibration\n"
+    "  table, the Gaussian process, and --model auto; prints each one's errors on the validation table\n"
     "  (corrections as fitted, no out-of-volume policy), fit time and correction time per pose.\n"
     "  --physics    also fit the physics model (the metal itself; slower), with the transmitter\n"
     "               at --transmitter in the table's frame (default the origin)\n"
@@ -108,6 +108,7 @@ int compareMain(int argc, char** argv) {
   for (const char* family : {"ridge", "rbf", "grid", "lookup"}) {
     evaluate(family, [&] { return fitSelected(table, candidateModels(table, sel, family), options, sel); });
   }
+  evaluate("gp", [&] { return fitModel(table, GpSpec{}, options); });
   evaluate("--model auto", [&] { return fitSelected(table, candidateModels(table, sel), options, sel); });
   if (physics) {
     evaluate("physics", [&] { return fitPhysics(table, physics_options, options); });
@@ -118,7 +119,7 @@ int compareMain(int argc, char** argv) {
   const bool o = t.hasOrientation();
   std::cout << "emtc_compare: fitted to " << cal_path << " (" << table.size() << " stations), validated on " << val_path
             << " (" << val.size() << " points); lengths in " << toString(unit) << ", angles in deg; cross-validation " << sel.folds
-            << "-fold on the calibration table only\n";
+            << "-fold x " << sel.repeats << " on the calibration table only\n";
   auto fmt = [](double v, int d) { return std::isfinite(v) ? emtc::io::formatFixed(v, d) : std::string("-"); };
   const int dig = unit == LengthUnit::Millimetre ? 3 : 4;
   if (markdown) {

@@ -137,6 +137,16 @@ int evalMain(int argc, char** argv) {
       if (t.size() == 0) std::cout << "null";
       else std::cout << io::beforeAfterJson(uncorrectedStatistics(t), tableStatistics(t, c), table.length_unit);
     }
+    const UncertaintyCoverage cov = uncertaintyCoverage(cal, kept_table, policy);
+    if (cov.points > 0) {
+      std::cout << ",\"uncertainty\":{\"points\":" << cov.points << ",\"position_within_1sigma\":" << io::formatExact(cov.position_1sigma)
+                << ",\"position_within_2sigma\":" << io::formatExact(cov.position_2sigma);
+      if (std::isfinite(cov.rotation_1sigma)) {
+        std::cout << ",\"rotation_within_1sigma\":" << io::formatExact(cov.rotation_1sigma)
+                  << ",\"rotation_within_2sigma\":" << io::formatExact(cov.rotation_2sigma);
+      }
+      std::cout << "}";
+    }
     std::cout << "}\n";
     return 0;
   }
@@ -165,6 +175,16 @@ int evalMain(int argc, char** argv) {
               << io::formatFixed(a.d.max, 3) << " " << toString(table.length_unit);
     if (t.hasOrientation()) std::cout << ", mean rotation error " << io::formatFixed(b.angle.mean, 2) << " -> " << io::formatFixed(a.angle.mean, 2) << " deg";
     std::cout << "\n";
+  }
+  const UncertaintyCoverage cov = uncertaintyCoverage(cal, kept_table, policy);
+  if (cov.points > 0) {
+    // The model's own standard deviations against its errors: about 68% and 95% if calibrated.
+    std::cout << "uncertainty (" << cov.points << " points): per-axis position errors within 1 / 2 sigma "
+              << io::formatFixed(100 * cov.position_1sigma, 1) << "% / " << io::formatFixed(100 * cov.position_2sigma, 1) << "%";
+    if (std::isfinite(cov.rotation_1sigma)) {
+      std::cout << ", rotation " << io::formatFixed(100 * cov.rotation_1sigma, 1) << "% / " << io::formatFixed(100 * cov.rotation_2sigma, 1) << "%";
+    }
+    std::cout << " (a calibrated Gaussian: 68.3% / 95.4%)\n";
   }
   if (!residuals_path.empty()) std::cout << "wrote " << residuals_path << "\n";
   return 0;

@@ -48,7 +48,7 @@ const char* const kUsage =
     "  --folds K        k of the k-fold cross-validation of the model choice (default 5)\n"
     "  --repeats R      fold splits the choice averages over (default 2)\n"
     "  --max-correction-ns N  do not choose models estimated to cost more per correction\n"
-    "                   (default 5000: the node stays above 100,000 transforms/s; 0: no limit)\n"
+    "                   (default 5000 ns, about the node's own work per transform; 0: no limit)\n"
     "  --learning-curve print the cross-validated error against the number of stations per model\n"
     "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
 

@@ -18,11 +18,12 @@
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_selection_benchmark [--seeds A-B] [--csv PATH] [--candidates-csv PATH]\n"
+    "usage: emtc_selection_benchmark [--seeds A-B] [--csv PATH] [--candidates-csv PATH] [--no-ensemble]\n"
     "  --seeds A-B            random scenes A..B inclusive (default 0-49: the development half;\n"
     "                         50-99 is the held-out half)\n"
     "  --csv PATH             one row per scene (default: none)\n"
     "  --candidates-csv PATH  one row per scene and candidate: its validation mean |dd|\n"
+    "  --no-ensemble          --model auto without its stacked ensemble candidate\n"
     "  Validation error: mean |dd| of the corrected validation positions (out-of-volume clamp,\n"
     "  as the node). regret = auto / the best candidate's; improvement = 1 - auto / order 3.\n";
 
@@ -32,6 +33,7 @@ struct SceneResult {
   std::size_t stations = 0;
   double uncorrected = 0, order3 = 0, automatic = 0, best = 0, fit_s = 0, correct_ns = 0;
   std::string chosen, best_label;
+  emtc::UncertaintyCoverage gp;  ///< the Gaussian-process candidate's uncertainty on the validation table
 };
 
 double quantile(std::vector<double> v, double q) {
@@ -52,7 +54,9 @@ int benchmarkMain(int argc, char** argv) {
   using namespace emtc;
   cli::Parser args(kUsage);
   for (const char* o : {"--seeds", "--csv", "--candidates-csv"}) args.option(o);
+  args.flag("--no-ensemble");
   if (!args.parse(argc, argv)) return 0;
+  const bool ensemble = !args.given("--no-ensemble");
   int first = 0, last = 49;
   if (args.given("--seeds")) {
     const std::string s = args.value("--seeds");
@@ -80,12 +84,14 @@ int benchmarkMain(int argc, char** argv) {
     r.uncorrected = sum / double(val.size());
     FitOptions options;
     SelectionOptions sel;
+    sel.ensemble = ensemble;
     PolynomialSpec order3;
     order3.order = 3;
     r.order3 = validationMean(fitModel(cal, order3, options).calibration, val);
     const std::vector<ModelSpec> candidates = candidatesFor(cal, FitRequest{}, sel);
     const auto t0 = Clock::now();
-    const FitResult<double> chosen = fitRequested(cal, FitRequest{}, options, sel);
+    std::vector<std::optional<Calibrationd>> fitted;
+    const FitResult<double> chosen = fitSelected(cal, candidates, options, sel, &fitted);
     r.fit_s = std::chrono::duration<double>(Clock::now() - t0).count();
     r.automatic = validationMean(chosen.calibration, val);
     r.chosen = chosen.report.chosen >= 0 ? chosen.report.candidates[std::size_t(chosen.report.chosen)].label : "?";
@@ -101,12 +107,14 @@ int benchmarkMain(int argc, char** argv) {
     }
     // The oracle: every candidate fitted to the whole table, scored on the validation table.
     std::vector<double> v(candidates.size(), std::numeric_limits<double>::quiet_NaN());
+    std::vector<UncertaintyCoverage> coverage(candidates.size());
     parallelFor(candidates.size(), [&](std::size_t i) {
-      try {
-        v[i] = validationMean(fitModel(cal, candidates[i], options).calibration, val);
-      } catch (const FitError&) {
-      }
+      if (!fitted[i]) return;
+      v[i] = validationMean(*fitted[i], val);
+      coverage[i] = uncertaintyCoverage(*fitted[i], val, OutOfVolume::Clamp);
     });
+    for (const auto& c : coverage)
+      if (c.points > 0) r.gp = c;
     r.best = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < candidates.size(); ++i) {
       const double cv = i < chosen.report.candidates.size() ? chosen.report.candidates[i].cv_mean_d : std::nan("");
@@ -132,6 +140,17 @@ int benchmarkMain(int argc, char** argv) {
     improvement.push_back(1 - r.automatic / r.order3);
     if (r.automatic < r.order3) ++better;
   }
+  double n1 = 0, n2 = 0, r1 = 0, r2 = 0, np = 0;
+  for (const auto& r : results) {
+    np += double(r.gp.points);
+    n1 += r.gp.position_1sigma * double(r.gp.points);
+    n2 += r.gp.position_2sigma * double(r.gp.points);
+    r1 += r.gp.rotation_1sigma * double(r.gp.points);
+    r2 += r.gp.rotation_2sigma * double(r.gp.points);
+  }
+  std::cout << "\nGaussian process on the validation points of all scenes (" << np << "): per-axis position errors within 1 / 2 sigma "
+            << std::setprecision(3) << 100 * n1 / np << "% / " << 100 * n2 / np << "%, rotation " << 100 * r1 / np << "% / " << 100 * r2 / np
+            << "% (calibrated: 68.3% / 95.4%)";
   std::cout << "\nscenes " << first << "-" << last << " (" << results.size() << "): regret median " << std::setprecision(4)
             << quantile(regret, 0.5) << ", 90th percentile " << quantile(regret, 0.9) << ", max " << quantile(regret, 1)
             << "; auto better than order 3 in " << better << " of " << results.size() << " scenes ("
@@ -139,12 +158,14 @@ int benchmarkMain(int argc, char** argv) {
             << "%, 10th percentile " << 100 * quantile(improvement, 0.1) << "%\n";
   if (args.given("--csv")) {
     std::ostringstream csv;
-    csv << "seed,layout,stations,uncorrected,order3,auto,auto_model,best,best_model,regret,improvement,fit_s,correct_ns\n";
+    csv << "seed,layout,stations,uncorrected,order3,auto,auto_model,best,best_model,regret,improvement,fit_s,correct_ns,"
+           "gp_points,gp_position_1sigma,gp_position_2sigma,gp_rotation_1sigma,gp_rotation_2sigma\n";
     csv << std::setprecision(6);
     for (const auto& r : results) {
       csv << r.seed << "," << r.layout << "," << r.stations << "," << r.uncorrected << "," << r.order3 << "," << r.automatic
           << ",\"" << r.chosen << "\"," << r.best << ",\"" << r.best_label << "\"," << r.automatic / r.best << ","
-          << 1 - r.automatic / r.order3 << "," << r.fit_s << "," << r.correct_ns << "\n";
+          << 1 - r.automatic / r.order3 << "," << r.fit_s << "," << r.correct_ns << "," << r.gp.points << "," << r.gp.position_1sigma << ","
+          << r.gp.position_2sigma << "," << r.gp.rotation_1sigma << "," << r.gp.rotation_2sigma << "\n";
     }
     io::writeFileAtomically(args.value("--csv"), csv.str());
   }

@@ -3,8 +3,11 @@
 emtc_eval's text and JSON, emtc_compare's accuracy columns, on the bundled tables and every
 scenario of emtc_simulate (seed 1).
 
-The expected files under test/golden/expected/ were generated once, at f85cff0 (before the
-layered redesign), by
+The expected files under test/golden/expected/ were generated at f85cff0 (before the layered
+redesign) and regenerated for issue 10, whose model choice changes `--model auto`, `--model M`
+with settings chosen, and the cross-validation tables by design (spatial folds, repeats, the
+trimmed score, the one-standard-error rule, the cost limit, the Gaussian process and the ensemble
+as candidates); everything else was checked unchanged against the f85cff0 files first. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

@@ -25,7 +25,11 @@ template FitResult<float> fitGrid(const CalibrationTable<float>&, const GridSpec
 template FitResult<float> fitLookup(const CalibrationTable<float>&, const LookupSpec&, const FitOptions&);
 template FitResult<float> fitRbf(const CalibrationTable<float>&, const RbfSpec&, const FitOptions&);
 template FitResult<float> fitModel(const CalibrationTable<float>&, const ModelSpec&, const FitOptions&);
-template FitResult<float> fitSelected(const CalibrationTable<float>&, const std::vector<ModelSpec>&, const FitOptions&, const SelectionOptions&);
+template FitResult<float> fitGp(const CalibrationTable<float>&, const GpSpec&, const FitOptions&);
+template FitResult<float> fitSelected(const CalibrationTable<float>&, const std::vector<ModelSpec>&, const FitOptions&, const SelectionOptions&,
+                                      std::vector<std::optional<Calibration<float>>>*);
+template class GpField<float>;
+template class EnsembleField<float>;
 }  // namespace emtc
 
 TEST(FloatInstantiation, AFloatFitCorrectsLikeTheDoubleFit) {

@@ -44,7 +44,9 @@ std::vector<Case> everyModel() {
           {"grid", GridSpec{5, 0.1}},
           {"lookup", LookupSpec{LookupWeight::Linear, 0.6}},
           {"rbf", RbfSpec{RbfKernel::Cubic, 1e-3}},
-          {"physics", physics}};
+          {"physics", physics},
+          {"gp", GpSpec{}},
+          {"ensemble", EnsembleSpec{{PolynomialSpec{3}, GridSpec{5, 0.1}, RbfSpec{RbfKernel::Cubic, 1e-3}}, {0.5, 0.3, 0.2}}}};
 }
 
 class ModelContract : public ::testing::TestWithParam<Case> {

@@ -99,7 +99,7 @@ TEST(FitRequest, GivenSettingsOverrideTheCandidatesAndTheRestStayOpen) {
   rbf.model = "rbf";
   rbf.kernel = RbfKernel::Linear;
   const auto r = candidatesFor(table, rbf, sel);
-  ASSERT_EQ(r.size(), 5u);  // the five smoothings, one kernel
+  ASSERT_EQ(r.size(), 3u);  // the three smoothings, one kernel
   for (const ModelSpec& s : r) EXPECT_EQ(std::get<RbfSpec>(s).kernel, RbfKernel::Linear);
   FitRequest ridge;
   ridge.model = "polynomial";  // with a penalty given: the ridge candidates, at that penalty

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <sstream>
 
@@ -223,7 +224,7 @@ TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
   const std::string cal = std::string(EMTC_DATA_DIR) + "/cave_calibration.csv";
   const ToolResult fit = runTool(kFit + " " + cal + " -o " + path("auto.yaml") + " --length-unit ft");
   ASSERT_EQ(fit.code, 0) << fit.err;
-  EXPECT_NE(fit.out.find("10-fold cross-validation on the calibration table"), std::string::npos) << fit.out;
+  EXPECT_NE(fit.out.find("cross-validation on the calibration table (5-fold x 2,"), std::string::npos) << fit.out;
   // One starred row, and it is the model the file holds.
   const std::size_t star = fit.out.find("\n* ");
   ASSERT_NE(star, std::string::npos) << fit.out;
@@ -233,8 +234,15 @@ TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
   const FitReport& f = *c.report;
   ASSERT_GE(f.chosen, 0);
   EXPECT_EQ(fit.out.substr(star + 3, f.candidates[std::size_t(f.chosen)].label.size()), f.candidates[std::size_t(f.chosen)].label);
+  // The choice: within one standard error of the best score, and no candidate that also is
+  // costs less.
+  const auto& chosen = f.candidates[std::size_t(f.chosen)];
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& row : f.candidates)
+    if (std::isfinite(row.cv_score)) best = std::min(best, row.cv_score);
+  EXPECT_LE(chosen.cv_score, best + chosen.cv_se);
   for (const auto& row : f.candidates) {
-    if (std::isfinite(row.cv_mean_d)) EXPECT_GE(row.cv_mean_d, f.candidates[std::size_t(f.chosen)].cv_mean_d) << row.label;
+    if (std::isfinite(row.cv_score) && row.cv_score <= best + row.cv_se) EXPECT_GE(costTier(row.correction_ns), costTier(chosen.correction_ns)) << row.label;
   }
   // An explicit --order N keeps meaning the paper's polynomial, with no model selection.
   ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("o3.yaml") + " --order 3 --length-unit ft").code, 0);

@@ -20,11 +20,13 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <type_traits>
 #include <variant>
+#include <vector>
 
 #include "emtc/calibration/policies.hpp"
 #include "emtc/calibration/registration.hpp"
@@ -49,13 +51,61 @@ struct NoField {
   NoField<Other> cast() const { return {}; }
 };
 
+template <typename Scalar>
+class Calibration;
+
+/// Stacked generalisation: a convex combination of other calibrations of the same table (their
+/// six error values weighted, the weights fitted to their cross-validated predictions); the
+/// members are not ensembles themselves.
+template <typename Scalar>
+class EnsembleField {
+ public:
+  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+
+  EnsembleField() = default;
+  /// normalization: the calibration's own (the members may have theirs).
+  EnsembleField(std::vector<Calibration<Scalar>> members, std::vector<double> weights, const BoxNormalization<Scalar>& normalization)
+      : members_(std::move(members)), weights_(std::move(weights)), normalization_(normalization) {
+    if (members_.empty() || members_.size() != weights_.size()) throw InputError("ensemble: needs one weight per member");
+    for (std::size_t k = 0; k < members_.size(); ++k) {
+      if (!(weights_[k] >= 0) || !std::isfinite(weights_[k])) throw InputError("ensemble: weights must be finite and not negative");
+      if (members_[k].field().index() == 6) throw InputError("ensemble: a member cannot be an ensemble");
+    }
+  }
+
+  const std::vector<Calibration<Scalar>>& members() const { return members_; }
+  const std::vector<double>& weights() const { return weights_; }
+
+  /// Adds sum_k w_k e_k(p) to e[0..6), p the measured position of u. No heap use.
+  void addTo(const Vector3& u, Scalar* e) const {
+    const Vector3 p = normalization_.denormalise(u);
+    for (std::size_t k = 0; k < members_.size(); ++k) {
+      const auto ek = members_[k].errorAt(p);
+      for (int o = 0; o < 6; ++o) e[o] += Scalar(weights_[k]) * ek[o];
+    }
+  }
+
+  template <typename Other>
+  EnsembleField<Other> cast() const {
+    std::vector<Calibration<Other>> m;
+    for (const auto& c : members_) m.push_back(c.template cast<Other>());
+    return EnsembleField<Other>(std::move(m), weights_, normalization_.template cast<Other>());
+  }
+
+ private:
+  std::vector<Calibration<Scalar>> members_;
+  std::vector<double> weights_;
+  BoxNormalization<Scalar> normalization_;
+};
+
 /// The model field a calibration adds to its polynomial part. Its index is the ModelType.
 template <typename Scalar>
-using Field = std::variant<NoField<Scalar>, GridField<Scalar>, LookupField<Scalar>, RbfField<Scalar>, PhysicsField<Scalar>, GpField<Scalar>>;
+using Field = std::variant<NoField<Scalar>, GridField<Scalar>, LookupField<Scalar>, RbfField<Scalar>, PhysicsField<Scalar>, GpField<Scalar>,
+                           EnsembleField<Scalar>>;
 
 /// Which model a calibration is (its `model` key in the file): the index of its Field.
-enum class ModelType { Polynomial, Grid, Lookup, Rbf, Physics, Gp };
-static_assert(std::variant_size_v<Field<double>> == 6, "one ModelType per Field alternative");
+enum class ModelType { Polynomial, Grid, Lookup, Rbf, Physics, Gp, Ensemble };
+static_assert(std::variant_size_v<Field<double>> == 7, "one ModelType per Field alternative");
 
 inline std::string_view toString(ModelType m) {
   switch (m) {
@@ -65,12 +115,13 @@ inline std::string_view toString(ModelType m) {
     case ModelType::Rbf: return "rbf";
     case ModelType::Physics: return "physics";
     case ModelType::Gp: return "gp";
+    case ModelType::Ensemble: return "ensemble";
   }
   return "polynomial";
 }
 
 inline std::optional<ModelType> parseModelType(std::string_view s) {
-  for (ModelType m : {ModelType::Polynomial, ModelType::Grid, ModelType::Lookup, ModelType::Rbf, ModelType::Physics, ModelType::Gp}) {
+  for (ModelType m : {ModelType::Polynomial, ModelType::Grid, ModelType::Lookup, ModelType::Rbf, ModelType::Physics, ModelType::Gp, ModelType::Ensemble}) {
     if (s == toString(m)) return m;
   }
   return std::nullopt;

@@ -22,6 +22,9 @@ double estimatedCorrectionNs(const Calibration<Scalar>& cal) {
     else if constexpr (std::is_same_v<F, LookupField<Scalar>>) ns += 2.6 * double(f.centers().rows());
     else if constexpr (std::is_same_v<F, RbfField<Scalar>>) ns += 2.8 * double(f.centers().rows());
     else if constexpr (std::is_same_v<F, GpField<Scalar>>) ns += f.estimatedNs();
+    else if constexpr (std::is_same_v<F, EnsembleField<Scalar>>) {
+      for (const auto& m : f.members()) ns += estimatedCorrectionNs(m) - 30;  // one pose's overhead, not one per member
+    }
   }, cal.field());
   return ns;
 }

@@ -19,6 +19,7 @@
 #include "emtc/calibration/calibration.hpp"
 #include "emtc/core/error.hpp"
 #include "emtc/io/atomic_file.hpp"
+#include "emtc/io/yaml/ensemble.hpp"
 #include "emtc/io/yaml/fields.hpp"
 #include "emtc/io/yaml/fit_report.hpp"
 #include "emtc/io/yaml/physics_v1.hpp"
@@ -78,7 +79,7 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
   }
   const std::string model_text = r.text(r.child(root, "", "model"), "model");
   const auto model = parseModelType(model_text);
-  if (!model) r.fail("model", root["model"], "unknown model '" + model_text + "' (polynomial, grid, lookup, rbf, physics, gp)");
+  if (!model) r.fail("model", root["model"], "unknown model '" + model_text + "' (polynomial, grid, lookup, rbf, physics, gp, ensemble)");
   const std::string unit_text = r.text(r.child(root, "", "length_unit"), "length_unit");
   const auto unit = parseLengthUnit(unit_text);
   if (!unit) r.fail("length_unit", root["length_unit"], "unknown unit '" + unit_text + "' (m, mm, cm, ft, in)");
@@ -98,6 +99,7 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
       case ModelType::Lookup: parts.field = readLookup(r, root, *mode); break;
       case ModelType::Rbf: parts.field = readRbf(r, root, *mode); break;
       case ModelType::Gp: parts.field = readGp(r, root, *mode); break;
+      case ModelType::Ensemble: parts.field = readEnsemble(r, root, parts); break;
       case ModelType::Physics:
         parts.field = version >= 2 ? readPhysics(r, root, *mode) : readPhysicsV1(r, root, *mode, parts.volume, &parts.normalization);
         break;

@@ -130,6 +130,43 @@ ErrorStatistics correctedStatistics(const Calibration<Scalar>& calibration, cons
   });
 }
 
+/// How well a calibration's own uncertainty (Calibration::uncertaintyAt) describes its errors on
+/// a table: the share of per-axis errors (true minus corrected error values: dx, dy, dz and the
+/// rotation-vector components) within one and two predicted standard deviations. A calibrated
+/// Gaussian uncertainty gives about 68% and 95%.
+struct UncertaintyCoverage {
+  std::size_t points = 0;  ///< with an uncertainty (0: the model has none)
+  double position_1sigma = 0, position_2sigma = 0;
+  double rotation_1sigma = 0, rotation_2sigma = 0;  ///< NaN without orientation
+};
+
+template <typename Scalar>
+UncertaintyCoverage uncertaintyCoverage(const Calibration<Scalar>& cal, const CalibrationTable<Scalar>& table, OutOfVolume policy,
+                                        const FitOptions& options = {}) {
+  UncertaintyCoverage c;
+  const bool rot = table.hasOrientation() && cal.rotationMode() != RotationMode::None;
+  std::size_t p1 = 0, p2 = 0, r1 = 0, r2 = 0;
+  Scalar b[6];
+  for (const auto& s : table.stations) {
+    const auto sd = cal.uncertaintyAt(s.measured.position);
+    const ErrorValues<Scalar> ev = cal.errorFor(s.measured.position, policy);
+    if (!sd || !ev.kept) continue;
+    ++c.points;
+    stationTargets(table, s, rot ? RotationMode::RotVec : RotationMode::None, options, b);
+    for (int a = 0; a < (rot ? 6 : 3); ++a) {
+      const double z = std::abs(double(b[a] - ev.e[a])) / std::max(double((*sd)[a]), 1e-300);
+      (a < 3 ? p1 : r1) += z <= 1 ? 1 : 0;
+      (a < 3 ? p2 : r2) += z <= 2 ? 1 : 0;
+    }
+  }
+  const double n = double(std::max<std::size_t>(1, c.points));
+  c.position_1sigma = double(p1) / (3 * n);
+  c.position_2sigma = double(p2) / (3 * n);
+  c.rotation_1sigma = rot ? double(r1) / (3 * n) : std::numeric_limits<double>::quiet_NaN();
+  c.rotation_2sigma = rot ? double(r2) / (3 * n) : std::numeric_limits<double>::quiet_NaN();
+  return c;
+}
+
 /// Refuses a table that no fit in `mode` can use.
 template <typename Scalar>
 void checkTable(const CalibrationTable<Scalar>& table, RotationMode mode) {

@@ -7,6 +7,8 @@
 #include <string>
 #include <type_traits>
 #include <variant>
+#include <sstream>
+#include <vector>
 
 #include "emtc/models/gp/fit.hpp"
 #include "emtc/models/grid/fit.hpp"
@@ -17,8 +19,20 @@
 
 namespace emtc {
 
+struct EnsembleSpec;
+
 /// A model and its settings. The alternatives are in ModelType's order.
-using ModelSpec = std::variant<PolynomialSpec, GridSpec, LookupSpec, RbfSpec, PhysicsSpec, GpSpec>;
+using ModelSpec = std::variant<PolynomialSpec, GridSpec, LookupSpec, RbfSpec, PhysicsSpec, GpSpec, EnsembleSpec>;
+
+/// Stacked generalisation of other models with given convex weights (selection chooses the
+/// members and fits the weights to their cross-validated predictions; fitSelected).
+struct EnsembleSpec {
+  std::vector<ModelSpec> members;
+  std::vector<double> weights;
+
+  std::string label() const;
+  std::string family() const { return "ensemble"; }
+};
 static_assert(std::variant_size_v<ModelSpec> == std::variant_size_v<Field<double>>, "one spec per model field");
 
 /// The model a spec fits.
@@ -34,6 +48,18 @@ inline std::string label(const ModelSpec& spec) {
 inline std::string family(const ModelSpec& spec) {
   return std::visit([](const auto& s) { return s.family(); }, spec);
 }
+
+inline std::string EnsembleSpec::label() const {
+  std::ostringstream s;
+  s.precision(2);
+  s << "ensemble";
+  for (std::size_t k = 0; k < members.size(); ++k) s << (k ? " + " : " ") << weights[k] << " " << emtc::label(members[k]);
+  return s.str();
+}
+
+/// Fits `spec` to the table; options carries the rotation mode, margin and headroom.
+template <typename Scalar>
+FitResult<Scalar> fitModel(const CalibrationTable<Scalar>& table, const ModelSpec& spec, const FitOptions& options = {});
 
 template <typename Scalar>
 FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const PolynomialSpec& s, const FitOptions& o) { return fitPolynomial(table, s, o); }
@@ -54,6 +80,22 @@ FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const PhysicsSpec& 
   }
 }
 
+/// Each member fitted to the table, combined with the spec's weights.
+template <typename Scalar>
+FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const EnsembleSpec& s, const FitOptions& o) {
+  checkTable(table, o.rotation);
+  if (s.members.empty() || s.members.size() != s.weights.size()) throw FitError("ensemble: needs one weight per member");
+  std::vector<Calibration<Scalar>> members;
+  for (const ModelSpec& m : s.members) {
+    if (std::holds_alternative<EnsembleSpec>(m)) throw FitError("ensemble: a member cannot be an ensemble");
+    members.push_back(fitModel(table, m, o).calibration);
+  }
+  const ScatteredData<Scalar> d(table, o.rotation, o);
+  FitReport report;
+  report.design.rows = long(table.size());
+  return scatteredFit(table, d, o, EnsembleField<Scalar>(std::move(members), s.weights, d.normalization), std::move(report), s.label());
+}
+
 /// The spec cross-validation fits to each fold once `full` was fitted to the whole table: the
 /// same, except that a Gaussian process keeps the whole table's hyperparameters (estimating them
 /// is most of its cost, and four numbers learn little from one fold's stations).
@@ -69,9 +111,8 @@ ModelSpec foldSpec(const ModelSpec& spec, const Calibration<Scalar>& full) {
   return spec;
 }
 
-/// Fits `spec` to the table; options carries the rotation mode, margin and headroom.
 template <typename Scalar>
-FitResult<Scalar> fitModel(const CalibrationTable<Scalar>& table, const ModelSpec& spec, const FitOptions& options = {}) {
+FitResult<Scalar> fitModel(const CalibrationTable<Scalar>& table, const ModelSpec& spec, const FitOptions& options) {
   return std::visit([&](const auto& s) { return fit(table, s, options); }, spec);
 }
 

@@ -6,7 +6,9 @@
 //   * criterion: the mean held-out |dd| without the stations every candidate misses most (the
 //     `trim` share with the largest median-over-candidates error; the same stations for all);
 //   * one-standard-error rule: among the candidates whose score is within one paired standard
-//     error of the best, the cheapest to run (calibration/cost.hpp), then the best scored;
+//     error of the best, those of the cheapest cost tier (calibration/cost.hpp; tiers of 4x
+//     above 256 ns: below that a correction is negligible next to the node's per-transform
+//     work, and 59 against 77 ns must not decide), then the best scored;
 //   * cost: candidates whose estimated correction cost exceeds max_correction_ns are not chosen.
 #pragma once
 
@@ -30,8 +32,9 @@ struct SelectionOptions {
   bool spatial = true;     ///< blocks matched to the volume (false: single stations)
   double trim = 0.1;       ///< share of stations left out of the criterion (see the file comment)
   bool one_se = true;      ///< the cheapest candidate within one standard error of the best
-  /// Candidates estimated to cost more per correction are not chosen (ns; default: the node keeps
-  /// more than 100,000 transforms/s, README "Performance"); <= 0: no limit.
+  bool ensemble = true;    ///< stacking of the best few as one more candidate
+  /// Candidates estimated to cost more per correction are not chosen (ns; default: about the
+  /// node's own work per transform, README "Performance"); <= 0: no limit.
   double max_correction_ns = 5000;
   int max_order = 7;       ///< polynomial and ridge candidates up to this order
   int auto_max_order = 7;  ///< the "polynomial auto" candidate's highest order (--max-order)
@@ -94,6 +97,9 @@ HeldOut heldOutErrors(const CalibrationTable<Scalar>& table, const ModelSpec& sp
   h.fitted = std::all_of(h.d.begin(), h.d.end(), [](double v) { return std::isfinite(v); });
   return h;
 }
+
+/// Cost tier of an estimated correction cost: 0 below 256 ns, then one per factor of 4.
+inline int costTier(double ns) { return ns < 256 ? 0 : 1 + int(std::floor(std::log(ns / 256) / std::log(4.0))); }
 
 /// The report row of held-out errors.
 inline FitReport::Candidate candidateRow(const std::string& label, const HeldOut& h) {
@@ -185,11 +191,55 @@ inline RobustScores robustScores(const std::vector<HeldOut>& h, double trim) {
   return r;
 }
 
+/// Convex weights (w >= 0, sum 1) of the members' predictions p[k] (rows: stations in `rows`,
+/// columns: dx, dy, dz) that best fit the targets t in least squares: every subset of members
+/// solved with the sum constraint by QR, the best one whose weights are all non-negative.
+inline std::vector<double> simplexWeights(const std::vector<Eigen::MatrixXd>& p, const Eigen::MatrixXd& t, const std::vector<std::size_t>& rows) {
+  const std::size_t k = p.size();
+  std::vector<double> best_w(k, 0.0);
+  double best = std::numeric_limits<double>::infinity();
+  const long n = long(rows.size()) * 3;
+  for (unsigned mask = 1; mask < (1u << k); ++mask) {
+    std::vector<std::size_t> s;
+    for (std::size_t j = 0; j < k; ++j)
+      if (mask & (1u << j)) s.push_back(j);
+    const std::size_t last = s.back();
+    Eigen::MatrixXd a(n, long(s.size()) - 1);
+    Eigen::VectorXd b(n);
+    for (std::size_t r = 0; r < rows.size(); ++r)
+      for (int c = 0; c < 3; ++c) {
+        const long row = long(r) * 3 + c;
+        b[row] = t(long(rows[r]), c) - p[last](long(rows[r]), c);
+        for (std::size_t j = 0; j + 1 < s.size(); ++j) a(row, long(j)) = p[s[j]](long(rows[r]), c) - p[last](long(rows[r]), c);
+      }
+    std::vector<double> w(k, 0.0);
+    double sum = 0;
+    if (s.size() > 1) {
+      const Eigen::VectorXd x = a.colPivHouseholderQr().solve(b);
+      for (std::size_t j = 0; j + 1 < s.size(); ++j) w[s[j]] = x[long(j)], sum += x[long(j)];
+    }
+    w[last] = 1 - sum;
+    if (std::any_of(w.begin(), w.end(), [](double v) { return v < 0 || !std::isfinite(v); })) continue;
+    double cost = 0;
+    for (std::size_t r : rows)
+      for (int c = 0; c < 3; ++c) {
+        double e = t(long(r), c);
+        for (std::size_t j = 0; j < k; ++j) e -= w[j] * p[j](long(r), c);
+        cost += e * e;
+      }
+    if (cost < best) best = cost, best_w = w;
+  }
+  return best_w;
+}
+
 /// Cross-validates every candidate (see the file comment), fits the one chosen to the whole
 /// table, and records the table it chose from, the fold scheme and the suspect stations.
+/// `fitted`, when given, receives every candidate's fit to the whole table (in the report's
+/// order; none where it could not be fitted), so that a comparison need not refit them.
 template <typename Scalar>
 FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::vector<ModelSpec>& candidates,
-                              const FitOptions& options, const SelectionOptions& sel) {
+                              const FitOptions& options, const SelectionOptions& sel,
+                              std::vector<std::optional<Calibration<Scalar>>>* fitted = nullptr) {
   checkTable(table, options.rotation);
   if (candidates.empty()) throw FitError(table.source + ": no model can be fitted to " + std::to_string(table.size()) + " stations");
   const std::size_t n = candidates.size();
@@ -219,22 +269,116 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
   parallelFor(n, [&](std::size_t i) {
     if (eligible[i]) held[i] = heldOutErrors(table, foldSpec(candidates[i], full[i]->calibration), options, splits);
   });
-  const RobustScores scores = robustScores(held, sel.trim);
+  RobustScores scores = robustScores(held, sel.trim);
+  // Stacking: the best-scored candidate of up to four families, combined with convex weights
+  // fitted to their held-out predictions; its own held-out errors cross-fitted (the weights of
+  // each fold from the other folds' stations), so that it competes on equal terms.
+  std::vector<ModelSpec> all = candidates;
+  if (sel.ensemble && scores.best >= 0) {
+    std::vector<std::size_t> pool;
+    std::vector<std::string> families;
+    std::vector<std::size_t> by_score;
+    for (std::size_t i = 0; i < n; ++i)
+      if (held[i].fitted) by_score.push_back(i);
+    std::sort(by_score.begin(), by_score.end(), [&](std::size_t a, std::size_t b) { return scores.score[a] < scores.score[b]; });
+    for (std::size_t i : by_score) {
+      const std::string fam = family(candidates[i]);
+      if (std::find(families.begin(), families.end(), fam) != families.end()) continue;
+      families.push_back(fam);
+      pool.push_back(i);
+      if (pool.size() == 4) break;
+    }
+    if (pool.size() >= 2) {
+      const std::size_t m = table.size();
+      Eigen::MatrixXd t(long(m), 6);
+      Scalar b6[6];
+      for (std::size_t i = 0; i < m; ++i) {
+        stationTargets(table, table.stations[i], options.rotation, options, b6);
+        for (int c = 0; c < 6; ++c) t(long(i), c) = double(b6[c]);
+      }
+      std::vector<Eigen::MatrixXd> p;
+      for (std::size_t i : pool) p.push_back(held[i].e);
+      std::vector<std::size_t> kept;
+      for (std::size_t i = 0; i < m; ++i)
+        if (scores.kept[i]) kept.push_back(i);
+      const std::vector<int>& fold = splits[0];
+      HeldOut h;
+      h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
+      h.d.assign(m, 0);
+      h.angle.assign(m, std::numeric_limits<double>::quiet_NaN());
+      const int folds = *std::max_element(fold.begin(), fold.end()) + 1;
+      for (int f = 0; f < folds; ++f) {
+        std::vector<std::size_t> train;
+        for (std::size_t i : kept)
+          if (fold[i] != f) train.push_back(i);
+        const std::vector<double> w = simplexWeights(p, t, train);
+        for (std::size_t i = 0; i < m; ++i)
+          if (fold[i] == f)
+            for (std::size_t j = 0; j < pool.size(); ++j) h.e.row(long(i)) += w[j] * p[j].row(long(i));
+      }
+      for (std::size_t i = 0; i < m; ++i) {
+        const Station<Scalar>& s = table.stations[i];
+        h.d[i] = (t.row(long(i)).head<3>() - h.e.row(long(i)).head<3>()).norm();
+        if (table.hasOrientation()) {
+          const Eigen::Quaterniond corrected = options.rotation == RotationMode::None
+                                                   ? s.measured.orientation.template cast<double>()
+                                                   : (expRotation(Eigen::Vector3d(h.e.row(long(i)).tail<3>().transpose())) *
+                                                      s.measured.orientation.template cast<double>());
+          h.angle[i] = rotationAngle(corrected, s.true_pose.orientation.template cast<double>());
+        }
+      }
+      h.fitted = true;
+      const std::vector<double> w = simplexWeights(p, t, kept);
+      EnsembleSpec spec;
+      std::vector<Calibration<Scalar>> members;
+      for (std::size_t j = 0; j < pool.size(); ++j) {
+        if (w[j] <= 0) continue;
+        spec.members.push_back(candidates[pool[j]]);
+        spec.weights.push_back(w[j]);
+        members.push_back(full[pool[j]]->calibration);
+      }
+      if (members.size() >= 2 && options.rotation != RotationMode::Euler) {
+        const ScatteredData<Scalar> d(table, options.rotation, options);
+        FitReport report;
+        report.design.rows = long(m);
+        full.push_back(scatteredFit(table, d, options, EnsembleField<Scalar>(std::move(members), spec.weights, d.normalization),
+                                    std::move(report), spec.label()));
+        all.push_back(spec);
+        held.push_back(h);
+        FitReport::Candidate row = candidateRow(spec.label(), HeldOut{});
+        row.correction_ns = estimatedCorrectionNs(full.back()->calibration);
+        eligible.push_back(1);
+        if (sel.max_correction_ns > 0 && row.correction_ns > sel.max_correction_ns) {
+          row.note = "too slow";
+          eligible.back() = 0;
+          held.back() = HeldOut{};
+        }
+        rows.push_back(row);
+        scores = robustScores(held, sel.trim);
+      }
+    }
+  }
+  const std::size_t n_all = all.size();
   if (scores.best < 0) throw FitError(table.source + ": no candidate model could be cross-validated on " + std::to_string(table.size()) + " stations");
   int chosen = scores.best;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < n_all; ++i) {
     if (!held[i].fitted) {
       if (eligible[i]) rows[i].note = "a fold cannot be fitted";
       continue;
     }
     const double ns = rows[i].correction_ns;
-    rows[i] = [&] { auto r = candidateRow(label(candidates[i]), held[i]); r.correction_ns = ns; return r; }();
+    rows[i] = [&] { auto r = candidateRow(label(all[i]), held[i]); r.correction_ns = ns; return r; }();
     rows[i].cv_score = scores.score[i];
     rows[i].cv_se = scores.se[i];
     if (!sel.one_se || int(i) == chosen) continue;
     const std::size_t b = std::size_t(scores.best), c = std::size_t(chosen);
     const bool within = scores.score[i] <= scores.score[b] + scores.se[i];
-    if (within && (ns < rows[c].correction_ns || (ns == rows[c].correction_ns && scores.score[i] < scores.score[c]))) chosen = int(i);
+    const int tier = costTier(ns), chosen_tier = costTier(rows[c].correction_ns);
+    if (within && (tier < chosen_tier || (tier == chosen_tier && scores.score[i] < scores.score[c]))) chosen = int(i);
+  }
+  if (fitted) {
+    fitted->clear();
+    for (const auto& f : full) fitted->push_back(f ? std::optional<Calibration<Scalar>>(f->calibration) : std::nullopt);
   }
   FitResult<Scalar> out = std::move(*full[std::size_t(chosen)]);
   out.report.candidates = rows;

@@ -84,10 +84,14 @@ inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, Rotatio
 inline void emitField(YAML::Emitter& out, const GpField<double>& f, RotationMode mode) {
   out << YAML::Key << "gp" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "kernel" << YAML::Value << std::string(toString(f.kernel()));
-  const auto& h = f.hyperparameters();
-  out << YAML::Key << "lengthscales" << YAML::Value;
-  emitNumbers(out, h.lengthscales.data(), 3);
-  out << YAML::Key << "noise_ratio" << YAML::Value << formatExact(h.noise_ratio);
+  // One correlation for the position outputs, one for the rotation outputs.
+  for (int g = 0; g < (mode == RotationMode::None ? 1 : kGpGroups); ++g) {
+    const auto& h = f.hyperparameters()[std::size_t(g)];
+    out << YAML::Key << (g == 0 ? "position" : "rotation") << YAML::Value << YAML::BeginMap;
+    out << YAML::Key << "lengthscales" << YAML::Value;
+    emitNumbers(out, h.lengthscales.data(), 3);
+    out << YAML::Key << "noise_ratio" << YAML::Value << formatExact(h.noise_ratio) << YAML::EndMap;
+  }
   out << YAML::Key << "amplitude" << YAML::Value;
   emitNumbers(out, f.amplitude().data(), outputCount(mode));
   out << YAML::Key << "centers" << YAML::Value;
@@ -102,15 +106,21 @@ inline GpField<double> readGp(const Reader& r, const YAML::Node& root, RotationM
   const std::string kt = r.text(r.child(g, "gp", "kernel"), "gp.kernel");
   const auto kernel = parseGpKernel(kt);
   if (!kernel) r.fail("gp.kernel", g["kernel"], "unknown kernel '" + kt + "' (matern52, se)");
-  GpHyperparameters h;
-  const YAML::Node ls = r.child(g, "gp", "lengthscales");
-  if (!ls.IsSequence() || ls.size() != 3) r.fail("gp.lengthscales", ls, "expected 3 numbers");
-  for (int a = 0; a < 3; ++a) {
-    h.lengthscales[a] = r.number(ls[a], "gp.lengthscales[" + std::to_string(a) + "]");
-    if (!(h.lengthscales[a] > 0)) r.fail("gp.lengthscales[" + std::to_string(a) + "]", ls[a], "must be positive");
+  GpField<double>::Groups h;
+  for (int grp = 0; grp < (mode == RotationMode::None ? 1 : kGpGroups); ++grp) {
+    const std::string name = grp == 0 ? "position" : "rotation", key = "gp." + name;
+    const YAML::Node gn = r.child(g, "gp", name);
+    GpHyperparameters& hg = h[std::size_t(grp)];
+    const YAML::Node ls = r.child(gn, key, "lengthscales");
+    if (!ls.IsSequence() || ls.size() != 3) r.fail(key + ".lengthscales", ls, "expected 3 numbers");
+    for (int a = 0; a < 3; ++a) {
+      const std::string lk = key + ".lengthscales[" + std::to_string(a) + "]";
+      hg.lengthscales[a] = r.number(ls[a], lk);
+      if (!(hg.lengthscales[a] > 0)) r.fail(lk, ls[a], "must be positive");
+    }
+    hg.noise_ratio = r.number(r.child(gn, key, "noise_ratio"), key + ".noise_ratio");
+    if (!(hg.noise_ratio >= 0)) r.fail(key + ".noise_ratio", gn["noise_ratio"], "must not be negative");
   }
-  h.noise_ratio = r.number(r.child(g, "gp", "noise_ratio"), "gp.noise_ratio");
-  if (!(h.noise_ratio >= 0)) r.fail("gp.noise_ratio", g["noise_ratio"], "must not be negative");
   const YAML::Node am = r.child(g, "gp", "amplitude");
   const int k = outputCount(mode);
   if (!am.IsSequence() || am.size() != std::size_t(k)) r.fail("gp.amplitude", am, "expected " + std::to_string(k) + " numbers");

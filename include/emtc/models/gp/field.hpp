@@ -6,6 +6,8 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 #include <string_view>
@@ -32,11 +34,17 @@ Scalar gpCorrelation(GpKernel k, Scalar r2) {
   return (Scalar(1) + s + Scalar(5) / Scalar(3) * r2) * std::exp(-s);
 }
 
-/// The hyperparameters of a Gaussian-process field.
+/// The hyperparameters of one group of outputs of a Gaussian-process field.
 struct GpHyperparameters {
   Eigen::Vector3d lengthscales = Eigen::Vector3d::Constant(0.5);  ///< normalised units, per axis
-  double noise_ratio = 1e-2;  ///< noise variance / signal variance (shared by the outputs)
+  double noise_ratio = 1e-2;  ///< noise variance / signal variance (shared by the group's outputs)
 };
+
+/// Position errors depend on where the sensor is only; orientation errors also on how it is
+/// turned (the metal's field enters through the sensor's coils), so the two groups of outputs
+/// (dx, dy, dz) and (r0, r1, r2) have their own correlation.
+inline constexpr int kGpGroups = 2;
+inline constexpr int gpGroupOf(int output) { return output < 3 ? 0 : 1; }
 
 template <typename Scalar>
 class GpField {
@@ -45,44 +53,54 @@ class GpField {
   using Weights = Eigen::Matrix<Scalar, Eigen::Dynamic, 6, Eigen::RowMajor>;
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
   using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
+  using Groups = std::array<GpHyperparameters, kGpGroups>;
 
   GpField() = default;
   /// centers: normalised station positions; weights: K^-1 y per output, in output units;
   /// amplitude: each output's prior standard deviation (output units; 0: not modelled).
-  /// Factorises the correlation matrix once (for standard deviations); throws InputError if it
-  /// is not positive definite.
-  GpField(const Centers& centers, const Weights& weights, GpKernel kernel, const GpHyperparameters& h, const Vector6& amplitude)
+  /// Factorises each group's correlation matrix once (for standard deviations); throws
+  /// InputError if one is not positive definite.
+  GpField(const Centers& centers, const Weights& weights, GpKernel kernel, const Groups& h, const Vector6& amplitude)
       : centers_(centers), weights_(weights), kernel_(kernel), h_(h), amplitude_(amplitude) {
     if (centers_.rows() != weights_.rows() || centers_.rows() == 0) throw InputError("gp: needs one weight row per centre");
-    if (!(h_.lengthscales.minCoeff() > 0) || !(h_.noise_ratio >= 0) || !h_.lengthscales.allFinite())
-      throw InputError("gp: lengthscales must be positive and the noise ratio not negative");
     if (!(amplitude_.minCoeff() >= 0)) throw InputError("gp: amplitudes must not be negative");
-    for (int a = 0; a < 3; ++a) inv_l_[a] = Scalar(1 / h_.lengthscales[a]);
     const long n = centers_.rows();
-    Eigen::MatrixXd k(n, n);
-    for (long i = 0; i < n; ++i)
-      for (long j = 0; j <= i; ++j) k(i, j) = k(j, i) = double(correlation(centers_.row(i).transpose(), centers_.row(j)));
-    k.diagonal().array() += h_.noise_ratio;
-    Eigen::LLT<Eigen::MatrixXd> llt(k);
-    if (llt.info() != Eigen::Success) throw InputError("gp: the correlation matrix of the centres is not positive definite");
-    chol_ = llt.matrixL().toDenseMatrix().template cast<Scalar>();
+    for (int g = 0; g < kGpGroups; ++g) {
+      if (!(h_[g].lengthscales.minCoeff() > 0) || !(h_[g].noise_ratio >= 0) || !h_[g].lengthscales.allFinite())
+        throw InputError("gp: lengthscales must be positive and the noise ratio not negative");
+      for (int a = 0; a < 3; ++a) inv_l_[g][a] = Scalar(1 / h_[g].lengthscales[a]);
+      Eigen::MatrixXd k(n, n);
+      for (long i = 0; i < n; ++i)
+        for (long j = 0; j <= i; ++j) k(i, j) = k(j, i) = double(correlation(g, centers_.row(i).transpose(), centers_.row(j)));
+      k.diagonal().array() += h_[g].noise_ratio;
+      Eigen::LLT<Eigen::MatrixXd> llt(k);
+      if (llt.info() != Eigen::Success) throw InputError("gp: the correlation matrix of the centres is not positive definite");
+      chol_[g] = llt.matrixL().toDenseMatrix().template cast<Scalar>();
+    }
   }
 
   const Centers& centers() const { return centers_; }
   const Weights& weights() const { return weights_; }
   GpKernel kernel() const { return kernel_; }
-  const GpHyperparameters& hyperparameters() const { return h_; }
+  const Groups& hyperparameters() const { return h_; }
   const Vector6& amplitude() const { return amplitude_; }
 
-  /// Adds the posterior mean sum_i w_i k(u, c_i) to e[0..6). No heap use.
+  /// Adds the posterior mean sum_i w_i k_g(u, c_i) to e[0..6). No heap use.
   void addTo(const Vector3& u, Scalar* e) const {
     Scalar a[6] = {0, 0, 0, 0, 0, 0};
     const Scalar* c = centers_.data();
     const Scalar* w = weights_.data();
+    const bool rotation = amplitude_.template tail<3>().maxCoeff() > 0;
     for (long i = 0; i < centers_.rows(); ++i, c += 3, w += 6) {
-      const Scalar dx = (u[0] - c[0]) * inv_l_[0], dy = (u[1] - c[1]) * inv_l_[1], dz = (u[2] - c[2]) * inv_l_[2];
-      const Scalar f = gpCorrelation(kernel_, dx * dx + dy * dy + dz * dz);
-      for (int o = 0; o < 6; ++o) a[o] += f * w[o];
+      const Scalar f = correlation(0, u, c);
+      a[0] += f * w[0];
+      a[1] += f * w[1];
+      a[2] += f * w[2];
+      if (!rotation) continue;
+      const Scalar fr = correlation(1, u, c);
+      a[3] += fr * w[3];
+      a[4] += fr * w[4];
+      a[5] += fr * w[5];
     }
     for (int o = 0; o < 6; ++o) e[o] += a[o];
   }
@@ -91,14 +109,19 @@ class GpField {
   /// noise included). Allocates (one vector per centre count).
   Vector6 stddevAt(const Vector3& u) const {
     const long n = centers_.rows();
-    Eigen::Matrix<Scalar, Eigen::Dynamic, 1> k(n);
-    for (long i = 0; i < n; ++i) k[i] = correlation(u, centers_.row(i));
-    chol_.template triangularView<Eigen::Lower>().solveInPlace(k);
-    const Scalar var = std::max(Scalar(h_.noise_ratio), Scalar(1 + h_.noise_ratio) - k.squaredNorm());
-    return amplitude_ * std::sqrt(var);
+    Vector6 out;
+    for (int g = 0; g < kGpGroups; ++g) {
+      Eigen::Matrix<Scalar, Eigen::Dynamic, 1> k(n);
+      for (long i = 0; i < n; ++i) k[i] = correlation(g, u, centers_.row(i));
+      chol_[g].template triangularView<Eigen::Lower>().solveInPlace(k);
+      const Scalar eta = Scalar(h_[g].noise_ratio);
+      const Scalar var = std::max(eta, Scalar(1) + eta - k.squaredNorm());
+      out.template segment<3>(3 * g) = amplitude_.template segment<3>(3 * g) * std::sqrt(var);
+    }
+    return out;
   }
 
-  double estimatedNs() const { return 9.0 * double(centers_.rows()); }
+  double estimatedNs() const { return (amplitude_.template tail<3>().maxCoeff() > 0 ? 16.0 : 8.0) * double(centers_.rows()); }
 
   template <typename Other>
   GpField<Other> cast() const {
@@ -107,10 +130,10 @@ class GpField {
 
  private:
   template <typename A, typename B>
-  Scalar correlation(const A& u, const B& c) const {
+  Scalar correlation(int g, const A& u, const B& c) const {
     Scalar r2 = 0;
     for (int a = 0; a < 3; ++a) {
-      const Scalar d = (u[a] - c[a]) * inv_l_[a];
+      const Scalar d = (u[a] - c[a]) * inv_l_[g][a];
       r2 += d * d;
     }
     return gpCorrelation(kernel_, r2);
@@ -119,10 +142,10 @@ class GpField {
   Centers centers_ = Centers::Zero(1, 3);
   Weights weights_ = Weights::Zero(1, 6);
   GpKernel kernel_ = GpKernel::Matern52;
-  GpHyperparameters h_;
+  Groups h_{};
   Vector6 amplitude_ = Vector6::Zero();
-  Scalar inv_l_[3] = {2, 2, 2};
-  Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> chol_ = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>::Ones(1, 1);
+  Scalar inv_l_[kGpGroups][3] = {{2, 2, 2}, {2, 2, 2}};
+  std::array<Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>, kGpGroups> chol_{};
 };
 
 }  // namespace emtc

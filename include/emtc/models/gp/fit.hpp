@@ -1,5 +1,7 @@
 // emtc: fitting the Gaussian-process model: universal kriging of the six station errors with a
-// linear mean (ordinary least squares, by QR), a shared anisotropic correlation whose three
+// polynomial mean (the paper's order-3 polynomial by default, fitted by least squares with QR;
+// lower when the stations are too few), so that far from the stations it falls back to the
+// paper's correction rather than to none; a shared anisotropic correlation whose three
 // lengthscales and noise share maximise the marginal likelihood (each output's amplitude profiled
 // out; Nelder-Mead on the log parameters), on at most max_centres stations spread over the
 // volume (farthest-point sampling; subset-of-data).
@@ -25,10 +27,12 @@ namespace emtc {
 struct GpSpec {
   GpKernel kernel = GpKernel::Matern52;
   int max_centres = 400;  ///< stations it interpolates (the rest are left out; cost grows with it)
+  int max_likelihood_stations = 200;  ///< of those, the ones the hyperparameters are estimated on (spread the same way)
   /// Given: these hyperparameters instead of maximising the marginal likelihood (the folds of
   /// cross-validation reuse the whole table's).
-  std::optional<GpHyperparameters> fixed;
-  BasisType basis = BasisType::Monomial;  ///< of the linear mean
+  std::optional<std::array<GpHyperparameters, kGpGroups>> fixed;
+  int mean_order = 3;                     ///< total degree of the polynomial mean (lowered to what the stations allow)
+  BasisType basis = BasisType::Legendre;  ///< of the polynomial mean
 
   std::string label() const { return std::string("gp ") + std::string(toString(kernel)); }
   std::string family() const { return "gp"; }
@@ -145,7 +149,10 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
   const ScatteredData<Scalar> d(table, mode, options);
   const long m = d.u.rows();
   const int outputs = mode == RotationMode::None ? 3 : 6;
-  const PolynomialBasis mean_basis(1, spec.basis);
+  // The mean's order: at most spec.mean_order, with at least three stations per term.
+  int mean_order = std::max(1, std::min(spec.mean_order, kMaxOrder));
+  while (mean_order > 1 && m < 3 * long(termCount(mean_order))) --mean_order;
+  const PolynomialBasis mean_basis(mean_order, spec.basis);
   const int p = mean_basis.size();
   if (m < 2 * p + 2) {
     throw FitError(table.source + ": the Gaussian process needs at least " + std::to_string(2 * p + 2) + " stations, the table has " +
@@ -181,47 +188,76 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
     scale[c] = s > 0 ? s : 1;
     y.col(c) /= scale[c];
   }
-  GpHyperparameters h;
-  double nll = std::numeric_limits<double>::quiet_NaN();
-  if (spec.fixed) {
-    h = *spec.fixed;
-  } else {
-    // Log parameters, bounded: lengthscales 0.02..20 box half-widths, noise share 1e-8..1.
-    auto unpack = [](const Eigen::VectorXd& x) {
-      GpHyperparameters g;
-      for (int a = 0; a < 3; ++a) g.lengthscales[a] = std::exp(std::clamp(x[a], std::log(0.02), std::log(20.0)));
-      g.noise_ratio = std::exp(std::clamp(x[3], std::log(1e-8), 0.0));
-      return g;
-    };
-    auto f = [&](const Eigen::VectorXd& x) { return gp_detail::negLogLikelihood(u, y, spec.kernel, unpack(x)); };
-    double best = std::numeric_limits<double>::infinity();
-    Eigen::VectorXd best_x;
-    for (const auto& start : {std::array<double, 2>{0.5, 1e-2}, std::array<double, 2>{0.15, 1e-4}}) {
-      Eigen::VectorXd x0(4);
-      x0 << std::log(start[0]), std::log(start[0]), std::log(start[0]), std::log(start[1]);
-      double fx = 0;
-      const Eigen::VectorXd x = gp_detail::nelderMead(f, x0, 0.7, 160, &fx);
-      if (fx < best) best = fx, best_x = x;
-    }
-    if (!std::isfinite(best)) throw FitError(table.source + ": the Gaussian process's likelihood could not be evaluated (repeated stations?)");
-    h = unpack(best_x);
-    nll = best;
-  }
-  Eigen::MatrixXd k(n, n);
-  const Eigen::Array3d inv = h.lengthscales.cwiseInverse().array();
+  // Correlations shorter than the stations' spacing are not identifiable from the stations (a
+  // grid's layers would just revert to the mean between them): the lengthscales' lower bound is
+  // the median distance from a station to its nearest neighbour.
+  std::vector<double> nn(std::size_t(n), std::numeric_limits<double>::infinity());
   for (long i = 0; i < n; ++i)
-    for (long j = 0; j <= i; ++j)
-      k(i, j) = k(j, i) = gpCorrelation(spec.kernel, ((u.row(i) - u.row(j)).transpose().array() * inv).matrix().squaredNorm());
-  k.diagonal().array() += h.noise_ratio;
-  Eigen::LLT<Eigen::MatrixXd> llt(k);
-  if (llt.info() != Eigen::Success) throw FitError(table.source + ": the Gaussian process's correlation matrix is singular (repeated stations?)");
-  const Eigen::MatrixXd alpha = llt.solve(y);
+    for (long j = 0; j < n; ++j)
+      if (i != j) nn[std::size_t(i)] = std::min(nn[std::size_t(i)], (u.row(i) - u.row(j)).norm());
+  std::nth_element(nn.begin(), nn.begin() + long(nn.size() / 2), nn.end());
+  const double min_length = std::clamp(nn[nn.size() / 2], 0.02, 1.0);
+  typename GpField<Scalar>::Groups h;
   typename GpField<Scalar>::Weights w = GpField<Scalar>::Weights::Zero(n, 6);
   typename GpField<Scalar>::Vector6 amplitude = GpField<Scalar>::Vector6::Zero();
-  for (int c = 0; c < outputs; ++c) {
-    w.col(c) = (alpha.col(c) * scale[c]).template cast<Scalar>();
-    // The profiled amplitude: sigma_c^2 = y_c^T K^-1 y_c / n (standardised units).
-    amplitude[c] = Scalar(scale[c] * std::sqrt(y.col(c).dot(alpha.col(c)) / double(n)));
+  double nll = 0;
+  for (int g = 0; g * 3 < outputs; ++g) {
+    const Eigen::MatrixXd yg = y.middleCols(3 * g, 3);
+    // The likelihood on a spread subset: each evaluation is a Cholesky factorisation, O(n^3).
+    const std::vector<long> ml_rows = gp_detail::spreadSubset(u, std::min<long>(n, std::max(2L * p + 2, long(spec.max_likelihood_stations))));
+    Eigen::Matrix<double, Eigen::Dynamic, 3> u_ml(long(ml_rows.size()), 3);
+    Eigen::MatrixXd y_ml(long(ml_rows.size()), 3);
+    for (std::size_t i = 0; i < ml_rows.size(); ++i) {
+      u_ml.row(long(i)) = u.row(ml_rows[i]);
+      y_ml.row(long(i)) = yg.row(ml_rows[i]);
+    }
+    if (spec.fixed) {
+      h[std::size_t(g)] = (*spec.fixed)[std::size_t(g)];
+    } else {
+      // Log parameters, bounded: lengthscales min_length..20 box half-widths, noise share 1e-6..1 (a
+      // noise standard deviation of 0.1% of the signal's: below any tracker's, and it keeps the
+      // correlation matrix positive definite in float too).
+      auto unpack = [&](const Eigen::VectorXd& x) {
+        GpHyperparameters q;
+        for (int a = 0; a < 3; ++a) q.lengthscales[a] = std::exp(std::clamp(x[a], std::log(min_length), std::log(20.0)));
+        q.noise_ratio = std::exp(std::clamp(x[3], std::log(1e-6), 0.0));
+        return q;
+      };
+      auto f = [&](const Eigen::VectorXd& x) { return gp_detail::negLogLikelihood(u_ml, y_ml, spec.kernel, unpack(x)); };
+      double best = std::numeric_limits<double>::infinity();
+      Eigen::VectorXd best_x;
+      for (const auto& start : {std::array<double, 2>{2.0, 1e-2}, std::array<double, 2>{1.0, 1e-4}}) {
+        Eigen::VectorXd x0(4);
+        const double l0 = std::log(std::max(start[0] * min_length, 0.3 * start[0]));
+        x0 << l0, l0, l0, std::log(start[1]);
+        double fx = 0;
+        const Eigen::VectorXd x = gp_detail::nelderMead(f, x0, 0.7, 160, &fx);
+        if (fx < best) best = fx, best_x = x;
+      }
+      if (!std::isfinite(best)) throw FitError(table.source + ": the Gaussian process's likelihood could not be evaluated (repeated stations?)");
+      h[std::size_t(g)] = unpack(best_x);
+      nll += best;
+    }
+    const GpHyperparameters& hg = h[std::size_t(g)];
+    Eigen::MatrixXd k(n, n);
+    const Eigen::Array3d inv = hg.lengthscales.cwiseInverse().array();
+    for (long i = 0; i < n; ++i)
+      for (long j = 0; j <= i; ++j)
+        k(i, j) = k(j, i) = gpCorrelation(spec.kernel, ((u.row(i) - u.row(j)).transpose().array() * inv).matrix().squaredNorm());
+    k.diagonal().array() += hg.noise_ratio;
+    Eigen::LLT<Eigen::MatrixXd> llt(k);
+    if (llt.info() != Eigen::Success) throw FitError(table.source + ": the Gaussian process's correlation matrix is singular (repeated stations?)");
+    const Eigen::MatrixXd alpha = llt.solve(yg);
+    // The amplitude: the profiled sigma^2 = y^T K^-1 y / n (standardised units). (Rescaling it by
+    // the stations' leave-one-out z-scores was tried: stations are nearer each other than the
+    // volume's points are to them, so it made the deviations at validation points too small.)
+    Eigen::Vector3d sigma2;
+    for (int c = 0; c < 3; ++c) sigma2[c] = std::max(yg.col(c).dot(alpha.col(c)) / double(n), 1e-300);
+    for (int c = 0; c < 3; ++c) {
+      const int o = 3 * g + c;
+      w.col(o) = (alpha.col(c) * scale[o]).template cast<Scalar>();
+      amplitude[o] = Scalar(scale[o] * std::sqrt(sigma2[c]));
+    }
   }
   typename GpField<Scalar>::Centers centres = u.template cast<Scalar>();
   typename Calibration<Scalar>::Coefficients coeff = Calibration<Scalar>::Coefficients::Zero(p, 6);
@@ -233,11 +269,13 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
   summary.design.condition = std::numeric_limits<double>::quiet_NaN();
   std::ostringstream s;
   s.precision(4);
-  s << spec.label() << ": " << n << " of " << m << " stations, lengthscales " << h.lengthscales.transpose() << " (normalised), noise share "
-    << h.noise_ratio;
-  if (std::isfinite(nll)) s << ", -log likelihood " << nll;
-  return scatteredFit(table, d, options, GpField<Scalar>(centres, w, spec.kernel, h, amplitude), std::move(summary), s.str(), 1, &coeff,
-                      spec.basis);
+  s << spec.label() << ": " << n << " of " << m << " stations; position lengthscales " << h[0].lengthscales.transpose()
+    << " (normalised), noise share " << h[0].noise_ratio;
+  if (outputs == 6) s << "; rotation lengthscales " << h[1].lengthscales.transpose() << ", noise share " << h[1].noise_ratio;
+  if (!spec.fixed) s << "; -log likelihood " << nll;
+  s << "; mean of order " << mean_order;
+  return scatteredFit(table, d, options, GpField<Scalar>(centres, w, spec.kernel, h, amplitude), std::move(summary), s.str(), mean_order,
+                      &coeff, spec.basis);
 }
 
 }  // namespace emtc
