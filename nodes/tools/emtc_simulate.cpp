@@ -11,7 +11,8 @@ namespace {
 
 const char* const kUsage =
     "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N]\n"
-    "  SCENARIO       cave | aurora | random-orientation | dense\n"
+    "  SCENARIO       cave | aurora | random-orientation | dense | random (a random scene drawn from\n"
+    "                 --seed: include/emtc/sim/random_scene.hpp)\n"
     "  -o DIR         where to write SCENARIO_calibration.csv and SCENARIO_validation.csv (default .)\n"
     "  --seed N       random seed for placement, noise and random stations (default 1)\n"
     "  --stations N   number of calibration stations of the dense scenario (default 1000)\n";
@@ -29,7 +30,7 @@ int simulateMain(int argc, char** argv) {
   if (args.given("--stations")) stations = cli::parseInt("--stations", args.value("--stations"));
   const auto& positionals = args.positionals(1);
   if (!positionals.empty()) scenario = positionals[0];
-  if (scenario.empty()) throw cli::UsageError("no scenario given (cave, aurora, random-orientation, dense)");
+  if (scenario.empty()) throw cli::UsageError("no scenario given (cave, aurora, random-orientation, dense, random)");
   const sim::Scenario sc = sim::makeScenario(scenario, seed, stations);
   // Calibration and validation draw placement and noise from their own streams of the seed.
   std::mt19937 cal_rng(seed * 2 + 1), val_rng(seed * 2 + 2);

@@ -193,6 +193,6 @@ TEST(Scenarios, UnknownScenarioIsNamed) {
     sim::makeScenario("moon", 1);
     FAIL();
   } catch (const InputError& e) {
-    EXPECT_STREQ(e.what(), "unknown scenario 'moon' (cave, aurora, random-orientation, dense)");
+    EXPECT_STREQ(e.what(), "unknown scenario 'moon' (cave, aurora, random-orientation, dense, random)");
   }
 }

@@ -198,7 +198,7 @@ TEST_F(Tools, SimulateIsDeterministicBySeed) {
   EXPECT_LE(io::readCalibrationTable<double>(path("dense_calibration.csv")).size(), 50u);
   const ToolResult bad = runTool(kSimulate + " moon -o " + path(""));
   EXPECT_EQ(bad.code, 2);
-  EXPECT_EQ(bad.err, "emtc_simulate: error: unknown scenario 'moon' (cave, aurora, random-orientation, dense)\n");
+  EXPECT_EQ(bad.err, "emtc_simulate: error: unknown scenario 'moon' (cave, aurora, random-orientation, dense, random)\n");
 }
 
 TEST_F(Tools, BundledDataIsWhatTheDocumentedCommandWrites) {
