@@ -180,14 +180,9 @@ inline RobustScores robustScores(const std::vector<HeldOut>& h, double trim) {
   // tailed): more than 3.5 MAD-sigmas above the median.
   std::vector<double> e(m);
   for (std::size_t i = 0; i < m; ++i) e[i] = std::log(std::max(r.station_error[i], 1e-300));
-  std::vector<double> w = e;
-  std::nth_element(w.begin(), w.begin() + long(m / 2), w.end());
-  const double med = w[m / 2];
-  for (auto& x : w) x = std::abs(x - med);
-  std::nth_element(w.begin(), w.begin() + long(m / 2), w.end());
-  const double sigma = 1.4826 * w[m / 2];
+  const double limit = folds_detail::logOutlierLimit(e);
   for (std::size_t i = 0; i < m; ++i)
-    if (m >= 8 && e[i] > med + 3.5 * sigma) r.suspects.push_back(i);
+    if (m >= 8 && e[i] > limit) r.suspects.push_back(i);
   return r;
 }
 
@@ -386,14 +381,13 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
   out.report.folds = std::max(2, std::min<int>(sel.folds, int(table.size())));
   out.report.cv_scheme = std::to_string(out.report.folds) + "-fold x " + std::to_string(std::max(1, sel.repeats)) + ", " +
                          plan.describe();
+  const double typical = scores.station_error.empty() ? 0 : folds_detail::median(scores.station_error);
   for (std::size_t i : scores.suspects) {
     FitReport::SuspectStation s;
     s.index = i;
     s.line = table.stations[i].line;
     s.error = scores.station_error[i];
-    std::vector<double> e = scores.station_error;
-    std::nth_element(e.begin(), e.begin() + long(e.size() / 2), e.end());
-    s.typical = e[e.size() / 2];
+    s.typical = typical;
     out.report.suspects.push_back(s);
   }
   return out;

@@ -47,6 +47,15 @@ inline double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+/// A robust upper limit of values already on a log scale (positive, heavy-tailed quantities:
+/// errors, distances): the median plus 3.5 MAD-sigmas.
+inline double logOutlierLimit(const std::vector<double>& logs) {
+  const double med = median(logs);
+  std::vector<double> dev(logs.size());
+  for (std::size_t i = 0; i < logs.size(); ++i) dev[i] = std::abs(logs[i] - med);
+  return med + 3.5 * 1.4826 * median(dev);
+}
+
 /// Median over stations of the distance to the nearest station of another fold.
 inline double heldOutDistance(const std::vector<Eigen::Vector3d>& u, const std::vector<int>& fold) {
   std::vector<double> d;
@@ -102,11 +111,8 @@ FoldPlan planFolds(const CalibrationTable<Scalar>& table, int k, unsigned seed) 
       if (i != j) nn[i] = std::min(nn[i], (u[i] - u[j]).norm());
   std::vector<double> lognn(u.size());
   for (std::size_t i = 0; i < u.size(); ++i) lognn[i] = std::log(std::max(nn[i], 1e-12));
-  const double med = folds_detail::median(lognn);
-  std::vector<double> dev(u.size());
-  for (std::size_t i = 0; i < u.size(); ++i) dev[i] = std::abs(lognn[i] - med);
-  const double sigma = 1.4826 * folds_detail::median(dev);
-  const CalibrationTable<Scalar> core = selectStations(table, [&](std::size_t i) { return lognn[i] <= med + 3.5 * sigma; });
+  const double limit = folds_detail::logOutlierLimit(lognn);
+  const CalibrationTable<Scalar> core = selectStations(table, [&](std::size_t i) { return lognn[i] <= limit; });
   FitOptions plain;
   CalibratedVolume<Scalar> volume = calibratedVolume(core.size() >= 4 ? core : table, RotationMode::None, plain);
   volume.finish();
