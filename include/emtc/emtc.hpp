@@ -9,6 +9,7 @@
 
 #include "emtc/calibration/calibration.hpp"
 #include "emtc/calibration/policies.hpp"
+#include "emtc/calibration/hand_eye.hpp"
 #include "emtc/calibration/registration.hpp"
 #include "emtc/calibration/volume.hpp"
 #include "emtc/core/calibration_table.hpp"

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "emtc/calibration/calibration.hpp"
+#include "emtc/calibration/hand_eye_fit.hpp"
 #include "emtc/calibration/registration.hpp"
 #include "emtc/core/calibration_table.hpp"
 #include "emtc/core/statistics.hpp"

@@ -156,7 +156,7 @@ int evalMain(int argc, char** argv) {
   std::cout << "), calibration " << cal_path << " (";
   if (cal.modelType() == ModelType::Polynomial) std::cout << "polynomial order " << cal.order();
   else std::cout << (!file.report || file.report->settings.empty() ? std::string(toString(cal.modelType())) : file.report->settings);
-  std::cout << ", rotation " << toString(cal.rotationMode()) << (cal.registration() ? ", registered rigidly" : "") << ")\n";
+  std::cout << ", rotation " << toString(cal.rotationMode()) << (cal.registration() ? std::string(", registered ") + (cal.registration()->type == RegistrationType::HandEye ? "hand-eye" : "rigidly") : std::string()) << ")\n";
   io::printBeforeAfter(std::cout, before, after, table.length_unit);
   const double gain_d = after.d.mean > 0 ? before.d.mean / after.d.mean : 0;
   std::cout << "mean |dd| " << io::formatFixed(before.d.mean, 3) << " -> " << io::formatFixed(after.d.mean, 3) << " "

@@ -39,11 +39,17 @@ const char* const kUsage =
     "  model settings:  --ridge LAMBDA (ridge), --kernel r|r3 and --smoothing S (rbf),\n"
     "                   --grid-nodes N and --smoothing S (grid), --weight linear|bump and --radius R\n"
     "                   (lookup; R in normalised units, the box is [-1,1]^3), --distorters N and\n"
-    "                   --transmitter X,Y,Z[,QW,QX,QY,QZ] (physics: induced dipoles to fit, and the\n"
-    "                   transmitter's pose in the table's frame, default the origin)\n"
-    "  --register rigid true poses are in another frame (robot base, optical tracker): estimate the\n"
-    "                   rigid transform to the tracker frame (and the sensor mounting rotation), store\n"
-    "                   it, and fit the correction to the registered true poses\n"
+    "                   --transmitter X,Y,Z[,QW,QX,QY,QZ]|none (physics: induced dipoles to fit, and the\n"
+    "                   transmitter's pose in the table's frame, default the origin; physics is a\n"
+    "                   candidate of --model auto unless none)\n"
+    "  --register rigid|hand-eye\n"
+    "                   true poses are in another frame (robot base, optical tracker): estimate the\n"
+    "                   transform to the tracker frame, store it, and fit the correction to the\n"
+    "                   registered true poses. rigid: Umeyama on positions and the mounting rotation;\n"
+    "                   hand-eye: the true poses are the marker's (tool flange's) poses in the\n"
+    "                   reference frame, and both the reference frame (Y) and the sensor on the\n"
+    "                   marker (X, with its lever arm) are estimated (AX = YB), robustly and\n"
+    "                   alternating with an order-3 correction\n"
     "  --margin LEN     readings this far outside the stations' box and hull still count as inside\n"
     "  --folds K        k of the k-fold cross-validation of the model choice (default 5)\n"
     "  --repeats R      fold splits the choice averages over (default 2)\n"
@@ -110,7 +116,9 @@ int fitMain(int argc, char** argv) {
     request.distorters = cli::parseInt("--distorters", text("--distorters"));
     if (*request.distorters < 0 || *request.distorters > 8) throw cli::UsageError("--distorters must be 0..8");
   }
-  if (given("--transmitter")) {
+  if (given("--transmitter") && text("--transmitter") == "none") {
+    sel.physics.reset();  // not a candidate of --model auto
+  } else if (given("--transmitter")) {
     cli::parseTransmitter("--transmitter", text("--transmitter"), &request.physics.transmitter_position, &request.physics.transmitter_orientation);
   }
   if (given("--kernel")) {
@@ -123,9 +131,10 @@ int fitMain(int argc, char** argv) {
     request.weight = parseLookupWeight(v);
     if (!request.weight) throw cli::UsageError("--weight: unknown weight '" + v + "' (linear, bump)");
   }
-  const bool register_rigid = given("--register");
-  if (register_rigid && text("--register") != "rigid") {
-    throw cli::UsageError("--register: unknown registration '" + text("--register") + "' (rigid)");
+  const bool register_rigid = given("--register") && text("--register") == "rigid";
+  const bool register_hand_eye = given("--register") && text("--register") == "hand-eye";
+  if (given("--register") && !register_rigid && !register_hand_eye) {
+    throw cli::UsageError("--register: unknown registration '" + text("--register") + "' (rigid, hand-eye)");
   }
   if (given("--margin")) {
     options.volume_margin = cli::parseDouble("--margin", text("--margin"));
@@ -182,7 +191,12 @@ int fitMain(int argc, char** argv) {
   if (!rotation_given && !recorded.hasOrientation()) options.rotation = RotationMode::None;
   sel.max_order = std::max(request.max_order, 1);
   std::optional<Registrationd> registration;
+  std::optional<JointHandEye> hand_eye;
   if (register_rigid) registration = estimateRegistration(recorded);
+  if (register_hand_eye) {
+    hand_eye = jointHandEye(recorded, options);
+    registration = hand_eye->hand_eye.registration();
+  }
   const CalibrationTabled table = registration ? registeredTable(recorded, *registration) : recorded;
 
   // The candidates: the models asked for, with the settings given fixed and the rest open.
@@ -222,7 +236,8 @@ int fitMain(int argc, char** argv) {
       std::cout << "suspect station: " << table.source << (s.line > 0 ? ":" + std::to_string(s.line) : "") << " (station "
                 << s.index << "): every model misses it by about " << io::formatFixed(s.error, 4) << " " << toString(unit)
                 << " held out, " << io::formatFixed(s.error / s.typical, 1)
-                << "x the typical station; check its true pose, or metal next to it\n";
+                << "x the typical station; check its true pose, or metal next to it"
+                << (s.excluded ? " (left out of the fit: the model cross-validates better without the suspect stations)" : "") << "\n";
     }
   }
   if (learning_curve) {
@@ -245,7 +260,25 @@ int fitMain(int argc, char** argv) {
               << ", rotation vector [" << io::formatFixed(w.x(), 3) << ", " << io::formatFixed(w.y(), 3) << ", "
               << io::formatFixed(w.z(), 3) << "] deg, sensor offset "
               << io::formatFixed(rotationAngle(registration->sensor_offset, Eigen::Quaterniond::Identity()) * 180 / EIGEN_PI, 3)
-              << " deg\n";
+              << " deg";
+    if (hand_eye) {
+      const HandEyeResult& h = hand_eye->hand_eye;
+      const Eigen::Vector3d l = registration->sensor_translation;
+      const double deg = 180 / EIGEN_PI;
+      auto worst = [&](int from, double scale) { return scale * h.sd.segment<3>(from).maxCoeff(); };
+      std::cout << ", lever arm (sensor in the marker frame) [" << io::formatFixed(l.x(), 4) << ", " << io::formatFixed(l.y(), 4) << ", "
+                << io::formatFixed(l.z(), 4) << "] " << toString(unit) << "\n"
+                << "hand-eye (AX = YB, alternated " << hand_eye->pass_rms.size() - 1 << " times with an order-" << hand_eye->order
+                << " correction): RMS position residual " << io::formatFixed(hand_eye->pass_rms.front(), 4) << " on raw readings, "
+                << io::formatFixed(hand_eye->pass_rms.back(), 4) << " " << toString(unit) << " on corrected ones; median rotation residual "
+                << io::formatFixed(hand_eye_detail::median(h.angle_residual) * deg, 3) << " deg; "
+                << std::count(h.downweighted.begin(), h.downweighted.end(), char(1)) << " of " << h.downweighted.size()
+                << " stations down-weighted (Huber)\n"
+                << "  standard deviations (largest axis): reference frame " << io::formatFixed(worst(3, 1), 4) << " " << toString(unit) << ", "
+                << io::formatFixed(worst(0, deg), 4) << " deg; sensor on the marker " << io::formatFixed(worst(9, 1), 4) << " "
+                << toString(unit) << ", " << io::formatFixed(worst(6, deg), 4) << " deg";
+    }
+    std::cout << "\n";
   }
   if (cal.modelType() == ModelType::Polynomial) {
     std::cout << "model: " << (f.ridge > 0 ? "ridge " : "") << "polynomial of order " << cal.order() << " (" << f.design.terms

@@ -237,3 +237,50 @@ TEST(PhysicsModel, FitsTheMetalOfASimulatedRoomAndCorrectsBetweenAndBeyondTheSta
   const Calibrationd back = io::calibrationFromYaml(io::calibrationToYaml(cal), "phys.yaml");
   for (const auto& s : t.stations) EXPECT_EQ(back.correct(s.measured).position, cal.correct(s.measured).position);
 }
+
+TEST(PhysicsModel, ItsParametersStayPhysicalWhereverLevenbergMarquardtSteps) {
+  // Any unconstrained vector maps to positive polarisabilities, image strengths in (-1, 1), and
+  // dipoles and planes within the reach; a physical set maps back to itself.
+  physics_detail::PhysicsBounds b;
+  b.center = Eigen::Vector3d(1, 2, 3);
+  b.reach = 10;
+  PhysicsParameters shape;
+  shape.dipoles.push_back({Eigen::Vector3d(4, 5, 6), 2.5});
+  shape.planes.push_back({Eigen::Vector3d::UnitY(), 7.0, -0.4});
+  const Eigen::VectorXd v = physics_detail::packPhysics(shape, b);
+  const PhysicsParameters back = physics_detail::unpackPhysics(shape, v, b);
+  EXPECT_LT((back.dipoles[0].position - shape.dipoles[0].position).norm(), 1e-12);
+  EXPECT_NEAR(back.dipoles[0].polarisability, 2.5, 1e-12);
+  EXPECT_NEAR(back.planes[0].offset, 7.0, 1e-12);
+  EXPECT_NEAR(back.planes[0].strength, -0.4, 1e-12);
+  for (double big : {-1e6, -30.0, 30.0, 1e6}) {
+    const PhysicsParameters p = physics_detail::unpackPhysics(shape, Eigen::VectorXd::Constant(v.size(), big), b);
+    EXPECT_LE((p.dipoles[0].position - b.center).norm(), b.reach + 1e-9);
+    EXPECT_GE(p.dipoles[0].polarisability, 0);
+    EXPECT_LE(std::abs(p.planes[0].offset - b.center.y()), b.reach + 1e-9);
+    EXPECT_LE(std::abs(p.planes[0].strength), 1.0);
+  }
+}
+
+TEST(PhysicsModel, RefusesATableWhoseStationsStraddleTheTransmitter) {
+  // A table in a room frame fitted as if the tracker frame's origin were the transmitter.
+  std::mt19937 rng(3);
+  const test::Affine w(0.02, rng), dp(0.2, rng);
+  const CalibrationTabled t = test::poseTable(dp, w, 60, rng, {-4, -4, -4}, {4, 4, 4});
+  try {
+    fitPhysics(t, PhysicsSpec{}, FitOptions{});
+    FAIL() << "fitted";
+  } catch (const FitError& e) {
+    EXPECT_NE(std::string(e.what()).find("test.csv: line "), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--transmitter"), std::string::npos) << e.what();
+  }
+  // It is a candidate of --model auto unless switched off, and then simply not fitted.
+  SelectionOptions sel;
+  auto has_physics = [](const std::vector<ModelSpec>& c) {
+    return std::any_of(c.begin(), c.end(), [](const ModelSpec& s) { return std::holds_alternative<PhysicsSpec>(s); });
+  };
+  EXPECT_TRUE(has_physics(candidateModels(t, sel)));
+  EXPECT_FALSE(has_physics(candidateModels(t, sel, "grid")));
+  sel.physics.reset();
+  EXPECT_FALSE(has_physics(candidateModels(t, sel)));
+}

@@ -132,10 +132,26 @@ TEST(RobustSelection, ReportsAMisplacedStationAsSuspect) {
   EXPECT_EQ(f.report.suspects[0].index, 37u);
   EXPECT_EQ(f.report.suspects[0].line, table.stations[37].line);
   EXPECT_GT(f.report.suspects[0].error, 1.0);
+  // The typo drags every model; refitted without it the choice cross-validates better, so the
+  // station is left out, and the correction is closer to the true distortion than with it.
+  EXPECT_TRUE(f.report.suspects[0].excluded);
+  SelectionOptions keep_all;
+  keep_all.robust_refit = false;
+  const FitResult<double> kept = fitSelected(table, candidates, FitOptions{}, keep_all);
+  EXPECT_FALSE(kept.report.suspects.at(0).excluded);
+  double e_robust = 0, e_kept = 0;
+  for (std::size_t i = 0; i < table.size(); ++i) {
+    if (i == 37) continue;
+    const Stationd& s = table.stations[i];
+    e_robust += (f.calibration.correct(s.measured).position - s.true_pose.position).norm();
+    e_kept += (kept.calibration.correct(s.measured).position - s.true_pose.position).norm();
+  }
+  EXPECT_LT(e_robust, 0.5 * e_kept) << "mean on the good stations: robust " << e_robust / 149 << ", kept " << e_kept / 149;
   // The report round-trips through the file.
   const io::CalibrationFile back = io::calibrationFileFromYaml(io::calibrationToYaml(f.calibration, &f.report), "x.yaml");
   ASSERT_EQ(back.report->suspects.size(), 1u);
   EXPECT_EQ(back.report->suspects[0].line, table.stations[37].line);
+  EXPECT_TRUE(back.report->suspects[0].excluded);
   EXPECT_EQ(back.report->cv_scheme, f.report.cv_scheme);
   EXPECT_EQ(back.report->candidates[0].cv_score, f.report.candidates[0].cv_score);
 }

@@ -2,9 +2,10 @@
 // frame, for calibration tables whose true poses were recorded in the reference frame.
 //
 // true pose in the tracker frame = T_tracker_reference * true pose in the reference frame * S,
-// T rigid (Umeyama / Horn on the positions, no scale), S the sensor's fixed mounting rotation
-// (orientation offset between what the reference holds and the sensor; identity when the table
-// has no orientation).
+// T rigid, S the sensor's fixed pose on what the reference holds (the marker, the tool flange).
+//   rigid:    T by Umeyama / Horn on the positions (no scale), S a rotation only (the chordal
+//             mean of the mounting rotations; identity when the table has no orientation);
+//   hand-eye: T = Y and S = X of AX = YB, 6 DOF each, the lever arm included (hand_eye.hpp).
 #pragma once
 
 #include <Eigen/Core>
@@ -17,20 +18,30 @@
 
 namespace emtc {
 
+enum class RegistrationType { Rigid, HandEye };
+
+inline const char* toString(RegistrationType t) { return t == RegistrationType::HandEye ? "hand-eye" : "rigid"; }
+
 template <typename Scalar>
 struct Registration {
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
   using Quaternion = Eigen::Quaternion<Scalar>;
+  RegistrationType type = RegistrationType::Rigid;
   Quaternion rotation = Quaternion::Identity();  ///< tracker_from_reference
   Vector3 translation = Vector3::Zero();         ///< reference origin in the tracker frame
-  Quaternion sensor_offset = Quaternion::Identity();  ///< right-multiplied mounting rotation
+  Quaternion sensor_offset = Quaternion::Identity();  ///< right-multiplied mounting rotation (X's rotation)
+  Vector3 sensor_translation = Vector3::Zero();  ///< the sensor's origin in the marker frame (X's translation, the lever arm)
 
-  /// A true pose in the reference frame, in the tracker frame.
+  /// A true pose in the reference frame (the marker), in the tracker frame (the sensor).
   Pose<Scalar> toTracker(const Pose<Scalar>& reference_pose) const {
     Pose<Scalar> p = trackerFromReference() * reference_pose;
+    p.position += p.orientation * sensor_translation;
     p.orientation = (p.orientation * sensor_offset).normalized();
     return p;
   }
+
+  /// The sensor in the marker frame (X).
+  Pose<Scalar> markerFromSensor() const { return Pose<Scalar>(sensor_offset, sensor_translation); }
 
   /// The reference frame in the tracker frame.
   Pose<Scalar> trackerFromReference() const { return Pose<Scalar>(rotation, translation); }
@@ -41,6 +52,8 @@ struct Registration {
     r.rotation = rotation.template cast<Other>();
     r.translation = translation.template cast<Other>();
     r.sensor_offset = sensor_offset.template cast<Other>();
+    r.sensor_translation = sensor_translation.template cast<Other>();
+    r.type = type;
     return r;
   }
 };

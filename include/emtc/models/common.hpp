@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -35,6 +36,30 @@ struct FitOptions {
   /// true orientation is further than this from identity (radians) is refused.
   double euler_identity_tolerance = 1e-9;
 };
+
+/// Farthest-point sampling: `count` of the rows of u, the first nearest the centroid, each next
+/// the farthest from those taken. Deterministic.
+inline std::vector<long> spreadSubset(const Eigen::Matrix<double, Eigen::Dynamic, 3>& u, long count) {
+  const long m = u.rows();
+  std::vector<long> out;
+  if (count >= m) {
+    for (long i = 0; i < m; ++i) out.push_back(i);
+    return out;
+  }
+  const Eigen::RowVector3d mean = u.colwise().mean();
+  long first = 0;
+  (u.rowwise() - mean).rowwise().squaredNorm().minCoeff(&first);
+  Eigen::VectorXd d = (u.rowwise() - u.row(first)).rowwise().squaredNorm();
+  out.push_back(first);
+  while (long(out.size()) < count) {
+    long next = 0;
+    d.maxCoeff(&next);
+    out.push_back(next);
+    d = d.cwiseMin((u.rowwise() - u.row(next)).rowwise().squaredNorm());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
 
 /// What fitting learned, kept beside the calibration (and in its file), never inside it: design
 /// facts, residuals on the calibration table, and the cross-validation a choice was made from.
@@ -76,6 +101,7 @@ struct FitReport {
     long line = 0;          ///< line of the table's file (0: not from a file)
     double error = 0;       ///< median over candidates of its held-out |dd|
     double typical = 0;     ///< median over stations of that
+    bool excluded = false;  ///< left out of the fit (the robust refit, see fitSelected)
   };
   std::vector<SuspectStation> suspects;
   std::string cv_scheme;  ///< e.g. "5-fold x 2, stations; held-out distance ..."

@@ -98,7 +98,8 @@ FitResult<Scalar> fit(const CalibrationTable<Scalar>& table, const EnsembleSpec&
 
 /// The spec cross-validation fits to each fold once `full` was fitted to the whole table: the
 /// same, except that a Gaussian process keeps the whole table's hyperparameters (estimating them
-/// is most of its cost, and four numbers learn little from one fold's stations).
+/// is most of its cost, and four numbers learn little from one fold's stations), and the physics
+/// model starts from the whole table's metal.
 template <typename Scalar>
 ModelSpec foldSpec(const ModelSpec& spec, const Calibration<Scalar>& full) {
   if (const auto* g = std::get_if<GpSpec>(&spec)) {
@@ -106,6 +107,26 @@ ModelSpec foldSpec(const ModelSpec& spec, const Calibration<Scalar>& full) {
       GpSpec fixed = *g;
       fixed.fixed = f->hyperparameters();
       return fixed;
+    }
+  }
+  if (const auto* en = std::get_if<EnsembleSpec>(&spec)) {
+    if (const auto* f = std::get_if<EnsembleField<Scalar>>(&full.field()); f && f->members().size() == en->members.size()) {
+      EnsembleSpec folded = *en;
+      for (std::size_t k = 0; k < folded.members.size(); ++k) folded.members[k] = foldSpec(en->members[k], f->members()[k]);
+      return folded;
+    }
+  }
+  if (const auto* ph = std::get_if<PhysicsSpec>(&spec)) {
+    if (const auto* f = std::get_if<PhysicsField<Scalar>>(&full.field())) {
+      // The folds refine the whole table's metal (a few iterations from a start that is already
+      // near a fold's optimum) on a coarser, tighter lattice: the search from scratch and the
+      // 24^3 inverse are nine tenths of a physics fit.
+      PhysicsSpec warm = *ph;
+      warm.start = f->parameters();
+      warm.iterations = 15;
+      warm.grid_nodes = 14;
+      warm.grid_extension = 0.15;
+      return warm;
     }
   }
   return spec;

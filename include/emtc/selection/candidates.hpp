@@ -81,6 +81,7 @@ std::vector<ModelSpec> candidateModels(const CalibrationTable<Scalar>& table, co
       }
   }
   if (want("gp") && m >= 10) c.push_back(GpSpec{});
+  if (only.empty() && sel.physics) c.push_back(*sel.physics);
   if (want("grid")) {
     // Up to 4 nodes per station (the smoothing fills the rest) and 8 per axis: the sparse QR's
     // fill-in makes a 10^3 lattice about 7x slower than 8^3.
@@ -114,6 +115,10 @@ struct FitRequest {
 template <typename Scalar>
 std::vector<ModelSpec> candidatesFor(const CalibrationTable<Scalar>& table, const FitRequest& request, SelectionOptions sel) {
   sel.auto_max_order = request.max_order;
+  if (sel.physics) {  // the transmitter pose and settings given for physics hold for its candidate too
+    *sel.physics = request.physics;
+    if (request.distorters) sel.physics->distorters = *request.distorters;
+  }
   const bool order_given = request.order || request.auto_order;
   if (request.model_auto || (!request.model && !order_given)) return candidateModels(table, sel, "", request.basis);
   PolynomialSpec given_polynomial;

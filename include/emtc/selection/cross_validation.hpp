@@ -38,6 +38,12 @@ struct SelectionOptions {
   double max_correction_ns = 5000;
   int max_order = 7;       ///< polynomial and ridge candidates up to this order
   int auto_max_order = 7;  ///< the "polynomial auto" candidate's highest order (--max-order)
+  /// The physics model as a candidate, with the transmitter's pose in the table's frame (the
+  /// default: the origin, a table recorded in the tracker's own frame); none: not a candidate.
+  /// A table whose stations straddle that transmitter cannot be fitted and is left out.
+  std::optional<PhysicsSpec> physics = PhysicsSpec{};
+  /// The chosen model refitted without the suspect stations when that cross-validates better.
+  bool robust_refit = true;
 };
 
 /// One candidate's cross-validation: each station's held-out errors (averaged over the repeats)
@@ -375,7 +381,48 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
     fitted->clear();
     for (const auto& f : full) fitted->push_back(f ? std::optional<Calibration<Scalar>>(f->calibration) : std::nullopt);
   }
-  FitResult<Scalar> out = std::move(*full[std::size_t(chosen)]);
+  // Robust refit: the chosen model fitted without the suspect stations (a redescending weight:
+  // zero beyond the outlier limit), cross-validated on the same folds, and kept only when its
+  // held-out error on the other stations is lower by more than its paired standard error. A
+  // station that disagrees with its neighbours because it was mis-surveyed drags the fit; one
+  // that sits next to metal is real distortion, and then leaving it out does not help.
+  std::optional<FitResult<Scalar>> robust;
+  if (sel.robust_refit && !scores.suspects.empty() && scores.suspects.size() * 4 < table.size()) {
+    std::vector<char> suspect(table.size(), 0);
+    for (std::size_t i : scores.suspects) suspect[i] = 1;
+    const CalibrationTable<Scalar> trimmed = selectStations(table, [&](std::size_t i) { return !suspect[i]; });
+    std::vector<std::vector<int>> trimmed_splits;
+    for (const auto& fold : splits) {
+      std::vector<int> f;
+      for (std::size_t i = 0; i < table.size(); ++i)
+        if (!suspect[i]) f.push_back(fold[i]);
+      trimmed_splits.push_back(f);
+    }
+    const std::size_t c = std::size_t(chosen);
+    const HeldOut h = heldOutErrors(trimmed, foldSpec(all[c], full[c]->calibration), options, trimmed_splits);
+    if (h.fitted) {
+      std::vector<double> diff;
+      for (std::size_t i = 0, j = 0; i < table.size(); ++i) {
+        if (suspect[i]) continue;
+        if (scores.kept[i]) diff.push_back(h.d[j] - held[c].d[i]);
+        ++j;
+      }
+      const Summary sd = summarise(diff);
+      const double n_kept = double(diff.size());
+      const double se = n_kept > 1 ? sd.std / std::sqrt(n_kept) : std::numeric_limits<double>::infinity();
+      if (sd.mean < -se) {
+        try {
+          robust = fitModel(trimmed, all[c], options);
+        } catch (const FitError&) {
+        }
+      }
+    }
+  }
+  FitResult<Scalar> out = robust ? std::move(*robust) : std::move(*full[std::size_t(chosen)]);
+  if (robust) {  // the report's residuals on the whole table, the suspects included
+    out.report.residuals_before = uncorrectedStatistics(table);
+    out.report.residuals_after = correctedStatistics(out.calibration, table);
+  }
   out.report.candidates = rows;
   out.report.chosen = chosen;
   out.report.folds = std::max(2, std::min<int>(sel.folds, int(table.size())));
@@ -388,6 +435,7 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
     s.line = table.stations[i].line;
     s.error = scores.station_error[i];
     s.typical = typical;
+    s.excluded = bool(robust);
     out.report.suspects.push_back(s);
   }
   return out;

@@ -58,7 +58,9 @@ inline void emitFitReport(YAML::Emitter& out, const FitReport& fit, RotationMode
       for (const auto& s : fit.suspects) {
         out << YAML::Flow << YAML::BeginMap << YAML::Key << "station" << YAML::Value << s.index << YAML::Key << "line" << YAML::Value
             << s.line << YAML::Key << "error" << YAML::Value << formatExact(s.error) << YAML::Key << "typical" << YAML::Value
-            << formatExact(s.typical) << YAML::EndMap;
+            << formatExact(s.typical);
+        if (s.excluded) out << YAML::Key << "excluded" << YAML::Value << true;
+        out << YAML::EndMap;
       }
       out << YAML::EndSeq;
     }
@@ -151,6 +153,12 @@ FitReport readFitReport(const Reader& r, const YAML::Node& root, RotationMode mo
         s.line = r.integer(r.child(sus[i], key, "line"), key + ".line");
         s.error = r.number(r.child(sus[i], key, "error"), key + ".error");
         s.typical = r.number(r.child(sus[i], key, "typical"), key + ".typical");
+        const YAML::Node excluded = r.optional(sus[i], "excluded");
+        if (excluded.IsDefined()) {
+          const std::string v = r.text(excluded, key + ".excluded");
+          if (v != "true" && v != "false") r.fail(key + ".excluded", excluded, "expected true or false");
+          s.excluded = v == "true";
+        }
         f.suspects.push_back(s);
       }
     }

@@ -57,13 +57,17 @@ inline CalibratedVolume<double> readVolume(const Reader& r, const YAML::Node& ro
 
 inline void emitRegistration(YAML::Emitter& out, const Registrationd& reg) {
   out << YAML::Key << "registration" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "type" << YAML::Value << "rigid";
+  out << YAML::Key << "type" << YAML::Value << toString(reg.type);
   out << YAML::Key << "rotation" << YAML::Value;
   emitQuaternion(out, reg.rotation);
   out << YAML::Key << "translation" << YAML::Value;
   emitNumbers(out, reg.translation.data(), 3);
   out << YAML::Key << "sensor_offset" << YAML::Value;
   emitQuaternion(out, reg.sensor_offset);
+  if (reg.type == RegistrationType::HandEye) {
+    out << YAML::Key << "sensor_translation" << YAML::Value;
+    emitNumbers(out, reg.sensor_translation.data(), 3);
+  }
   out << YAML::EndMap;
 }
 
@@ -71,8 +75,11 @@ inline std::optional<Registrationd> readRegistration(const Reader& r, const YAML
   const YAML::Node rg = r.optional(root, "registration");
   if (!rg.IsDefined()) return std::nullopt;
   const std::string type = r.text(r.child(rg, "registration", "type"), "registration.type");
-  if (type != "rigid") r.fail("registration.type", rg["type"], "unknown registration '" + type + "' (rigid)");
+  if (type != "rigid" && type != "hand-eye") r.fail("registration.type", rg["type"], "unknown registration '" + type + "' (rigid, hand-eye)");
   Registrationd reg;
+  reg.type = type == "hand-eye" ? RegistrationType::HandEye : RegistrationType::Rigid;
+  // The lever arm: required for hand-eye (it is what hand-eye estimates), absent for rigid.
+  if (reg.type == RegistrationType::HandEye) reg.sensor_translation = r.vector3(rg, "registration", "sensor_translation");
   reg.rotation = r.quaternion(rg, "registration", "rotation");
   reg.translation = r.vector3(rg, "registration", "translation");
   reg.sensor_offset = r.quaternion(rg, "registration", "sensor_offset");

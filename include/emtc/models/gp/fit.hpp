@@ -40,30 +40,6 @@ struct GpSpec {
 
 namespace gp_detail {
 
-/// Farthest-point sampling: `count` of the rows of u, the first nearest the centroid, each next
-/// the farthest from those taken. Deterministic.
-inline std::vector<long> spreadSubset(const Eigen::Matrix<double, Eigen::Dynamic, 3>& u, long count) {
-  const long m = u.rows();
-  std::vector<long> out;
-  if (count >= m) {
-    for (long i = 0; i < m; ++i) out.push_back(i);
-    return out;
-  }
-  const Eigen::RowVector3d mean = u.colwise().mean();
-  long first = 0;
-  (u.rowwise() - mean).rowwise().squaredNorm().minCoeff(&first);
-  Eigen::VectorXd d = (u.rowwise() - u.row(first)).rowwise().squaredNorm();
-  out.push_back(first);
-  while (long(out.size()) < count) {
-    long next = 0;
-    d.maxCoeff(&next);
-    out.push_back(next);
-    d = d.cwiseMin((u.rowwise() - u.row(next)).rowwise().squaredNorm());
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
 /// Negative log marginal likelihood with each output's amplitude profiled out (constants dropped):
 /// (n/2) sum_k log(y_k^T K^-1 y_k / n) + (outputs/2) log|K|, K = C(l) + eta I. +inf when K is
 /// not positive definite.
@@ -173,7 +149,7 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
   const Eigen::MatrixXd beta = qr.solve(b);
   const Eigen::MatrixXd resid = b - pm * beta;
   const Eigen::Matrix<double, Eigen::Dynamic, 3> u_all = d.u.template cast<double>();
-  const std::vector<long> keep = gp_detail::spreadSubset(u_all, std::max(2L * p + 2, long(spec.max_centres)));
+  const std::vector<long> keep = spreadSubset(u_all, std::max(2L * p + 2, long(spec.max_centres)));
   const long n = long(keep.size());
   Eigen::Matrix<double, Eigen::Dynamic, 3> u(n, 3);
   Eigen::MatrixXd y(n, outputs);
@@ -204,7 +180,7 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
   for (int g = 0; g * 3 < outputs; ++g) {
     const Eigen::MatrixXd yg = y.middleCols(3 * g, 3);
     // The likelihood on a spread subset: each evaluation is a Cholesky factorisation, O(n^3).
-    const std::vector<long> ml_rows = gp_detail::spreadSubset(u, std::min<long>(n, std::max(2L * p + 2, long(spec.max_likelihood_stations))));
+    const std::vector<long> ml_rows = spreadSubset(u, std::min<long>(n, std::max(2L * p + 2, long(spec.max_likelihood_stations))));
     Eigen::Matrix<double, Eigen::Dynamic, 3> u_ml(long(ml_rows.size()), 3);
     Eigen::MatrixXd y_ml(long(ml_rows.size()), 3);
     for (std::size_t i = 0; i < ml_rows.size(); ++i) {

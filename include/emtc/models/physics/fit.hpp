@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -30,6 +31,17 @@ struct PhysicsSpec {
   Eigen::Quaterniond transmitter_orientation = Eigen::Quaterniond::Identity();
   int grid_nodes = 24;
   double grid_extension = 0.5;
+  /// Stations the parameters are fitted on, spread over the volume (farthest-point sampling):
+  /// 20 parameters learn nothing more from a thousand stations, and each costs a forward solve
+  /// per residual evaluation.
+  int max_stations = 150;
+  /// Dipoles and planes are kept within this many volume diagonals of the volume's centre:
+  /// metal far away cannot be told from a field the volume barely sees, and unbounded, a far
+  /// dipole and a far plane grow to cancel each other inside the volume.
+  double reach = 3.0;
+  /// Given: refine these parameters (same dipoles and planes) instead of searching from scratch;
+  /// the folds of cross-validation start from the whole table's fit.
+  std::optional<PhysicsParameters> start;
 
   std::string label() const { return "physics"; }
   std::string family() const { return "physics"; }
@@ -37,36 +49,56 @@ struct PhysicsSpec {
 
 namespace physics_detail {
 
-/// Parameter vector <-> PhysicsParameters: dipoles x y z chi; planes offset and strength (their
-/// normals stay as started: floors, ceilings and table tops are normal to the hemisphere axis,
-/// and a free normal lets Levenberg-Marquardt trade a plane for a wall it cannot see).
-inline Eigen::VectorXd packPhysics(const PhysicsParameters& p) {
+/// Where the parameters may lie (PhysicsSpec::reach): a ball of radius `reach` about `center`.
+struct PhysicsBounds {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double reach = std::numeric_limits<double>::infinity();
+};
+
+/// Parameter vector <-> PhysicsParameters, in unconstrained coordinates that keep the model
+/// physical: per dipole a point q mapped radially into the ball (c + q R tanh(|q|/R) / |q|) and
+/// log chi (induced dipoles are paramagnetic-like: chi > 0); per plane its offset mapped into
+/// c.n +- R by tanh and atanh of its image strength (|strength| < 1: 1 is an ideal material).
+/// The planes' normals stay as started: floors, ceilings and table tops are normal to the
+/// hemisphere axis, and a free normal lets Levenberg-Marquardt trade a plane for a wall it
+/// cannot see.
+inline Eigen::VectorXd packPhysics(const PhysicsParameters& p, const PhysicsBounds& b) {
   Eigen::VectorXd v(4 * long(p.dipoles.size()) + 2 * long(p.planes.size()));
+  const double r = b.reach;
+  const bool bounded = std::isfinite(r);
   long i = 0;
   for (const auto& d : p.dipoles) {
-    v.segment<3>(i) = d.position;
-    v[i + 3] = d.polarisability;
+    const Eigen::Vector3d rel = d.position - b.center;
+    const double len = rel.norm();
+    const double shrunk = std::min(len, 0.999 * r);
+    v.segment<3>(i) = !bounded || len < 1e-300 ? rel : Eigen::Vector3d(rel * (r * std::atanh(shrunk / r) / len));
+    v[i + 3] = std::log(std::max(d.polarisability, 1e-300));
     i += 4;
   }
   for (const auto& pl : p.planes) {
-    v[i] = pl.offset;
-    v[i + 1] = pl.strength;
+    const double rel = pl.offset - pl.normal.normalized().dot(b.center);
+    v[i] = bounded ? r * std::atanh(std::clamp(rel / r, -0.999, 0.999)) : rel;
+    v[i + 1] = std::atanh(std::clamp(pl.strength, -0.999, 0.999));
     i += 2;
   }
   return v;
 }
 
-inline PhysicsParameters unpackPhysics(const PhysicsParameters& shape, const Eigen::VectorXd& v) {
+inline PhysicsParameters unpackPhysics(const PhysicsParameters& shape, const Eigen::VectorXd& v, const PhysicsBounds& b) {
   PhysicsParameters p = shape;
+  const double r = b.reach;
+  const bool bounded = std::isfinite(r);
   long i = 0;
   for (auto& d : p.dipoles) {
-    d.position = v.segment<3>(i);
-    d.polarisability = v[i + 3];
+    const Eigen::Vector3d q = v.segment<3>(i);
+    const double len = q.norm();
+    d.position = b.center + (!bounded || len < 1e-300 ? q : Eigen::Vector3d(q * (r * std::tanh(len / r) / len)));
+    d.polarisability = std::exp(std::min(v[i + 3], 700.0));
     i += 4;
   }
   for (auto& pl : p.planes) {
-    pl.offset = v[i];
-    pl.strength = v[i + 1];
+    pl.offset = pl.normal.normalized().dot(b.center) + (bounded ? r * std::tanh(v[i] / r) : v[i]);
+    pl.strength = std::tanh(v[i + 1]);
     i += 2;
   }
   return p;
@@ -95,9 +127,11 @@ inline Eigen::VectorXd physicsResiduals(const CalibrationTabled& table, const Ph
 
 /// Levenberg-Marquardt: each step minimises |J d + r|^2 + mu |D d|^2 by QR of [J; sqrt(mu) D]
 /// (Marquardt's scaling D = column norms of J), never the normal equations.
-inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, double rotation_weight, int iterations) {
-  Eigen::VectorXd x = packPhysics(*p);
-  Eigen::VectorXd r = physicsResiduals(table, *p, rotation_weight);
+inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, double rotation_weight, int iterations,
+                                 const PhysicsBounds& bounds) {
+  Eigen::VectorXd x = packPhysics(*p, bounds);
+  const PhysicsParameters shape = *p;
+  Eigen::VectorXd r = physicsResiduals(table, unpackPhysics(shape, x, bounds), rotation_weight);
   double cost = r.squaredNorm(), mu = 1e-3;
   const long n = x.size();
   for (int it = 0; it < iterations && n > 0; ++it) {
@@ -107,8 +141,8 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
       Eigen::VectorXd xp = x, xm = x;
       xp[k] += h;
       xm[k] -= h;
-      j.col(k) = (physicsResiduals(table, unpackPhysics(*p, xp), rotation_weight) -
-                  physicsResiduals(table, unpackPhysics(*p, xm), rotation_weight)) / (2 * h);
+      j.col(k) = (physicsResiduals(table, unpackPhysics(shape, xp, bounds), rotation_weight) -
+                  physicsResiduals(table, unpackPhysics(shape, xm, bounds), rotation_weight)) / (2 * h);
     }
     Eigen::VectorXd d = j.colwise().norm().transpose().cwiseMax(1e-12);
     bool improved = false;
@@ -120,7 +154,7 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
       rhs.head(r.size()) = -r;
       const Eigen::VectorXd step = a.householderQr().solve(rhs);
       const Eigen::VectorXd xn = x + step;
-      const Eigen::VectorXd rn = physicsResiduals(table, unpackPhysics(*p, xn), rotation_weight);
+      const Eigen::VectorXd rn = physicsResiduals(table, unpackPhysics(shape, xn, bounds), rotation_weight);
       if (rn.squaredNorm() < cost) {
         const double gain = (cost - rn.squaredNorm()) / cost;
         x = xn;
@@ -135,15 +169,15 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
     }
     if (!improved) break;
   }
-  *p = unpackPhysics(*p, x);
+  *p = unpackPhysics(shape, x, bounds);
   return cost;
 }
 
 /// Fits every start (on all cores) and keeps the best in *p if it lowers *cost by at least 1%.
 inline bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
-                          int iterations, PhysicsParameters* p, double* cost) {
+                          int iterations, const PhysicsBounds& bounds, PhysicsParameters* p, double* cost) {
   std::vector<double> costs(tries.size());
-  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt(table, &tries[i], rotation_weight, iterations); });
+  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt(table, &tries[i], rotation_weight, iterations, bounds); });
   const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
   if (!(costs[best] < 0.99 * *cost)) return false;
   *p = tries[best];
@@ -164,11 +198,21 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
                    " planes has " + std::to_string(params) + " parameters; " + std::to_string(table.size()) + " stations are too few");
   }
   const Eigen::AlignedBox3d box = measuredBox(table);
+  const double extent = box.diagonal().norm();
+  physics_detail::PhysicsBounds bounds;
+  bounds.center = box.center();
+  bounds.reach = po.reach > 0 ? po.reach * std::max(extent, 1e-12) : std::numeric_limits<double>::infinity();
+  // The parameters are fitted on a spread subset; the report's residuals use every station.
+  CalibrationTabled fitted_on = table;
+  if (po.max_stations > 0 && long(table.size()) > long(po.max_stations)) {
+    Eigen::Matrix<double, Eigen::Dynamic, 3> at(long(table.size()), 3);
+    for (std::size_t i = 0; i < table.size(); ++i) at.row(long(i)) = (table.stations[i].measured.position - box.center()).transpose();
+    fitted_on.stations.clear();
+    for (long i : spreadSubset(at, std::max<long>(po.max_stations, params / per + 2))) fitted_on.stations.push_back(table.stations[std::size_t(i)]);
+  }
   PhysicsParameters p;
   p.transmitter_position = po.transmitter_position;
   p.transmitter_orientation = po.transmitter_orientation.normalized();
-  p.grid_nodes = po.grid_nodes;
-  p.grid_extension = po.grid_extension;
   // Hemisphere: the signed transmitter axis nearest the stations' mean direction.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& s : table.stations) mean += p.transmitter_orientation.conjugate() * (s.measured.position - p.transmitter_position);
@@ -176,63 +220,83 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
   mean.cwiseAbs().maxCoeff(&axis);
   p.hemisphere = Eigen::Vector3d::Zero();
   p.hemisphere[axis] = mean[axis] < 0 ? -1 : 1;
+  // A dipole tracker reports one hemisphere: stations on both sides of the transmitter mean the
+  // transmitter is not where the spec says (a table in a room frame, --transmitter not given).
+  for (const auto& s : table.stations) {
+    if (p.hemisphere.dot(p.transmitter_orientation.conjugate() * (s.measured.position - p.transmitter_position)) <= 0) {
+      throw FitError(table.source + ": line " + std::to_string(s.line) +
+                     ": the station is on the other side of the transmitter from the rest; the physics model needs the "
+                     "transmitter's pose in the table's frame (--transmitter X,Y,Z[,QW,QX,QY,QZ])");
+    }
+  }
+  if (po.start) {
+    p = *po.start;
+    p.transmitter_position = po.transmitter_position;
+    p.transmitter_orientation = po.transmitter_orientation.normalized();
+  }
+  p.grid_nodes = po.grid_nodes;
+  p.grid_extension = po.grid_extension;
   // Rotation residuals weighted so that the table's own position and rotation errors count alike.
   double sum_dp = 0, sum_dr = 0;
-  for (const auto& s : table.stations) {
+  for (const auto& s : fitted_on.stations) {
     sum_dp += (s.true_pose.position - s.measured.position).norm();
     sum_dr += rotationAngle(s.true_pose.orientation, s.measured.orientation);
   }
   const double rotation_weight = table.hasOrientation() && sum_dr > 0 ? sum_dp / sum_dr : 0;
 
-  // Planes normal to the hemisphere axis: each new plane starts at several offsets (beyond the
-  // stations, behind the transmitter), the best fit kept.
-  const Eigen::Vector3d up = p.transmitter_orientation * p.hemisphere;  // toward the stations
-  const double extent = box.diagonal().norm();
-  double near = std::numeric_limits<double>::infinity(), far = -near;
-  for (const auto& s : table.stations) {
-    far = std::max(far, up.dot(s.measured.position));
-    near = std::min(near, up.dot(s.measured.position));
-  }
-  const double tx_at = up.dot(p.transmitter_position);
-  double cost = physics_detail::physicsResiduals(table, p, rotation_weight).squaredNorm();
-  std::vector<double> offsets;
-  for (double f : {0.05, 0.15, 0.3, 0.5}) {
-    offsets.push_back(far + f * extent);
-    offsets.push_back(std::min(tx_at, near) - f * extent);
-  }
-  for (int k = 0; k < po.planes; ++k) {
-    std::vector<PhysicsParameters> tries(offsets.size(), p);
-    for (std::size_t i = 0; i < offsets.size(); ++i) {
-      PhysicsParameters::Plane pl;
-      pl.normal = up;
-      pl.offset = offsets[i];
-      pl.strength = 0.1;
-      tries[i].planes.push_back(pl);
+  double cost = 0;
+  if (po.start) {
+    cost = physics_detail::levenbergMarquardt(fitted_on, &p, rotation_weight, po.iterations, bounds);
+  } else {
+    // Planes normal to the hemisphere axis: each new plane starts at several offsets (beyond the
+    // stations, behind the transmitter), the best fit kept.
+    const Eigen::Vector3d up = p.transmitter_orientation * p.hemisphere;  // toward the stations
+    double near = std::numeric_limits<double>::infinity(), far = -near;
+    for (const auto& s : table.stations) {
+      far = std::max(far, up.dot(s.measured.position));
+      near = std::min(near, up.dot(s.measured.position));
     }
-    if (!physics_detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another plane explains nothing more
-  }
-  // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
-  // calibrated volume), the best fit kept.
-  std::mt19937 rng(po.seed);
-  std::uniform_real_distribution<double> u(-1, 1);
-  for (int k = 0; k < po.distorters; ++k) {
-    std::vector<PhysicsParameters> tries(std::size_t(po.starts), p);
-    for (auto& t : tries) {
-      PhysicsParameters::Dipole d;
-      Eigen::Vector3d at;
-      do {
-        at = box.center() + 0.5 * box.diagonal().cwiseProduct(Eigen::Vector3d(u(rng), u(rng), u(rng))) * 2.0;
-      } while (box.contains(at) || (at - p.transmitter_position).norm() < 0.1 * extent);
-      d.position = at;
-      // A start that moves the readings by about a percent of the box.
-      d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
-      t.dipoles.push_back(d);
+    const double tx_at = up.dot(p.transmitter_position);
+    cost = physics_detail::physicsResiduals(fitted_on, p, rotation_weight).squaredNorm();
+    std::vector<double> offsets;
+    for (double f : {0.05, 0.15, 0.3, 0.5}) {
+      offsets.push_back(far + f * extent);
+      offsets.push_back(std::min(tx_at, near) - f * extent);
     }
-    if (!physics_detail::keepBestStart(table, tries, rotation_weight, po.iterations, &p, &cost)) break;  // another dipole explains nothing more
+    for (int k = 0; k < po.planes; ++k) {
+      std::vector<PhysicsParameters> tries(offsets.size(), p);
+      for (std::size_t i = 0; i < offsets.size(); ++i) {
+        PhysicsParameters::Plane pl;
+        pl.normal = up;
+        pl.offset = offsets[i];
+        pl.strength = 0.1;
+        tries[i].planes.push_back(pl);
+      }
+      if (!physics_detail::keepBestStart(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another plane explains nothing more
+    }
+    // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
+    // calibrated volume), the best fit kept.
+    std::mt19937 rng(po.seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    for (int k = 0; k < po.distorters; ++k) {
+      std::vector<PhysicsParameters> tries(std::size_t(po.starts), p);
+      for (auto& t : tries) {
+        PhysicsParameters::Dipole d;
+        Eigen::Vector3d at;
+        do {
+          at = box.center() + 0.5 * box.diagonal().cwiseProduct(Eigen::Vector3d(u(rng), u(rng), u(rng))) * 2.0;
+        } while (box.contains(at) || (at - p.transmitter_position).norm() < 0.1 * extent);
+        d.position = at;
+        // A start that moves the readings by about a percent of the box.
+        d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
+        t.dipoles.push_back(d);
+      }
+      if (!physics_detail::keepBestStart(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another dipole explains nothing more
+    }
+    // A last joint refinement of everything.
+    cost = physics_detail::levenbergMarquardt(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds);
   }
-  // A last joint refinement of everything.
-  cost = physics_detail::levenbergMarquardt(table, &p, rotation_weight, 2 * po.iterations);
-  p.rms_residual = std::sqrt(cost / double(per * long(table.size())));
+  p.rms_residual = std::sqrt(cost / double(per * long(fitted_on.size())));
   // Position only (rotation none): the tabulated rotations are zero, the volume's cap too.
   CalibrationParts<double> parts;
   parts.order = 0;

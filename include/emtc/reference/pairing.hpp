@@ -1,0 +1,255 @@
+// emtc: from two timestamped streams (the EM sensor in the tracker frame, the reference marker in
+// the reference frame) to a calibration table whose true poses are the marker's, for
+// `emtc_fit --register hand-eye`:
+//   1. the clock offset (time_alignment.hpp), or a given one;
+//   2. the reference interpolated at each EM stamp (linear, slerp), never across a gap longer
+//      than max_gap and never extrapolated;
+//   3. still samples: both streams' speed and rotation rate, over a window around the sample,
+//      below the limits (moving samples carry every millisecond of latency error);
+//   4. still segments (consecutive still samples), split where the sensor leaves the voxel it
+//      started in; within a segment, samples farther from the segment's median than the noise
+//      allows (an EM jump, an optical mismatch) are rejected, and the rest averaged;
+//   5. at most one station per voxel: the longest segment there (the least noisy average), or
+//      the most recent.
+#pragma once
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <optional>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "emtc/core/calibration_table.hpp"
+#include "emtc/reference/pose_stream.hpp"
+#include "emtc/reference/time_alignment.hpp"
+
+namespace emtc {
+
+struct PairingOptions {
+  std::optional<double> time_offset;  ///< s added to reference stamps; none: estimated
+  double max_gap = 0.05;       ///< s
+  double still_speed = 0.01;   ///< length unit / s, both streams
+  double still_rate = 3;       ///< deg / s, both streams
+  double still_window = 0.2;   ///< s, the speeds are averaged over this window around a sample
+  double voxel = 0.02;         ///< length unit; <= 0: every segment is a station
+  bool keep_recent = false;    ///< per voxel the most recent segment (default: the longest)
+  int min_samples = 5;         ///< a segment with fewer (after rejection) makes no station
+  double jump_sigmas = 5;      ///< rejection limit within a segment, in robust sigmas of the noise
+  TimeAlignmentOptions alignment;
+};
+
+struct PairingReport {
+  double time_offset_s = 0;
+  bool offset_estimated = false;
+  TimeAlignment alignment;  ///< when estimated
+  long em_samples = 0, reference_samples = 0;  ///< read (valid)
+  long em_dropouts = 0, reference_dropouts = 0;
+  long samples = 0;  ///< EM samples considered (the EM stream)
+  long still = 0;    ///< still samples
+  std::map<std::string, long> rejected;  ///< by reason: no_reference, gap, moving, jump, short_segment, superseded
+  long segments = 0;
+  long stations = 0;
+  Eigen::AlignedBox3d volume;  ///< of the stations' EM positions
+  double overlap_s = 0;        ///< common time of the streams at the offset
+};
+
+namespace pairing_detail {
+
+inline Eigen::Quaterniond meanRotation(const std::vector<Eigen::Quaterniond>& q) {
+  // The chordal L2 mean: the projection of the summed rotation matrices onto SO(3).
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  for (const auto& r : q) sum += r.toRotationMatrix();
+  return Eigen::Quaterniond(hand_eye_detail::nearestRotation(sum)).normalized();
+}
+
+inline Eigen::Vector3d medianPoint(std::vector<Eigen::Vector3d> p) {
+  Eigen::Vector3d m;
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> v;
+    for (const auto& x : p) v.push_back(x[a]);
+    m[a] = hand_eye_detail::median(v);
+  }
+  return m;
+}
+
+}  // namespace pairing_detail
+
+/// Pairs the streams into a table (see the file comment). `source` names the table. Throws
+/// InputError when the streams do not overlap at the offset or no station results.
+inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref, const PairingOptions& o, PairingReport* report,
+                                     const std::string& source = "paired") {
+  PairingReport r;
+  r.em_samples = long(em.samples.size());
+  r.reference_samples = long(ref.samples.size());
+  r.em_dropouts = em.dropouts;
+  r.reference_dropouts = ref.dropouts;
+  if (o.time_offset) {
+    r.time_offset_s = *o.time_offset;
+  } else {
+    TimeAlignmentOptions ao = o.alignment;
+    ao.max_gap = o.max_gap;
+    r.alignment = estimateTimeOffset(em, ref, ao);
+    r.time_offset_s = r.alignment.offset;
+    r.offset_estimated = true;
+  }
+  const double off = r.time_offset_s;
+  r.overlap_s = std::max(0.0, std::min(em.end(), ref.end() + off) - std::max(em.start(), ref.start() + off));
+  if (r.overlap_s <= 0) {
+    throw InputError(em.source + " (" + io::formatFixed(em.start(), 3) + " .. " + io::formatFixed(em.end(), 3) + " s) and " + ref.source +
+                     " (" + io::formatFixed(ref.start() + off, 3) + " .. " + io::formatFixed(ref.end() + off, 3) +
+                     " s on the EM clock with the time offset " + io::formatExact(off) + " s) do not overlap in time");
+  }
+  // 2. The reference at each EM stamp.
+  const std::size_t n = em.samples.size();
+  r.samples = long(n);
+  std::vector<std::optional<Posed>> at(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = em.samples[i].t - off;
+    if (t < ref.start() || t > ref.end()) {
+      ++r.rejected["no_reference"];
+      continue;
+    }
+    at[i] = ref.at(t, o.max_gap);
+    if (!at[i]) ++r.rejected["gap"];
+  }
+  // 3. Still: speed and rotation rate over the window, both streams (the reference as paired).
+  const double h = o.still_window / 2, rad = EIGEN_PI / 180;
+  std::vector<char> still(n, 0);
+  for (std::size_t i = 0, lo = 0, hi = 0; i < n; ++i) {
+    if (!at[i]) continue;
+    const double t = em.samples[i].t;
+    while (em.samples[lo].t < t - h) ++lo;
+    while (hi + 1 < n && em.samples[hi + 1].t <= t + h) ++hi;
+    if (hi <= lo || !at[lo] || !at[hi]) {
+      ++r.rejected["moving"];  // not enough around it to call it still
+      continue;
+    }
+    const double span = em.samples[hi].t - em.samples[lo].t;
+    if (!(span > 0.5 * o.still_window)) {
+      ++r.rejected["moving"];
+      continue;
+    }
+    const double v_em = (em.samples[hi].pose.position - em.samples[lo].pose.position).norm() / span;
+    const double w_em = rotationAngle(em.samples[hi].pose.orientation, em.samples[lo].pose.orientation) / span;
+    const double v_ref = (at[hi]->position - at[lo]->position).norm() / span;
+    const double w_ref = rotationAngle(at[hi]->orientation, at[lo]->orientation) / span;
+    if (v_em <= o.still_speed && v_ref <= o.still_speed && w_em <= o.still_rate * rad && w_ref <= o.still_rate * rad) {
+      still[i] = 1;
+      ++r.still;
+    } else {
+      ++r.rejected["moving"];
+    }
+  }
+  // 4. Segments: runs of still samples without a gap, within the voxel they started in.
+  auto voxelOf = [&](const Eigen::Vector3d& p) {
+    if (!(o.voxel > 0)) return std::make_tuple(0L, 0L, 0L);
+    return std::make_tuple(long(std::floor(p.x() / o.voxel)), long(std::floor(p.y() / o.voxel)), long(std::floor(p.z() / o.voxel)));
+  };
+  struct Segment {
+    std::vector<std::size_t> samples;
+  };
+  std::vector<Segment> segments;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!still[i]) continue;
+    const bool extend = !segments.empty() && segments.back().samples.back() + 1 == i &&
+                        em.samples[i].t - em.samples[i - 1].t <= o.max_gap &&
+                        voxelOf(em.samples[i].pose.position) == voxelOf(em.samples[segments.back().samples.front()].pose.position);
+    if (o.voxel <= 0 && extend) {
+      segments.back().samples.push_back(i);
+    } else if (extend) {
+      segments.back().samples.push_back(i);
+    } else {
+      segments.push_back({{i}});
+    }
+  }
+  r.segments = long(segments.size());
+  // The noise: pooled robust spread of samples about their segment's median, per stream.
+  std::vector<double> dev_em, dev_ref;
+  std::vector<Eigen::Vector3d> med_em(segments.size()), med_ref(segments.size());
+  for (std::size_t s = 0; s < segments.size(); ++s) {
+    std::vector<Eigen::Vector3d> pe, pr;
+    for (std::size_t i : segments[s].samples) pe.push_back(em.samples[i].pose.position), pr.push_back(at[i]->position);
+    med_em[s] = pairing_detail::medianPoint(pe);
+    med_ref[s] = pairing_detail::medianPoint(pr);
+    if (segments[s].samples.size() < 3) continue;
+    for (std::size_t k = 0; k < pe.size(); ++k) dev_em.push_back((pe[k] - med_em[s]).norm()), dev_ref.push_back((pr[k] - med_ref[s]).norm());
+  }
+  // A floor of a micrometre-ish per unit: noise-free simulations have zero spread.
+  const double floor_dev = 1e-9 * std::max(1.0, em.samples.front().pose.position.norm());
+  const double lim_em = o.jump_sigmas * std::max(1.4826 * hand_eye_detail::median(dev_em), floor_dev);
+  const double lim_ref = o.jump_sigmas * std::max(1.4826 * hand_eye_detail::median(dev_ref), floor_dev);
+  // Averaged stations, then one per voxel.
+  struct Candidate {
+    Stationd station;
+    std::size_t count = 0;
+    double t = 0;
+  };
+  std::map<std::tuple<long, long, long>, Candidate> by_voxel;
+  std::vector<Candidate> all;
+  for (std::size_t s = 0; s < segments.size(); ++s) {
+    std::vector<Eigen::Vector3d> pe, pr;
+    std::vector<Eigen::Quaterniond> qe, qr;
+    long last_line = 0;
+    double last_t = 0;
+    for (std::size_t i : segments[s].samples) {
+      if ((em.samples[i].pose.position - med_em[s]).norm() > lim_em || (at[i]->position - med_ref[s]).norm() > lim_ref) {
+        ++r.rejected["jump"];
+        continue;
+      }
+      pe.push_back(em.samples[i].pose.position);
+      pr.push_back(at[i]->position);
+      qe.push_back(em.samples[i].pose.orientation);
+      qr.push_back(at[i]->orientation);
+      last_line = em.samples[i].line;
+      last_t = em.samples[i].t;
+    }
+    if (long(pe.size()) < o.min_samples) {
+      r.rejected["short_segment"] += long(pe.size());
+      continue;
+    }
+    Candidate c;
+    c.count = pe.size();
+    c.t = last_t;
+    Eigen::Vector3d me = Eigen::Vector3d::Zero(), mr = Eigen::Vector3d::Zero();
+    for (std::size_t k = 0; k < pe.size(); ++k) me += pe[k], mr += pr[k];
+    c.station.measured = Posed(pairing_detail::meanRotation(qe), me / double(pe.size()));
+    c.station.true_pose = Posed(pairing_detail::meanRotation(qr), mr / double(pr.size()));
+    c.station.line = last_line;  // the EM file's line of the segment's last sample
+    if (o.voxel <= 0) {
+      all.push_back(c);
+      continue;
+    }
+    const auto key = voxelOf(c.station.measured.position);
+    const auto it = by_voxel.find(key);
+    if (it == by_voxel.end()) {
+      by_voxel[key] = c;
+    } else if (o.keep_recent ? c.t > it->second.t : c.count > it->second.count) {
+      r.rejected["superseded"] += long(it->second.count);
+      it->second = c;
+    } else {
+      r.rejected["superseded"] += long(c.count);
+    }
+  }
+  for (const auto& [key, c] : by_voxel) all.push_back(c);
+  std::sort(all.begin(), all.end(), [](const Candidate& a, const Candidate& b) { return a.t < b.t; });
+  CalibrationTabled table;
+  table.source = source;
+  table.orientation = OrientationColumns::Quaternion;
+  for (const Candidate& c : all) {
+    table.stations.push_back(c.station);
+    r.volume.extend(c.station.measured.position);
+  }
+  r.stations = long(table.size());
+  if (report) *report = r;
+  if (table.stations.empty()) {
+    throw InputError(em.source + " and " + ref.source + ": no still segment of at least " + std::to_string(o.min_samples) +
+                     " samples (" + std::to_string(r.still) + " still samples of " + std::to_string(r.samples) +
+                     "); hold the sensor still at each place, or raise --still-speed / --still-rate");
+  }
+  return table;
+}
+
+}  // namespace emtc

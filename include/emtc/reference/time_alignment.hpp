@@ -1,0 +1,187 @@
+// emtc: the clock offset between an EM stream and a reference stream whose clocks are unrelated
+// (independent device clocks, stamps on arrival: origins minutes apart, latencies of tens of
+// milliseconds).
+//
+// Coarse: the two sensors are rigidly joined, so their angular speeds |w(t)| are the same
+// signal whatever X and Y are. Both are resampled on one grid (a 50 ms central difference of the
+// slerped orientation, so that EM noise does not dominate), and their normalised cross-correlation
+// is computed over every lag with at least `min_overlap` seconds of common data, by FFT (so the
+// whole plausible range costs O(n log n)). Fine: the offset that minimises the mean squared
+// difference of the angular speeds at the EM stamps, the vertex of a parabola fitted to it within
+// two grid steps of the coarse peak (see angularSpeedMismatch for why not the hand-eye residual).
+#pragma once
+
+#include <unsupported/Eigen/FFT>
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "emtc/calibration/hand_eye.hpp"
+#include "emtc/reference/pose_stream.hpp"
+
+namespace emtc {
+
+struct TimeAlignmentOptions {
+  double grid = 0.01;          ///< s, resampling step of the coarse search
+  double speed_window = 0.05;  ///< s, central difference of the angular speed
+  double max_gap = 0.05;       ///< s, no interpolation across longer gaps
+  double min_overlap = 10;     ///< s, least common data a lag needs (less: the shorter stream's half)
+};
+
+struct TimeAlignment {
+  double offset = 0;       ///< s added to the reference stamps to put them on the EM clock
+  double correlation = 0;  ///< of the angular speeds at the coarse peak
+  double coarse = 0;       ///< the coarse estimate (s)
+  double residual = std::numeric_limits<double>::quiet_NaN();  ///< RMS angular-speed mismatch at the offset (rad/s)
+  double overlap = 0;      ///< s of common data at the offset
+};
+
+namespace time_detail {
+
+/// |w| on the grid t0 + k dt (NaN where the stream has no data or a gap).
+inline std::vector<double> angularSpeed(const PoseStream& s, double t0, double dt, std::size_t n, const TimeAlignmentOptions& o) {
+  std::vector<double> w(n, std::numeric_limits<double>::quiet_NaN());
+  const double h = o.speed_window / 2;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = t0 + double(k) * dt;
+    const auto a = s.at(t - h, o.max_gap), b = s.at(t + h, o.max_gap);
+    if (a && b) w[k] = rotationAngle(a->orientation, b->orientation) / (2 * h);
+  }
+  return w;
+}
+
+inline std::size_t fftSize(std::size_t n) {
+  std::size_t m = 1;
+  while (m < n) m <<= 1;
+  return m;
+}
+
+/// c[k] = sum_i a[i] b[i - k] for lags k = -(nb-1) .. na-1, returned at index k + nb - 1.
+inline std::vector<double> crossCorrelate(const std::vector<double>& a, const std::vector<double>& b) {
+  const std::size_t n = fftSize(a.size() + b.size());
+  Eigen::FFT<double> fft;
+  std::vector<double> pa(n, 0.0), pb(n, 0.0);
+  std::copy(a.begin(), a.end(), pa.begin());
+  std::copy(b.begin(), b.end(), pb.begin());
+  std::vector<std::complex<double>> fa, fb;
+  fft.fwd(fa, pa);
+  fft.fwd(fb, pb);
+  for (std::size_t i = 0; i < fa.size(); ++i) fa[i] *= std::conj(fb[i]);
+  std::vector<double> c;
+  fft.inv(c, fa);
+  // Circular result: lag k >= 0 at c[k], lag k < 0 at c[n + k].
+  std::vector<double> out(a.size() + b.size() - 1);
+  for (long k = -long(b.size()) + 1; k < long(a.size()); ++k) out[std::size_t(k + long(b.size()) - 1)] = c[std::size_t(k >= 0 ? k : long(n) + k)];
+  return out;
+}
+
+}  // namespace time_detail
+
+/// Mean squared difference of the two streams' angular speeds at the EM stamps (the reference's
+/// at stamp - offset), over the EM samples where both are defined; NaN when fewer than 100 are.
+/// The fine criterion: unlike a hand-eye residual, it does not see the static distortion, which
+/// in a distorted room is tens of times what a few milliseconds of offset add.
+inline double angularSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
+  const double h = o.speed_window / 2;
+  double sum = 0;
+  long count = 0;
+  const std::size_t n = em.samples.size();
+  const std::size_t step = std::max<std::size_t>(1, n / 20000);
+  for (std::size_t i = 0; i < n; i += step) {
+    const double t = em.samples[i].t;
+    const auto a = em.at(t - h, o.max_gap), b = em.at(t + h, o.max_gap);
+    const auto c = ref.at(t - offset - h, o.max_gap), d = ref.at(t - offset + h, o.max_gap);
+    if (!a || !b || !c || !d) continue;
+    const double diff = (rotationAngle(a->orientation, b->orientation) - rotationAngle(c->orientation, d->orientation)) / (2 * h);
+    sum += diff * diff;
+    ++count;
+  }
+  return count >= 100 ? sum / double(count) : std::numeric_limits<double>::quiet_NaN();
+}
+
+/// Estimates the offset (see the file comment). Throws InputError when no lag leaves enough
+/// common data.
+inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& ref, const TimeAlignmentOptions& o = {}) {
+  using namespace time_detail;
+  const double dt = o.grid;
+  const std::size_t ne = std::size_t(std::floor((em.end() - em.start()) / dt)) + 1;
+  const std::size_t nr = std::size_t(std::floor((ref.end() - ref.start()) / dt)) + 1;
+  std::vector<double> we = angularSpeed(em, em.start(), dt, ne, o), wr = angularSpeed(ref, ref.start(), dt, nr, o);
+  // Pearson correlation per lag from masked sums (each stream standardised over its data).
+  auto standardise = [](std::vector<double>& w, std::vector<double>& mask) {
+    double s = 0, s2 = 0, c = 0;
+    for (double v : w)
+      if (std::isfinite(v)) s += v, s2 += v * v, ++c;
+    const double mean = c > 0 ? s / c : 0, sd = c > 1 ? std::sqrt(std::max(1e-300, s2 / c - mean * mean)) : 1;
+    mask.assign(w.size(), 0.0);
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      if (std::isfinite(w[i])) w[i] = (w[i] - mean) / sd, mask[i] = 1;
+      else w[i] = 0;
+    }
+  };
+  std::vector<double> me, mr;
+  standardise(we, me);
+  standardise(wr, mr);
+  std::vector<double> we2(we.size()), wr2(wr.size());
+  for (std::size_t i = 0; i < we.size(); ++i) we2[i] = we[i] * we[i];
+  for (std::size_t i = 0; i < wr.size(); ++i) wr2[i] = wr[i] * wr[i];
+  const std::vector<double> sxy = crossCorrelate(we, wr), cnt = crossCorrelate(me, mr), sx = crossCorrelate(we, mr),
+                            sy = crossCorrelate(me, wr), sxx = crossCorrelate(we2, mr), syy = crossCorrelate(me, wr2);
+  const double shorter = std::min(em.end() - em.start(), ref.end() - ref.start());
+  const double need = std::min(o.min_overlap, 0.5 * shorter) / dt;
+  long best = -1;
+  double best_r = -2;
+  std::vector<double> r(sxy.size(), -2);
+  for (std::size_t k = 0; k < sxy.size(); ++k) {
+    const double n = std::round(cnt[k]);
+    if (n < need || n < 10) continue;
+    const double cov = sxy[k] - sx[k] * sy[k] / n, vx = sxx[k] - sx[k] * sx[k] / n, vy = syy[k] - sy[k] * sy[k] / n;
+    if (!(vx > 0 && vy > 0)) continue;
+    r[k] = cov / std::sqrt(vx * vy);
+    if (r[k] > best_r) best_r = r[k], best = long(k);
+  }
+  if (best < 0) {
+    throw InputError(em.source + " and " + ref.source + ": the streams share less than " + io::formatFixed(need * dt, 1) +
+                     " s of data at any time offset (EM " + io::formatFixed(em.end() - em.start(), 1) + " s, reference " +
+                     io::formatFixed(ref.end() - ref.start(), 1) + " s long)");
+  }
+  // Parabolic peak between the grid steps.
+  double frac = 0;
+  if (best > 0 && best + 1 < long(r.size()) && r[std::size_t(best - 1)] > -2 && r[std::size_t(best + 1)] > -2) {
+    const double a = r[std::size_t(best - 1)], b = r[std::size_t(best)], c = r[std::size_t(best + 1)];
+    const double den = a - 2 * b + c;
+    if (den < 0) frac = std::clamp(0.5 * (a - c) / den, -0.5, 0.5);
+  }
+  // Lag k (index minus nr - 1): EM grid i matches reference grid i - k, so
+  // em.start + i dt = ref.start + (i - k) dt + offset.
+  TimeAlignment out;
+  out.correlation = best_r;
+  out.coarse = em.start() - ref.start() + (double(best - long(nr) + 1) + frac) * dt;
+  out.overlap = cnt[std::size_t(best)] * dt;
+  // Fine: the vertex of a least-squares parabola through the mismatch at 21 offsets within two
+  // grid steps of the coarse peak (the mismatch has a noise floor a few milliseconds wide, on
+  // which a minimiser wanders; the parabola's flanks place the vertex to a fraction of that).
+  const double span = 2 * dt;
+  Eigen::MatrixXd design(21, 3);
+  Eigen::VectorXd value(21);
+  int rows = 0;
+  for (int k = 0; k < 21; ++k) {
+    const double d = span * (double(k) - 10) / 10;
+    const double f = angularSpeedMismatch(em, ref, out.coarse + d, o);
+    if (!std::isfinite(f)) continue;
+    design.row(rows) << 1.0, d / span, (d / span) * (d / span);
+    value[rows++] = f;
+  }
+  out.offset = out.coarse;
+  if (rows >= 5) {
+    const Eigen::Vector3d c = design.topRows(rows).colPivHouseholderQr().solve(value.head(rows));
+    if (c[2] > 0) out.offset = out.coarse + std::clamp(-c[1] / (2 * c[2]), -1.0, 1.0) * span;
+  }
+  out.residual = std::sqrt(angularSpeedMismatch(em, ref, out.offset, o));
+  return out;
+}
+
+}  // namespace emtc

@@ -1,0 +1,149 @@
+// From two recorded streams to a calibration: the stream reader's errors and dropouts, the clock
+// offset of unrelated clocks, still-sample pairing, and the whole chain on a simulated CAVE
+// against an oracle that knows X, Y and the offset.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "emtc/fitting.hpp"
+#include "emtc/reference/pairing.hpp"
+#include "emtc/sim/reference_streams.hpp"
+#include "emtc/sim/scenarios.hpp"
+
+using namespace emtc;
+
+namespace {
+
+std::string parseError(const std::string& text, const std::string& tool = "") {
+  std::istringstream in(text);
+  try {
+    parsePoseStream(in, "em.csv", tool);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+/// A short CAVE recording (shared by the tests: simulating it takes a second).
+const sim::ReferenceRecording& caveRecording() {
+  static const sim::ReferenceRecording rec = [] {
+    std::mt19937 rng(7);
+    sim::ReferenceRecordingOptions o;
+    o.places = 70;
+    return sim::recordReferenceStreams(sim::makeScenario("cave", 1), o, rng);
+  }();
+  return rec;
+}
+
+/// As emtc_eval measures it: corrected readings against the validation's marker poses carried
+/// into the tracker frame by the calibration's own registration (how well the corrected EM
+/// tracker agrees with the reference).
+double meanError(const Calibrationd& cal, const CalibrationTabled& validation, const Registrationd& reg) {
+  double e = 0;
+  for (const auto& s : validation.stations) e += (cal.correct(s.measured).position - reg.toTracker(s.true_pose).position).norm();
+  return e / double(validation.size());
+}
+
+}  // namespace
+
+TEST(PoseStream, ReadsToolsDropoutsAndNegativeWAndNamesTheLineOfAMalformedRow) {
+  std::istringstream in(
+      "# two tools, one out of view for a row\n"
+      "t,tool,x,y,z,qw,qx,qy,qz,error\n"
+      "0.00,probe,1,2,3,-1,0,0,0,0.1\n"
+      "0.00,ref,9,9,9,1,0,0,0,0.1\n"
+      "0.01,probe,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,-3.697314E28,0\n"
+      "0.02,probe,1.5,2,3,0,1,0,0,0.1\n"
+      "0.02,probe,1.6,2,3,0,1,0,0,0.1\n"
+      "0.015,probe,1.2,2,3,0,0,1,0,0.1\n");
+  const PoseStream s = parsePoseStream(in, "ndi.csv", "probe");
+  ASSERT_EQ(s.samples.size(), 3u);
+  EXPECT_EQ(s.dropouts, 1);
+  EXPECT_EQ(s.other_tools, 1);
+  EXPECT_EQ(s.reordered, 1);
+  EXPECT_EQ(s.duplicates, 1);
+  EXPECT_EQ(s.samples[0].pose.orientation.w(), -1);  // kept as recorded: q and -q are one rotation
+  EXPECT_DOUBLE_EQ(s.samples[1].t, 0.015);
+  EXPECT_EQ(s.samples[2].line, 6);  // the first of the two rows stamped 0.02
+  // Interpolation: halfway between two samples, never beyond the ends or across a gap.
+  const auto mid = s.at(0.0175, 1.0);
+  ASSERT_TRUE(mid);
+  EXPECT_NEAR(mid->position.x(), 1.35, 1e-12);
+  EXPECT_FALSE(s.at(0.0175, 0.001));
+  EXPECT_FALSE(s.at(0.03, 1.0));
+  EXPECT_EQ(parseError("t,x,y,z,qw,qx,qy,qz\n0,1,2,3,1,0,0,0\n0.1,1,2,abc,1,0,0,0\n"), "em.csv:3: column 'z': 'abc' is not a number");
+  EXPECT_EQ(parseError("t,x,y,z,qw,qx,qy\n0,1,2,3,1,0,0\n"), "em.csv:1: missing column 'qz' (need t,x,y,z,qw,qx,qy,qz)");
+  EXPECT_EQ(parseError("t,x,y,z,qw,qx,qy,qz\n0,1,2,3,1,0,0,0\n0.1,1,2\n"), "em.csv:3: expected at least 8 fields, found 3");
+  EXPECT_NE(parseError("t,tool,x,y,z,qw,qx,qy,qz\n0,a,1,2,3,1,0,0,0\n0,b,1,2,3,1,0,0,0\n").find("several tools"), std::string::npos);
+}
+
+TEST(TimeAlignment, FindsTheOffsetOfUnrelatedClocksWithinAMillisecond) {
+  const sim::ReferenceRecording& rec = caveRecording();
+  const TimeAlignment a = estimateTimeOffset(rec.em, rec.reference);
+  EXPECT_NEAR(a.offset, rec.time_offset, 0.001) << "coarse " << a.coarse << " correlation " << a.correlation;
+  EXPECT_GT(a.correlation, 0.9);
+  // Streams that cannot share enough data at any offset are refused by name.
+  PoseStream short_ref = rec.reference;
+  short_ref.samples.resize(50);
+  PoseStream short_em = rec.em;
+  short_em.samples.resize(20);
+  try {
+    estimateTimeOffset(short_em, short_ref);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("share less than"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Pairing, TheChainComesWithinTenPercentOfAnOracleThatKnowsXYAndTheOffset) {
+  const sim::ReferenceRecording& rec = caveRecording();
+  PairingOptions po;
+  const double ft = 1 / 0.3048;
+  po.still_speed = 0.01 * ft;  // the scene is in feet
+  po.voxel = 0.5;              // ft
+  PairingReport report;
+  const CalibrationTabled table = pairStreams(rec.em, rec.reference, po, &report, "cave_pairs.csv");
+  EXPECT_NEAR(report.time_offset_s, rec.time_offset, 0.001);
+  EXPECT_GE(report.stations, 40);
+  EXPECT_GT(report.rejected["moving"], 0);
+  EXPECT_EQ(report.stations, long(table.size()));
+  EXPECT_EQ(report.samples, long(rec.em.samples.size()));
+  // Every EM sample is accounted for: still, or rejected for a reason before stillness.
+  EXPECT_EQ(report.still + report.rejected["moving"] + report.rejected["gap"] + report.rejected["no_reference"], report.samples);
+  // The chain: hand-eye jointly with the correction, then the model (order 3 here, for speed).
+  FitOptions fo;
+  const JointHandEye j = jointHandEye(table, fo);
+  const Registrationd reg = j.hand_eye.registration();
+  const Calibrationd cal = fitPolynomial(registeredTable(table, reg), PolynomialSpec{3}, fo).calibration;
+  // The oracle: the same stations, registered with the true X and Y.
+  Registrationd truth;
+  truth.type = RegistrationType::HandEye;
+  truth.rotation = rec.tracker_from_reference.orientation;
+  truth.translation = rec.tracker_from_reference.position;
+  truth.sensor_offset = rec.marker_from_sensor.orientation;
+  truth.sensor_translation = rec.marker_from_sensor.position;
+  const Calibrationd oracle = fitPolynomial(registeredTable(table, truth), PolynomialSpec{3}, fo).calibration;
+  const double e_chain = meanError(cal, rec.validation, reg), e_oracle = meanError(oracle, rec.validation, truth);
+  double raw = 0;
+  for (const auto& s : rec.validation.stations) raw += (s.measured.position - truth.toTracker(s.true_pose).position).norm();
+  raw /= double(rec.validation.size());
+  EXPECT_LT(e_chain, 1.1 * e_oracle) << "chain " << e_chain << " oracle " << e_oracle << " raw " << raw << " ft";
+  EXPECT_LT(e_oracle, 0.5 * raw);
+  EXPECT_LT((reg.sensor_translation - truth.sensor_translation).norm(), 0.1 * truth.sensor_translation.norm());
+  // The fine criterion is flat within its noise floor near the true offset, and clearly higher
+  // 15 ms away (the parabola through its flanks places the offset).
+  const double at_truth = angularSpeedMismatch(rec.em, rec.reference, rec.time_offset, TimeAlignmentOptions{});
+  EXPECT_GT(angularSpeedMismatch(rec.em, rec.reference, rec.time_offset + 0.015, TimeAlignmentOptions{}), 1.3 * at_truth);
+  EXPECT_GT(angularSpeedMismatch(rec.em, rec.reference, rec.time_offset - 0.015, TimeAlignmentOptions{}), 1.3 * at_truth);
+  // Streams that do not overlap after a given offset: one error naming both files.
+  PairingOptions apart = po;
+  apart.time_offset = 1e6;
+  try {
+    pairStreams(rec.em, rec.reference, apart, nullptr);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("do not overlap in time"), std::string::npos) << e.what();
+  }
+}
