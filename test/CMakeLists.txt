@@ -50,8 +50,9 @@ if(EMTC_BUILD_TOOLS AND NOT EMTC_CATKIN)
   target_compile_definitions(test_tools PRIVATE
     EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"
     EMTC_SIMULATE_EXE="$<TARGET_FILE:emtc_simulate>" EMTC_COMPARE_EXE="$<TARGET_FILE:emtc_compare>"
+    EMTC_PAIR_EXE="$<TARGET_FILE:emtc_pair>"
     EMTC_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
-  add_dependencies(test_tools emtc_fit emtc_eval emtc_simulate emtc_compare)
+  add_dependencies(test_tools emtc_fit emtc_eval emtc_simulate emtc_compare emtc_pair)
 endif()
 
 if(EMTC_CATKIN)

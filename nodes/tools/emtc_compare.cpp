@@ -53,6 +53,7 @@ int compareMain(int argc, char** argv) {
   if (args.given("--transmitter")) {
     cli::parseTransmitter("--transmitter", args.value("--transmitter"), &physics_options.transmitter_position,
                           &physics_options.transmitter_orientation);
+    sel.physics = physics_options;  // --model auto's physics candidate, as emtc_fit --transmitter gives it
   }
   const auto& positionals = args.positionals(2);
   if (positionals.size() > 0) cal_path = positionals[0];

@@ -4,23 +4,31 @@
 #include <sstream>
 
 #include "cli.hpp"
+#include "emtc/io/atomic_file.hpp"
 #include "emtc/io/table_csv.hpp"
+#include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
 
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N]\n"
+    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical [--places N]]\n"
     "  SCENARIO       cave | aurora | random-orientation | dense | random (a random scene drawn from\n"
     "                 --seed: include/emtc/sim/random_scene.hpp)\n"
     "  -o DIR         where to write SCENARIO_calibration.csv and SCENARIO_validation.csv (default .)\n"
     "  --seed N       random seed for placement, noise and random stations (default 1)\n"
-    "  --stations N   number of calibration stations of the dense scenario (default 1000)\n";
+    "  --stations N   number of calibration stations of the dense scenario (default 1000)\n"
+    "  --reference optical  instead of tables: a hand-held recording against an optical tracker\n"
+    "                 (include/emtc/sim/reference_streams.hpp): SCENARIO_em.csv (EM, 240 Hz, the\n"
+    "                 scene's distortion), SCENARIO_ref.csv (marker in the camera frame, 120 Hz,\n"
+    "                 0.2 mm noise, dropouts, another clock), SCENARIO_reference_validation.csv\n"
+    "                 (marker poses as truth) and SCENARIO_reference_truth.yaml (Y, X, offset)\n"
+    "  --places N     pauses of the recording (default 120, about 8 minutes)\n";
 
 int simulateMain(int argc, char** argv) {
   using namespace emtc;
   cli::Parser args(kUsage);
-  for (const char* o : {"-o,--output-dir", "--seed", "--stations"}) args.option(o);
+  for (const char* o : {"-o,--output-dir", "--seed", "--stations", "--reference", "--places"}) args.option(o);
   if (!args.parse(argc, argv)) return 0;
   std::string scenario, dir = ".";
   unsigned seed = 1;
@@ -32,6 +40,41 @@ int simulateMain(int argc, char** argv) {
   if (!positionals.empty()) scenario = positionals[0];
   if (scenario.empty()) throw cli::UsageError("no scenario given (cave, aurora, random-orientation, dense, random)");
   const sim::Scenario sc = sim::makeScenario(scenario, seed, stations);
+  if (args.given("--reference")) {
+    if (args.value("--reference") != "optical") throw cli::UsageError("--reference: '" + args.value("--reference") + "' (optical)");
+    sim::ReferenceRecordingOptions ro;
+    if (args.given("--places")) ro.places = cli::parseInt("--places", args.value("--places"));
+    if (ro.places < 3) throw cli::UsageError("--places must be at least 3");
+    std::mt19937 rng(seed * 2 + 3);
+    sim::ReferenceRecording rec = sim::recordReferenceStreams(sc, ro, rng);
+    const std::string base = dir + "/" + scenario;
+    std::ostringstream note;
+    note << "simulated by: emtc_simulate " << scenario << " --seed " << seed << " --reference optical --places " << ro.places
+         << "\nlengths in " << toString(sc.unit);
+    writePoseStream(base + "_em.csv", rec.em, note.str() + "\nthe EM sensor in the tracker frame, " + io::formatExact(ro.em_rate) + " Hz");
+    writePoseStream(base + "_ref.csv", rec.reference, note.str() + "\nthe marker in the reference (camera) frame, " +
+                                                          io::formatExact(ro.reference_rate) + " Hz, with dropouts");
+    rec.validation.source = base + "_reference_validation.csv";
+    io::writeCalibrationTable(rec.validation.source, rec.validation,
+                              note.str() + "\nvalidation: true = the marker in the reference frame, measured = the EM reading; "
+                                           "evaluate a calibration fitted with --register hand-eye");
+    auto pose = [](const Posed& p) {
+      const Eigen::Quaterniond& q = p.orientation;
+      return "{translation: [" + io::formatExact(p.position.x()) + ", " + io::formatExact(p.position.y()) + ", " +
+             io::formatExact(p.position.z()) + "], rotation: [" + io::formatExact(q.w()) + ", " + io::formatExact(q.x()) + ", " +
+             io::formatExact(q.y()) + ", " + io::formatExact(q.z()) + "]}";
+    };
+    io::writeFileAtomically(base + "_reference_truth.yaml",
+                            "# " + note.str().substr(0, note.str().find('\n')) + "\n# what emtc_pair and emtc_fit --register hand-eye should find\n" +
+                                "length_unit: " + std::string(toString(sc.unit)) + "\ntime_offset_s: " + io::formatExact(rec.time_offset) +
+                                "  # added to the reference stamps gives the EM clock\ntracker_from_reference: " + pose(rec.tracker_from_reference) +
+                                "  # Y\nmarker_from_sensor: " + pose(rec.marker_from_sensor) + "  # X; its translation is the lever arm\n");
+    std::cout << "emtc_simulate: " << scenario << ": wrote " << base << "_em.csv (" << rec.em.samples.size() << " samples), " << base
+              << "_ref.csv (" << rec.reference.samples.size() << " samples, " << rec.reference.dropouts << " dropped), " << base
+              << "_reference_validation.csv (" << rec.validation.size() << " points) and " << base << "_reference_truth.yaml; lengths in "
+              << toString(sc.unit) << "\n";
+    return 0;
+  }
   // Calibration and validation draw placement and noise from their own streams of the seed.
   std::mt19937 cal_rng(seed * 2 + 1), val_rng(seed * 2 + 2);
   const std::string cal_path = dir + "/" + scenario + "_calibration.csv";

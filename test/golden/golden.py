@@ -7,7 +7,11 @@ The expected files under test/golden/expected/ were generated at f85cff0 (before
 redesign) and regenerated for issue 10, whose model choice changes `--model auto`, `--model M`
 with settings chosen, and the cross-validation tables by design (spatial folds, repeats, the
 trimmed score, the one-standard-error rule, the cost limit, the Gaussian process and the ensemble
-as candidates); everything else was checked unchanged against the f85cff0 files first. By
+as candidates); everything else was checked unchanged against the f85cff0 files first. They
+were regenerated again when the physics model became a candidate of `--model auto` (a new row in
+its table), its parameters bounded and fitted on spread stations (the physics outputs), and
+selection gained the robust refit without suspect stations (the outputs of `--model M` with
+settings chosen where it applies): exactly the 65 files that differed changed, nothing else. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

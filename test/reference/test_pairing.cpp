@@ -112,11 +112,12 @@ TEST(Pairing, TheChainComesWithinTenPercentOfAnOracleThatKnowsXYAndTheOffset) {
   EXPECT_EQ(report.samples, long(rec.em.samples.size()));
   // Every EM sample is accounted for: still, or rejected for a reason before stillness.
   EXPECT_EQ(report.still + report.rejected["moving"] + report.rejected["gap"] + report.rejected["no_reference"], report.samples);
-  // The chain: hand-eye jointly with the correction, then the model (order 3 here, for speed).
+  // The chain: hand-eye jointly with the correction, then the default model (emtc_fit's).
   FitOptions fo;
   const JointHandEye j = jointHandEye(table, fo);
   const Registrationd reg = j.hand_eye.registration();
-  const Calibrationd cal = fitPolynomial(registeredTable(table, reg), PolynomialSpec{3}, fo).calibration;
+  const FitRequest request;  // neither model nor order: --model auto
+  const Calibrationd cal = fitRequested(registeredTable(table, reg), request, fo, SelectionOptions{}).calibration;
   // The oracle: the same stations, registered with the true X and Y.
   Registrationd truth;
   truth.type = RegistrationType::HandEye;
@@ -124,12 +125,13 @@ TEST(Pairing, TheChainComesWithinTenPercentOfAnOracleThatKnowsXYAndTheOffset) {
   truth.translation = rec.tracker_from_reference.position;
   truth.sensor_offset = rec.marker_from_sensor.orientation;
   truth.sensor_translation = rec.marker_from_sensor.position;
-  const Calibrationd oracle = fitPolynomial(registeredTable(table, truth), PolynomialSpec{3}, fo).calibration;
+  const Calibrationd oracle = fitRequested(registeredTable(table, truth), request, fo, SelectionOptions{}).calibration;
   const double e_chain = meanError(cal, rec.validation, reg), e_oracle = meanError(oracle, rec.validation, truth);
   double raw = 0;
   for (const auto& s : rec.validation.stations) raw += (s.measured.position - truth.toTracker(s.true_pose).position).norm();
   raw /= double(rec.validation.size());
   EXPECT_LT(e_chain, 1.1 * e_oracle) << "chain " << e_chain << " oracle " << e_oracle << " raw " << raw << " ft";
+  std::cout << "validation mean |dd|: raw " << raw << " ft, chain " << e_chain << " ft, oracle " << e_oracle << " ft\n";
   EXPECT_LT(e_oracle, 0.5 * raw);
   EXPECT_LT((reg.sensor_translation - truth.sensor_translation).norm(), 0.1 * truth.sensor_translation.norm());
   // The fine criterion is flat within its noise floor near the true offset, and clearly higher

@@ -49,6 +49,7 @@ ToolResult runTool(const std::string& args) {
 const std::string kFit = EMTC_FIT_EXE;
 const std::string kEval = EMTC_EVAL_EXE;
 const std::string kSimulate = EMTC_SIMULATE_EXE;
+const std::string kPair = EMTC_PAIR_EXE;
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
@@ -288,6 +289,55 @@ TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
   const Calibrationd r = io::readCalibration(path("r.yaml"));
   ASSERT_TRUE(r.registration().has_value());
   EXPECT_LT(rotationAngle(r.registration()->rotation, q.conjugate()), 0.1);  // tracker_from_robot, up to the distortion
+}
+
+TEST_F(Tools, PairThenFitHandEyeFromTwoStreamsAndRefuseBadStreamsWritingNothing) {
+  // A short simulated recording against an optical tracker: emtc_pair finds the clock offset,
+  // emtc_fit --register hand-eye stores X and Y, emtc_eval applies them.
+  ASSERT_EQ(runTool(kSimulate + " aurora --reference optical --places 30 -o " + path("")).code, 0);
+  const YAML::Node truth = YAML::LoadFile(path("aurora_reference_truth.yaml"));
+  const ToolResult p = runTool(kPair + " " + path("aurora_em.csv") + " " + path("aurora_ref.csv") + " -o " + path("pairs.csv") +
+                               " --length-unit mm --json");
+  ASSERT_EQ(p.code, 0) << p.err;
+  const YAML::Node j = YAML::Load(p.out);
+  EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), 0.001);
+  for (const char* key : {"samples", "still", "stations"}) EXPECT_GT(j[key].as<long>(), 0) << key;
+  EXPECT_TRUE(j["rejected"].IsMap());
+  EXPECT_GT(j["rejected"]["moving"].as<long>(), 0);
+  EXPECT_EQ(j["stations"].as<std::size_t>(), io::readCalibrationTable<double>(path("pairs.csv")).size());
+  const ToolResult f = runTool(kFit + " " + path("pairs.csv") + " --length-unit mm --order 3 --register hand-eye -o " + path("he.yaml"));
+  ASSERT_EQ(f.code, 0) << f.err;
+  EXPECT_NE(f.out.find("lever arm (sensor in the marker frame)"), std::string::npos) << f.out;
+  const Calibrationd cal = io::readCalibration(path("he.yaml"));
+  ASSERT_TRUE(cal.registration());
+  EXPECT_EQ(cal.registration()->type, RegistrationType::HandEye);
+  const auto t = truth["marker_from_sensor"]["translation"];
+  const Eigen::Vector3d lever(t[0].as<double>(), t[1].as<double>(), t[2].as<double>());
+  EXPECT_LT((cal.registration()->sensor_translation - lever).norm(), 2.0) << "mm, of a 50 mm lever arm";
+  const ToolResult e = runTool(kEval + " " + path("he.yaml") + " " + path("aurora_reference_validation.csv") + " --length-unit mm");
+  ASSERT_EQ(e.code, 0) << e.err;
+  EXPECT_NE(e.out.find("registered hand-eye"), std::string::npos) << e.out;
+  // A malformed row: one line naming the file and line, exit 2, no table.
+  {
+    std::ofstream bad(path("bad_em.csv"));
+    bad << "t,x,y,z,qw,qx,qy,qz\n0,1,2,3,1,0,0,0\n0.1,1,2,three,1,0,0,0\n";
+  }
+  const ToolResult b = runTool(kPair + " " + path("bad_em.csv") + " " + path("aurora_ref.csv") + " -o " + path("bad.csv"));
+  EXPECT_EQ(b.code, 2);
+  EXPECT_EQ(b.err, "emtc_pair: error: " + path("bad_em.csv") + ":3: column 'z': 'three' is not a number\n");
+  EXPECT_FALSE(fs::exists(path("bad.csv")));
+  // Streams that do not overlap at the given offset.
+  const ToolResult n = runTool(kPair + " " + path("aurora_em.csv") + " " + path("aurora_ref.csv") + " -o " + path("none.csv") +
+                               " --time-offset 100000");
+  EXPECT_EQ(n.code, 2);
+  EXPECT_NE(n.err.find("do not overlap in time"), std::string::npos) << n.err;
+  EXPECT_FALSE(fs::exists(path("none.csv")));
+  // Hand-eye on a table without orientation is refused by name.
+  const ToolResult r = runTool(kFit + " " + std::string(EMTC_DATA_DIR) + "/cave_calibration.csv --length-unit ft --rotation none "
+                               "--order 3 --register hand-eye -o " + path("x.yaml"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("hand-eye registration needs"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("x.yaml")));
 }
 
 TEST_F(Tools, EvalReportsInsideAndOutsideTheVolumeApart) {
