@@ -40,6 +40,7 @@ if(NOT EMTC_CATKIN)
   emtc_add_gtest(test_io io/test_io.cpp)
   emtc_add_gtest(test_tf_corrector stream/test_tf_corrector.cpp)
   emtc_add_gtest(test_tf_corrector_no_alloc stream/test_tf_corrector_no_alloc.cpp)
+  emtc_add_gtest(test_frame_mappings stream/test_frame_mappings.cpp)
   emtc_add_gtest(test_sim sim/test_sim.cpp)
   # Every public header compiles alone, and the float templates instantiate (one TU each).
   emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
