@@ -104,6 +104,20 @@ NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& 
       c.poses.push_back(t);
     }
   }
+  if (p.has("mappings")) {
+    XmlRpc::XmlRpcValue& m = p.at("mappings");
+    if (m.getType() != XmlRpc::XmlRpcValue::TypeArray) throw InputError("parameter '" + p.name("mappings") + "' must be a list of {old, new}");
+    for (int i = 0; i < m.size(); ++i) {
+      const std::string where = "parameter '" + p.name("mappings") + "[" + std::to_string(i) + "]'";
+      if (m[i].getType() != XmlRpc::XmlRpcValue::TypeStruct) throw InputError(where + ": expected {old, new}");
+      c.mappings.push_back({stringField(m[i], "old", where), stringField(m[i], "new", where)});
+    }
+    FrameMappings check(c.mappings, p.name("mappings"));  // empty 'old', a frame mapped twice
+  }
+  if (p.has("static_tf")) {
+    if (p.at("static_tf").getType() != XmlRpc::XmlRpcValue::TypeBoolean) throw InputError("parameter '" + p.name("static_tf") + "' must be true or false");
+    c.static_tf = static_cast<bool>(p.at("static_tf"));
+  }
   return c;
 }
 

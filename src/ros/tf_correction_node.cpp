@@ -125,6 +125,13 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     ROS_INFO("emtc: tracker frame '%s' registered in '%s' (static tf from the calibration's registration)",
              registration_tf->child_frame_id.c_str(), registration_tf->header.frame_id.c_str());
   }
+  mappings_ = FrameMappings(node.mappings, pnh_.resolveName("mappings"));
+  if (node.static_tf || !mappings_.empty()) {
+    // Latched: a late subscriber gets the last message, so each one holds every static transform.
+    static_ = std::make_unique<StaticTransforms>(mappings_);
+    static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf_static", 10, true);
+    static_sub_ = nh_.subscribe("tf_static_raw", 10, &TfCorrectionNode::onStaticTf, this);
+  }
   pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
   sub_ = nh_.subscribe("tf_raw", 100, &TfCorrectionNode::onTf, this, ros::TransportHints().tcpNoDelay());
   reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
@@ -219,7 +226,9 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
       const geometry_msgs::TransformStamped& t = in[k];
       const TfCorrector::Result r =
           corrector_->process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); });
-      if (r.outcome == TfCorrector::Outcome::PassedThrough) {
+      FrameMappings::Mapped mapped;
+      if (r.outcome == TfCorrector::Outcome::PassedThrough && !mappings_.empty()) mapped = mappings_.apply(t.header.frame_id, t.child_frame_id);
+      if (r.outcome == TfCorrector::Outcome::PassedThrough && mapped.action == FrameMappings::Action::Unchanged) {
         if (out) out->transforms.push_back(t);  // unchanged, bit for bit
         continue;
       }
@@ -228,7 +237,13 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
         out->transforms.reserve(in.size());
         out->transforms.assign(in.begin(), in.begin() + long(k));
       }
-      if (r.outcome == TfCorrector::Outcome::Corrected) {
+      if (r.outcome == TfCorrector::Outcome::PassedThrough) {
+        if (mapped.action == FrameMappings::Action::Renamed) {  // deleted: left out
+          out->transforms.push_back(t);
+          out->transforms.back().header.frame_id.assign(mapped.parent.data(), mapped.parent.size());
+          out->transforms.back().child_frame_id.assign(mapped.child.data(), mapped.child.size());
+        }
+      } else if (r.outcome == TfCorrector::Outcome::Corrected) {
         out->transforms.emplace_back();
         geometry_msgs::TransformStamped& c = out->transforms.back();
         c.header = t.header;  // the input stamp
@@ -247,6 +262,22 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   } else if (!out->transforms.empty()) {
     pub_.publish(out);
   }
+}
+
+void TfCorrectionNode::onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
+  bool changed = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const geometry_msgs::TransformStamped& t : msg->transforms) {
+      changed = static_->add({t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), poseFromMsg(t.transform)}) || changed;
+    }
+  }
+  if (!changed) return;
+  tf2_msgs::TFMessage out;
+  for (const FrameTransform& t : static_->all()) {
+    out.transforms.push_back(transformToMsg(t.pose, t.parent, t.child, ros::Time().fromNSec(std::uint64_t(t.stamp_ns))));
+  }
+  static_pub_.publish(out);
 }
 
 bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {

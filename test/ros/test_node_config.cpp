@@ -81,3 +81,26 @@ TEST(NodeConfig, EveryBadValueIsRefusedNamingTheParameter) {
   p["poses"] = poses;
   EXPECT_EQ(error(p), "parameter '/correction/poses[0]': 'input' (a geometry_msgs/PoseStamped topic) is not set");
 }
+
+TEST(NodeConfig, ReadsTfRemapperStyleMappingsAndRefusesBadOnes) {
+  XmlRpc::XmlRpcValue p = base();
+  XmlRpc::XmlRpcValue m;
+  m[0]["old"] = std::string("cam_raw");
+  m[0]["new"] = std::string("camera");
+  m[1]["old"] = std::string("junk");
+  m[1]["new"] = std::string("");
+  p["mappings"] = m;
+  const NodeConfig c = readNodeConfig(p, "/correction");
+  ASSERT_EQ(c.mappings.size(), 2u);
+  EXPECT_EQ(c.mappings[0].old_frame, "cam_raw");
+  EXPECT_EQ(c.mappings[1].new_frame, "");
+  EXPECT_FALSE(c.static_tf);
+  m[1]["old"] = std::string("cam_raw");
+  p["mappings"] = m;
+  EXPECT_EQ(error(p), "parameter '/correction/mappings[1]': frame 'cam_raw' is mapped twice");
+  p["mappings"] = std::string("cam_raw:camera");
+  EXPECT_EQ(error(p), "parameter '/correction/mappings' must be a list of {old, new}");
+  XmlRpc::XmlRpcValue ok = base();
+  ok["static_tf"] = std::string("yes");
+  EXPECT_EQ(error(ok), "parameter '/correction/static_tf' must be true or false");
+}

@@ -341,6 +341,70 @@ TEST_F(CorrectionRos, RegistrationIsPublishedAsAStaticTransform) {
   EXPECT_LT(q.angularDistance(want_q), 1e-9);
 }
 
+TEST_F(CorrectionRos, MappingsRenameAndDeleteOtherFramesAndStaticTfIsRepublishedMapped) {
+  // tf_remapper_cpp's mappings on the frames not corrected (parents and children), and
+  // tf_static_raw republished latched on tf_static with every static transform seen, mapped.
+  nh_.setParam("/mapped/private/tracker_frame", "tracker");
+  nh_.setParam("/mapped/private/calibration", bundledCalibration());
+  XmlRpc::XmlRpcValue sensors, mappings;
+  sensors[0] = "sensor_1";
+  const char* pairs[][2] = {{"cam_raw", "camera"}, {"old_base", "base"}, {"junk", ""}};
+  for (int i = 0; i < 3; ++i) {
+    mappings[i]["old"] = pairs[i][0];
+    mappings[i]["new"] = pairs[i][1];
+  }
+  nh_.setParam("/mapped/private/sensors", sensors);
+  nh_.setParam("/mapped/private/mappings", mappings);
+  emtc::TfCorrectionNode node(ros::NodeHandle("/mapped"), ros::NodeHandle("/mapped/private"));
+  ros::Publisher raw = nh_.advertise<tf2_msgs::TFMessage>("/mapped/tf_raw", 10);
+  ros::Publisher static_raw = nh_.advertise<tf2_msgs::TFMessage>("/mapped/tf_static_raw", 10, true);
+  std::vector<geometry_msgs::TransformStamped> got, got_static;
+  std::mutex m;
+  ros::Subscriber sub = nh_.subscribe<tf2_msgs::TFMessage>("/mapped/tf", 10, [&](const tf2_msgs::TFMessage::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    got.insert(got.end(), msg->transforms.begin(), msg->transforms.end());
+  });
+  for (int i = 0; i < 100 && (raw.getNumSubscribers() == 0 || sub.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
+  const ros::Time now = ros::Time::now();
+  tf2_msgs::TFMessage msg;
+  msg.transforms = {transform("world", "cam_raw", now, {1, 2, 3}, kRotation), transform("old_base", "tool", now, {0, 0, 1}, kRotation),
+                    transform("world", "junk", now, {0, 0, 0}, kRotation), transform("junk", "child_of_junk", now, {0, 0, 0}, kRotation),
+                    transform("world", "other", now, {4, 5, 6}, kRotation), transform("tracker", "sensor_1", now, kReading, kRotation)};
+  raw.publish(msg);
+  ASSERT_TRUE(waitUntil(m, [&] { return got.size() >= 4; }));
+  ros::WallDuration(0.2).sleep();
+  {
+    std::lock_guard<std::mutex> lock(m);
+    ASSERT_EQ(got.size(), 4u);  // junk and child_of_junk deleted
+    EXPECT_EQ(got[0].header.frame_id, "world");
+    EXPECT_EQ(got[0].child_frame_id, "camera");
+    EXPECT_EQ(got[0].transform.translation.x, 1);
+    EXPECT_EQ(got[1].header.frame_id, "base");  // a parent renamed
+    EXPECT_EQ(got[1].child_frame_id, "tool");
+    EXPECT_EQ(got[2].child_frame_id, "other");
+    EXPECT_EQ(got[3].child_frame_id, "sensor_1");
+    EXPECT_NEAR(got[3].transform.translation.x, libraryCorrection(emtc::Posed(kRotation, kReading)).position.x(), 1e-9);
+  }
+  // Static: two messages on tf_static_raw; a late subscriber to tf_static gets both, mapped.
+  tf2_msgs::TFMessage s1, s2;
+  s1.transforms = {transform("world", "cam_raw", now, {1, 0, 0}, kRotation), transform("world", "junk", now, {0, 0, 0}, kRotation)};
+  s2.transforms = {transform("old_base", "mount", now, {0, 1, 0}, kRotation)};
+  for (int i = 0; i < 100 && static_raw.getNumSubscribers() == 0; ++i) ros::WallDuration(0.05).sleep();
+  static_raw.publish(s1);
+  ros::WallDuration(0.3).sleep();
+  static_raw.publish(s2);
+  ros::WallDuration(0.5).sleep();
+  ros::Subscriber late = nh_.subscribe<tf2_msgs::TFMessage>("/mapped/tf_static", 10, [&](const tf2_msgs::TFMessage::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    got_static = msg->transforms;
+  });
+  ASSERT_TRUE(waitUntil(m, [&] { return got_static.size() == 2; }));
+  std::lock_guard<std::mutex> lock(m);
+  EXPECT_EQ(got_static[0].child_frame_id, "camera");
+  EXPECT_EQ(got_static[1].header.frame_id, "base");
+  EXPECT_EQ(got_static[1].child_frame_id, "mount");
+}
+
 // Start-up refusals: the same class the node runs, constructed here against the real parameter server.
 std::string startupError(const std::string& ns) {
   try {

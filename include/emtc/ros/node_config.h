@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "emtc/calibration/policies.hpp"
+#include "emtc/stream/frame_mappings.hpp"
 
 namespace emtc {
 
@@ -32,6 +33,10 @@ struct NodeConfig {
   double calibration_frame_timeout = 5.0;    ///< seconds to wait for its transform in tf
   std::string registration_frame;            ///< ~registration_frame (empty: none)
   std::string urdf;                          ///< ~urdf: a URDF file to check output frames against
+  /// ~mappings: tf_remapper_cpp's [{old: a, new: b}] for the frames not corrected (empty new:
+  /// delete); with ~mappings or ~static_tf, tf_static_raw is republished, mapped, on tf_static.
+  std::vector<FrameMappings::Mapping> mappings;
+  bool static_tf = false;                    ///< ~static_tf: republish tf_static_raw on tf_static
 };
 
 /// The node's configuration from its private parameters `params` (a dictionary; missing keys take

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "emtc/ros/node_config.h"
+#include "emtc/stream/frame_mappings.hpp"
 #include "emtc/stream/tf_corrector.hpp"
 
 namespace emtc {
@@ -46,6 +47,7 @@ class TfCorrectionNode {
   void checkRobotModel();
   std::optional<Posed> calibrationFrameTransform(const std::string& tracker_frame);
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg);
+  void onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg);
   bool onReload(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
 
@@ -58,6 +60,10 @@ class TfCorrectionNode {
   NodeConfig node_;
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
+  FrameMappings mappings_;             ///< ~mappings, for the frames not corrected
+  std::unique_ptr<StaticTransforms> static_;  ///< tf_static_raw seen so far, mapped
+  ros::Subscriber static_sub_;
+  ros::Publisher static_pub_;
   /// ~registration_frame: the calibration's registration as a static tf, reference -> tracker.
   std::unique_ptr<tf2_ros::StaticTransformBroadcaster> registration_broadcaster_;
   /// geometry_msgs/PoseStamped topics (vrpn-style drivers): one single-sensor corrector each,
