@@ -19,12 +19,14 @@
   <depend>roslib</depend>
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
+  <depend>tf2</depend>
   <depend>tf2_msgs</depend>
   <depend>tf2_ros</depend>
   <depend>geometry_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_updater</depend>
   <depend>urdfdom</depend>
+  <depend>rosbag_storage</depend>
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>

@@ -66,6 +66,14 @@ class Parser {
     index_[o->get_name()] = values_.size() - 1;
   }
   void flag(const std::string& names) { app_.add_flag(names); }
+  /// An option that may be given several times, e.g. "--sensor"; every value counts, in order.
+  void repeated(const std::string& names) {
+    lists_.emplace_back();
+    const CLI::Option* o = app_.add_option(names, lists_.back())->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+    list_index_[o->get_name()] = lists_.size() - 1;
+  }
+  /// A repeated option's values (empty when not given).
+  const std::vector<std::string>& values(const std::string& name) const { return lists_.at(list_index_.at(name)); }
 
   /// False when --help was asked for (the usage is printed); throws UsageError for anything
   /// CLI11 cannot use (an unknown option, a missing value).
@@ -96,6 +104,8 @@ class Parser {
   std::deque<std::string> values_;  // stable addresses for CLI11
   std::map<std::string, std::size_t> index_;
   std::vector<std::string> positionals_;
+  std::deque<std::vector<std::string>> lists_;
+  std::map<std::string, std::size_t> list_index_;
 };
 
 inline int parseInt(const std::string& option, const std::string& text) {

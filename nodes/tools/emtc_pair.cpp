@@ -7,21 +7,30 @@
 #include "cli.hpp"
 #include "emtc/io/table_csv.hpp"
 #include "emtc/reference/pairing.hpp"
+#ifdef EMTC_WITH_ROSBAG
+#include "emtc/ros/bag_streams.h"
+#endif
 
 namespace {
 
 const char* const kUsage =
     "usage: emtc_pair EM.csv REF.csv -o TABLE.csv [options]\n"
+    "       emtc_pair --bag BAG --tracker-frame T --sensor-frame S --reference-frame R --marker-frame M\n"
+    "                 -o TABLE.csv [options]\n"
     "  EM.csv, REF.csv  streams with header columns t,x,y,z,qw,qx,qy,qz (t in seconds, any origin;\n"
     "                   other columns ignored; '#' comments): the EM sensor in the tracker frame, the\n"
     "                   reference marker (tool flange) in the reference frame, same length unit\n"
+    "  --bag BAG        both streams from a rosbag's /tf and /tf_static (the catkin build: rosrun emtc\n"
+    "                   emtc_pair): S in T (the EM sensor in the tracker frame) and M in R (the marker\n"
+    "                   in the reference frame), at the stamps of their /tf transforms, composed\n"
+    "                   through any frames between; read in metres, written in --length-unit\n"
     "  -o TABLE.csv     the table (true: the marker's pose; measured: the EM reading), written\n"
     "                   atomically; fit it with emtc_fit --register hand-eye\n"
     "  --time-offset auto|S  seconds added to the reference stamps to put them on the EM clock\n"
     "                   (default auto: estimated over every offset that leaves 10 s in common)\n"
     "  --max-gap S      never interpolate the reference across a longer gap (default 0.05)\n"
-    "  --length-unit U  the streams' length unit (m, mm, cm, ft, in; default m): the defaults below\n"
-    "                   are in metres and converted to it\n"
+    "  --length-unit U  the streams' length unit (m, mm, cm, ft, in; default m; with --bag the table's,\n"
+    "                   the bag being in metres): the defaults below are in metres and converted to it\n"
     "  --still-speed V  length unit / s both streams stay below to count as still (default 0.01 m/s)\n"
     "  --still-rate W   deg / s (default 3)\n"
     "  --still-window S the speeds are averaged over this window (default 0.2)\n"
@@ -36,13 +45,28 @@ int pairMain(int argc, char** argv) {
   using namespace emtc;
   cli::Parser args(kUsage);
   for (const char* o : {"-o,--output", "--time-offset", "--max-gap", "--still-speed", "--still-rate", "--still-window", "--voxel",
-                        "--keep", "--em-tool", "--ref-tool", "--length-unit"})
+                        "--keep", "--em-tool", "--ref-tool", "--length-unit", "--bag", "--tracker-frame", "--sensor-frame",
+                        "--reference-frame", "--marker-frame"})
     args.option(o);
   args.flag("--json");
   if (!args.parse(argc, argv)) return 0;
-  const auto& files = args.positionals(2);
-  if (files.size() != 2) throw cli::UsageError("need the EM stream and the reference stream (EM.csv REF.csv)");
+  const bool from_bag = args.given("--bag");
+  std::vector<std::string> files = args.positionals(from_bag ? 0 : 2);
+  if (!from_bag && files.size() != 2) throw cli::UsageError("need the EM stream and the reference stream (EM.csv REF.csv), or --bag BAG");
+  if (from_bag && !files.empty()) throw cli::UsageError("--bag reads both streams from the bag; no stream files as well");
   if (!args.given("--output")) throw cli::UsageError("no output table given (-o TABLE.csv)");
+  std::string frame[4];
+  if (from_bag) {
+    const char* names[4] = {"--tracker-frame", "--sensor-frame", "--reference-frame", "--marker-frame"};
+    for (int k = 0; k < 4; ++k) {
+      if (!args.given(names[k]) || args.value(names[k]).empty()) throw cli::UsageError(std::string("--bag needs ") + names[k]);
+      frame[k] = args.value(names[k]);
+    }
+    if (args.given("--em-tool") || args.given("--ref-tool")) throw cli::UsageError("--em-tool/--ref-tool pick a CSV's tool; in a bag, name the frames");
+#ifndef EMTC_WITH_ROSBAG
+    throw cli::UsageError("this emtc_pair was built without rosbag (plain CMake); use the catkin build's: rosrun emtc emtc_pair --bag ...");
+#endif
+  }
   const std::string out_path = args.value("--output");
   PairingOptions o;
   const LengthUnit unit = args.given("--length-unit") ? cli::parseLengthUnitOption("--length-unit", args.value("--length-unit")) : LengthUnit::Metre;
@@ -67,8 +91,21 @@ int pairMain(int argc, char** argv) {
     if (k != "longest" && k != "recent") throw cli::UsageError("--keep: '" + k + "' (longest, recent)");
     o.keep_recent = k == "recent";
   }
-  const PoseStream em = readPoseStream(files[0], args.given("--em-tool") ? args.value("--em-tool") : "");
-  const PoseStream ref = readPoseStream(files[1], args.given("--ref-tool") ? args.value("--ref-tool") : "");
+  PoseStream em, ref;
+  if (from_bag) {
+#ifdef EMTC_WITH_ROSBAG
+    std::vector<PoseStream> s = readBagStreams(args.value("--bag"), {{frame[0], frame[1]}, {frame[2], frame[3]}});
+    for (PoseStream& x : s) {
+      for (StampedPose& p : x.samples) p.pose.position /= metresPer(unit);  // ROS metres to the table's unit
+    }
+    em = std::move(s[0]);
+    ref = std::move(s[1]);
+    files = {args.value("--bag") + ":" + frame[1] + "@" + frame[0], args.value("--bag") + ":" + frame[3] + "@" + frame[2]};
+#endif
+  } else {
+    em = readPoseStream(files[0], args.given("--em-tool") ? args.value("--em-tool") : "");
+    ref = readPoseStream(files[1], args.given("--ref-tool") ? args.value("--ref-tool") : "");
+  }
   PairingReport r;
   const CalibrationTabled table = pairStreams(em, ref, o, &r, out_path);
   std::ostringstream note;

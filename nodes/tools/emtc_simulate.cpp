@@ -8,11 +8,14 @@
 #include "emtc/io/table_csv.hpp"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
+#ifdef EMTC_WITH_ROSBAG
+#include "emtc/ros/bag_streams.h"
+#endif
 
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical [--places N]]\n"
+    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical [--places N] [--bag]]\n"
     "  SCENARIO       cave | aurora | random-orientation | dense | random (a random scene drawn from\n"
     "                 --seed: include/emtc/sim/random_scene.hpp)\n"
     "  -o DIR         where to write SCENARIO_calibration.csv and SCENARIO_validation.csv (default .)\n"
@@ -23,12 +26,17 @@ const char* const kUsage =
     "                 scene's distortion), SCENARIO_ref.csv (marker in the camera frame, 120 Hz,\n"
     "                 0.2 mm noise, dropouts, another clock), SCENARIO_reference_validation.csv\n"
     "                 (marker poses as truth) and SCENARIO_reference_truth.yaml (Y, X, offset)\n"
-    "  --places N     pauses of the recording (default 120, about 8 minutes)\n";
+    "  --places N     pauses of the recording (default 120, about 8 minutes)\n"
+    "  --bag          also SCENARIO_reference.bag (the catkin build: rosrun emtc emtc_simulate): both\n"
+    "                 streams on /tf in metres, 'sensor_1' in 'tracker' and 'marker_1' in 'optical',\n"
+    "                 stamped on one ROS clock, the reference 35 ms late (a driver's latency: the\n"
+    "                 truth file's time_offset_s is then -0.035)\n";
 
 int simulateMain(int argc, char** argv) {
   using namespace emtc;
   cli::Parser args(kUsage);
   for (const char* o : {"-o,--output-dir", "--seed", "--stations", "--reference", "--places"}) args.option(o);
+  args.flag("--bag");
   if (!args.parse(argc, argv)) return 0;
   std::string scenario, dir = ".";
   unsigned seed = 1;
@@ -45,6 +53,11 @@ int simulateMain(int argc, char** argv) {
     sim::ReferenceRecordingOptions ro;
     if (args.given("--places")) ro.places = cli::parseInt("--places", args.value("--places"));
     if (ro.places < 3) throw cli::UsageError("--places must be at least 3");
+    const bool bag = args.given("--bag");
+#ifndef EMTC_WITH_ROSBAG
+    if (bag) throw cli::UsageError("this emtc_simulate was built without rosbag (plain CMake); use the catkin build's: rosrun emtc emtc_simulate ... --bag");
+#endif
+    if (bag) ro.time_offset = -0.035;  // one ROS clock; the optical driver stamps 35 ms late
     std::mt19937 rng(seed * 2 + 3);
     sim::ReferenceRecording rec = sim::recordReferenceStreams(sc, ro, rng);
     const std::string base = dir + "/" + scenario;
@@ -69,6 +82,15 @@ int simulateMain(int argc, char** argv) {
                                 "length_unit: " + std::string(toString(sc.unit)) + "\ntime_offset_s: " + io::formatExact(rec.time_offset) +
                                 "  # added to the reference stamps gives the EM clock\ntracker_from_reference: " + pose(rec.tracker_from_reference) +
                                 "  # Y\nmarker_from_sensor: " + pose(rec.marker_from_sensor) + "  # X; its translation is the lever arm\n");
+#ifdef EMTC_WITH_ROSBAG
+    if (bag) {
+      // ROS time: seconds since 1970; a recent epoch puts both clocks at plausible stamps.
+      const double epoch = 1765800000.0;
+      writeBagStreams(base + "_reference.bag", {{"tracker", "sensor_1", &rec.em, metresPer(sc.unit), epoch},
+                                                {"optical", "marker_1", &rec.reference, metresPer(sc.unit), epoch}});
+      std::cout << "emtc_simulate: " << scenario << ": wrote " << base << "_reference.bag (/tf: sensor_1 in tracker, marker_1 in optical, metres)\n";
+    }
+#endif
     std::cout << "emtc_simulate: " << scenario << ": wrote " << base << "_em.csv (" << rec.em.samples.size() << " samples), " << base
               << "_ref.csv (" << rec.reference.samples.size() << " samples, " << rec.reference.dropouts << " dropped), " << base
               << "_reference_validation.csv (" << rec.validation.size() << " points) and " << base << "_reference_truth.yaml; lengths in "

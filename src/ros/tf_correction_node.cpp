@@ -1,7 +1,5 @@
 #include "emtc/ros/tf_correction_node.h"
 
-#include <boost/make_shared.hpp>
-
 #include <ros/package.h>
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
@@ -13,6 +11,7 @@
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/ros/msg_conversions.h"
 #include "emtc/ros/robot_model_check.h"
+#include "emtc/ros/tf_message_correction.h"
 
 namespace emtc {
 
@@ -28,13 +27,6 @@ std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location)
   }
   return std::make_shared<const Calibrationd>(io::readCalibration(path));
 }
-
-namespace {
-
-/// ros::Time as integer nanoseconds (exact, unlike seconds as a double).
-std::int64_t stampNs(const ros::Time& t) { return std::int64_t(t.toNSec()); }
-
-}  // namespace
 
 NodeConfig readNodeConfig(const ros::NodeHandle& pnh) {
   XmlRpc::XmlRpcValue params;
@@ -216,52 +208,19 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
 }
 
 void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
-  // The output is built lazily: while every transform passes through, the input message itself
-  // is republished (no copy of its frame names; zero-copy between nodelets).
-  tf2_msgs::TFMessage::Ptr out;
+  tf2_msgs::TFMessage::ConstPtr out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const auto& in = msg->transforms;
-    for (std::size_t k = 0; k < in.size(); ++k) {
-      const geometry_msgs::TransformStamped& t = in[k];
-      const TfCorrector::Result r =
-          corrector_->process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); });
-      FrameMappings::Mapped mapped;
-      if (r.outcome == TfCorrector::Outcome::PassedThrough && !mappings_.empty()) mapped = mappings_.apply(t.header.frame_id, t.child_frame_id);
-      if (r.outcome == TfCorrector::Outcome::PassedThrough && mapped.action == FrameMappings::Action::Unchanged) {
-        if (out) out->transforms.push_back(t);  // unchanged, bit for bit
-        continue;
-      }
-      if (!out) {  // the first transform that is not passed through: copy those before it
-        out = boost::make_shared<tf2_msgs::TFMessage>();
-        out->transforms.reserve(in.size());
-        out->transforms.assign(in.begin(), in.begin() + long(k));
-      }
-      if (r.outcome == TfCorrector::Outcome::PassedThrough) {
-        if (mapped.action == FrameMappings::Action::Renamed) {  // deleted: left out
-          out->transforms.push_back(t);
-          out->transforms.back().header.frame_id.assign(mapped.parent.data(), mapped.parent.size());
-          out->transforms.back().child_frame_id.assign(mapped.child.data(), mapped.child.size());
-        }
-      } else if (r.outcome == TfCorrector::Outcome::Corrected) {
-        out->transforms.emplace_back();
-        geometry_msgs::TransformStamped& c = out->transforms.back();
-        c.header = t.header;  // the input stamp
-        c.child_frame_id.assign(r.child.data(), r.child.size());
-        poseToMsg(r.pose, &c.transform.translation, &c.transform.rotation);
-      } else if (r.outcome == TfCorrector::Outcome::WrongParent) {
+    out = correctTfMessage(*corrector_, mappings_, msg, [&](const geometry_msgs::TransformStamped& t, const TfCorrector::Result& r) {
+      if (r.outcome == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",
                           t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());
       } else if (r.outcome == TfCorrector::Outcome::DroppedInvalid) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s': NaN or non-unit quaternion; dropped", t.child_frame_id.c_str());
       }
-    }
+    });
   }
-  if (!out) {
-    if (!msg->transforms.empty()) pub_.publish(msg);
-  } else if (!out->transforms.empty()) {
-    pub_.publish(out);
-  }
+  if (!out->transforms.empty()) pub_.publish(out);
 }
 
 void TfCorrectionNode::onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
