@@ -23,10 +23,12 @@
   <depend>tf2_msgs</depend>
   <depend>tf2_ros</depend>
   <depend>geometry_msgs</depend>
+  <depend>std_msgs</depend>
   <depend>std_srvs</depend>
   <depend>diagnostic_updater</depend>
   <depend>urdfdom</depend>
   <depend>rosbag_storage</depend>
+  <depend>visualization_msgs</depend>
 
   <test_depend>gtest</test_depend>
   <test_depend>rostest</test_depend>

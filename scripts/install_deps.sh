@@ -11,7 +11,7 @@ PACKAGES=(
   catkin rosbash rospack-tools python3-catkin-pkg ros-core-dev
   libnodeletlib-dev libnodelet-dev libnodeletlib-tools pluginlib-dev
   libtf2-ros-dev libtf2-msgs-dev libgeometry-msgs-dev libstd-srvs-dev libdiagnostic-updater-dev
-  librosbag-storage-dev libtf2-dev
+  librosbag-storage-dev libtf2-dev libvisualization-msgs-dev libstd-msgs-dev
   python3-rostest python3-rosmaster python3-roslaunch tf2-tools liburdfdom-dev topic-tools
 )
 

@@ -6,7 +6,6 @@
 // (~sensor_frame in ~tracker_frame, from tf_raw), refuses the station when they scatter more than
 // ~max_scatter metres or ~max_scatter_angle degrees (the sensor moved), and appends the row to
 // ~table, synced to disk at once. Started again, it resumes after the last recorded station.
-#include <fcntl.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
@@ -19,6 +18,7 @@
 #include <mutex>
 #include <thread>
 
+#include "emtc/io/atomic_file.hpp"
 #include "emtc/io/table_csv.hpp"
 #include "emtc/ros/msg_conversions.h"
 
@@ -26,15 +26,6 @@ namespace {
 
 using emtc::InputError;
 using emtc::Posed;
-
-/// Appends text with one write() and syncs it: a kill never leaves half a row.
-void appendDurably(const std::string& path, const std::string& text) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT, 0644);
-  if (fd < 0) throw InputError(path + ": cannot open for appending");
-  const bool ok = ::write(fd, text.data(), text.size()) == ssize_t(text.size()) && ::fsync(fd) == 0;
-  ::close(fd);
-  if (!ok) throw InputError(path + ": write failed");
-}
 
 class Collector {
  public:
@@ -109,7 +100,7 @@ class Collector {
     emtc::Stationd station;
     station.true_pose = stations_[next_];
     station.measured = avg;
-    appendDurably(table_, emtc::io::tableRow(station, emtc::OrientationColumns::Quaternion));
+    emtc::io::appendDurably(table_, emtc::io::tableRow(station, emtc::OrientationColumns::Quaternion));
     ++next_;
     const std::string msg = "station " + std::to_string(next_) + " of " + std::to_string(stations_.size()) + " recorded in " + table_;
     lock.unlock();
@@ -121,7 +112,7 @@ class Collector {
  private:
   void resume() {
     if (!std::filesystem::exists(table_) || std::filesystem::file_size(table_) == 0) {
-      appendDurably(table_, "# recorded by emtc collect_node; lengths in m, orientation as quaternions\n" +
+      emtc::io::appendDurably(table_, "# recorded by emtc collect_node; lengths in m, orientation as quaternions\n" +
                                 emtc::io::tableHeader(emtc::OrientationColumns::Quaternion));
       return;
     }

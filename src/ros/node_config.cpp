@@ -114,6 +114,12 @@ NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& 
     }
     FrameMappings check(c.mappings, p.name("mappings"));  // empty 'old', a frame mapped twice
   }
+  if (p.has("wait_for_calibration")) {
+    if (p.at("wait_for_calibration").getType() != XmlRpc::XmlRpcValue::TypeBoolean) {
+      throw InputError("parameter '" + p.name("wait_for_calibration") + "' must be true or false");
+    }
+    c.wait_for_calibration = static_cast<bool>(p.at("wait_for_calibration"));
+  }
   if (p.has("static_tf")) {
     if (p.at("static_tf").getType() != XmlRpc::XmlRpcValue::TypeBoolean) throw InputError("parameter '" + p.name("static_tf") + "' must be true or false");
     c.static_tf = static_cast<bool>(p.at("static_tf"));

@@ -4,11 +4,14 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
+#include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "emtc/io/calibration_yaml.hpp"
+#include "emtc/ros/calibration_exchange.h"
 #include "emtc/ros/msg_conversions.h"
 #include "emtc/ros/robot_model_check.h"
 #include "emtc/ros/tf_message_correction.h"
@@ -45,14 +48,21 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   // Same topic in and out: publish only corrected frames, under new names (loop guard).
   config.republish_others = nh_.resolveName("tf_raw") != nh_.resolveName("tf");
 
-  // Each file read once, however many sensors share it.
+  // Each file read once, however many sensors share it. With ~wait_for_calibration a file that
+  // does not exist yet leaves its sensors uncalibrated until it is published or reloaded.
+  config.allow_uncalibrated = node.wait_for_calibration;
   std::map<std::string, std::shared_ptr<const Calibrationd>> loaded;
-  auto calibrationFor = [&](const std::string& location, const std::string& where) {
+  auto calibrationFor = [&](const std::string& location, const std::string& where) -> std::shared_ptr<const Calibrationd> {
     if (!loaded.count(location)) {
-      try {
-        loaded[location] = loadCalibration(location);
-      } catch (const InputError& e) {
-        throw InputError(where + ": " + e.what());
+      if (node.wait_for_calibration && !std::filesystem::exists(CalibrationExchange::key(location))) {
+        ROS_WARN("emtc: %s: '%s' does not exist yet; passing the readings as measured until it is written", where.c_str(), location.c_str());
+        loaded[location] = nullptr;
+      } else {
+        try {
+          loaded[location] = loadCalibration(location);
+        } catch (const InputError& e) {
+          throw InputError(where + ": " + e.what());
+        }
       }
     }
     return loaded[location];
@@ -71,6 +81,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     pc.tracker_frame = config.tracker_frame;
     pc.out_of_volume = config.out_of_volume;
     pc.republish_others = false;
+    pc.allow_uncalibrated = node.wait_for_calibration;
     pc.sensors.push_back({nh_.resolveName(t.input), nh_.resolveName(t.output), calibrationFor(t.calibration, where)});
     auto topic = std::make_unique<PoseTopic>();
     topic->corrector = std::make_unique<TfCorrector>(std::move(pc));
@@ -85,6 +96,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   if (config.sensors.empty()) {
     ROS_INFO("emtc: correcting %zu pose topic(s), no tf frames", pose_topics_.size());
     reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
+    subscribeExchange();
     return;
   }
   config.calibration_from_tracker = calibrationFrameTransform(config.tracker_frame);
@@ -94,6 +106,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   std::optional<geometry_msgs::TransformStamped> registration_tf;
   if (!registration_frame.empty()) {
     const std::string where = "parameter '" + pnh_.resolveName("registration_frame") + "'";
+    if (!config.sensors.front().calibration) throw InputError(where + ": needs the calibration at start (not with ~wait_for_calibration)");
     const auto& cal = *config.sensors.front().calibration;
     if (!cal.registration()) {
       throw InputError(where + ": the calibration '" + calibration_locations_.front() +
@@ -131,12 +144,37 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   updater_.add("tf correction", this, &TfCorrectionNode::diagnose);
   diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
 
+  subscribeExchange();
   std::string frames;
   for (const SensorFrame& s : corrector_->config().sensors) frames += " " + s.frame + "->" + s.output_frame;
   ROS_INFO("emtc: correcting%s in '%s' (%s -> %s, %s, out_of_volume %s)", frames.c_str(),
            corrector_->config().tracker_frame.c_str(), nh_.resolveName("tf_raw").c_str(), nh_.resolveName("tf").c_str(),
            corrector_->config().republish_others ? "republishing all other frames" : "corrected frames only",
            std::string(toString(node_.out_of_volume)).c_str());
+}
+
+TfCorrectionNode::~TfCorrectionNode() {
+  for (long id : exchange_ids_) CalibrationExchange::instance().unsubscribe(id);
+}
+
+void TfCorrectionNode::subscribeExchange() {
+  // A calibration another nodelet of this process writes to one of our files replaces ours
+  // between two messages (under mutex_, which every message holds while it is corrected).
+  std::set<std::string> locations(calibration_locations_.begin(), calibration_locations_.end());
+  locations.insert(pose_locations_.begin(), pose_locations_.end());
+  for (const std::string& location : locations) {
+    exchange_ids_.push_back(CalibrationExchange::instance().subscribe(location, [this, location](const std::shared_ptr<const Calibrationd>& c) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (std::size_t i = 0; i < calibration_locations_.size(); ++i) {
+        if (corrector_ && calibration_locations_[i] == location) corrector_->setCalibration(i, c);
+      }
+      for (std::size_t i = 0; i < pose_topics_.size(); ++i) {
+        if (pose_locations_[i] == location) pose_topics_[i]->corrector->setCalibration(0, c);
+      }
+      ++swaps_;
+      ROS_INFO("emtc: calibration '%s' swapped in (from this process)", location.c_str());
+    }));
+  }
 }
 
 std::optional<Posed> TfCorrectionNode::calibrationFrameTransform(const std::string& tracker_frame) {
@@ -282,7 +320,12 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
     stat.add(f + " mean correction (m)", c.published > 0 ? c.correction_sum / double(c.published) : 0.0);
     dropped += (c.dropped_invalid - l.dropped_invalid) + (c.wrong_parent - l.wrong_parent);
   }
-  if (dropped > 0) {
+  long uncalibrated = 0;
+  for (std::size_t i = 0; i < counters.size(); ++i) uncalibrated += counters[i].uncalibrated - last_counters_[i].uncalibrated;
+  stat.add("calibrations swapped in", swaps_);
+  if (uncalibrated > 0) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "waiting for a calibration: passing readings as measured");
+  } else if (dropped > 0) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "dropping sensor transforms");
   } else {
     stat.summary(diagnostic_msgs::DiagnosticStatus::OK, "correcting");

@@ -3,6 +3,7 @@
 // against an oracle that knows X, Y and the offset.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -77,6 +78,55 @@ TEST(PoseStream, ReadsToolsDropoutsAndNegativeWAndNamesTheLineOfAMalformedRow) {
   EXPECT_EQ(parseError("t,x,y,z,qw,qx,qy\n0,1,2,3,1,0,0\n"), "em.csv:1: missing column 'qz' (need t,x,y,z,qw,qx,qy,qz)");
   EXPECT_EQ(parseError("t,x,y,z,qw,qx,qy,qz\n0,1,2,3,1,0,0,0\n0.1,1,2\n"), "em.csv:3: expected at least 8 fields, found 3");
   EXPECT_NE(parseError("t,tool,x,y,z,qw,qx,qy,qz\n0,a,1,2,3,1,0,0,0\n0,b,1,2,3,1,0,0,0\n").find("several tools"), std::string::npos);
+}
+
+// NDI Track's tool-tracking export: blocks per tool, a tool picked by part of its name, a state
+// other than OK and the -3.697314E28 marker as dropouts, tabs or commas.
+TEST(PoseStream, ReadsNdiTrackExportsByToolNameWithMissingValuesAsDropouts) {
+  const std::string header =
+      "Tools,Port 0x01: Probe  s/n:3E4C880C,Frame,Time [sec],Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers,State,Tx,Ty,Tz,"
+      "Port 0x02: EM ref  s/n:3E4C8800,Frame,Time [sec],Face,State,Q0,Qx,Qy,Qz,Tx,Ty,Tz,Error,Markers\n";
+  auto row = [](int frame, double t, const char* state1, double x1, const char* q0_2) {
+    std::ostringstream r;
+    r << "2,Port 0x01: Probe  s/n:3E4C880C," << frame << "," << t << ",1," << state1 << ",0.5,0.5,-0.5,0.5," << x1 << ",-236.3,-1655.2,0.23,1,OK,1,2,3,"
+      << "Port 0x02: EM ref  s/n:3E4C8800," << frame << "," << t << ",1,OK," << q0_2 << ",0,0,0,82.5,-64.0,-1575.8,0.26,0\n";
+    return r.str();
+  };
+  const std::string text = header + row(10, 100.00, "OK", -42.1, "1") + row(11, 100.05, "Too Few Markers", -3.697314E28, "1") +
+                           row(12, 100.10, "OK", -42.3, "-3.697314E28") + row(13, 100.15, "OK", -42.4, "-1");
+  {
+    std::istringstream in(text);
+    const PoseStream probe = parsePoseStream(in, "track.csv", "3E4C880C");  // by serial number
+    ASSERT_EQ(probe.samples.size(), 3u);
+    EXPECT_EQ(probe.dropouts, 1);
+    EXPECT_DOUBLE_EQ(probe.samples[1].t, 100.10);
+    EXPECT_DOUBLE_EQ(probe.samples[2].pose.position.x(), -42.4);
+    EXPECT_DOUBLE_EQ(probe.samples[0].pose.orientation.w(), 0.5);
+    EXPECT_EQ(probe.samples[2].line, 5);
+  }
+  {
+    std::string tsv = text;
+    std::replace(tsv.begin(), tsv.end(), ',', '\t');
+    std::istringstream in(tsv);
+    const PoseStream ref = parsePoseStream(in, "track.tsv", "EM ref");
+    ASSERT_EQ(ref.samples.size(), 3u);  // the missing Q0 is a dropout; w = -1 is valid
+    EXPECT_EQ(ref.dropouts, 1);
+    EXPECT_DOUBLE_EQ(ref.samples[2].pose.position.y(), -64.0);
+  }
+  auto error = [&](const std::string& t, const std::string& tool) {
+    std::istringstream in(t);
+    try {
+      parsePoseStream(in, "track.csv", tool);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(error(text, "").find("track.csv: the NDI export holds several tools ('Port 0x01: Probe  s/n:3E4C880C', 'Port 0x02"), std::string::npos);
+  EXPECT_NE(error(text, "Polaris").find("no tool matching 'Polaris'"), std::string::npos);
+  std::string bad = text;
+  bad.replace(bad.find("-236.3", bad.find("100.1")), 6, "-23x.3");
+  EXPECT_NE(error(bad, "Probe").find("track.csv:4: 'Ty': '-23x.3' is not a number"), std::string::npos) << error(bad, "Probe");
 }
 
 TEST(TimeAlignment, FindsTheOffsetOfUnrelatedClocksWithinAMillisecond) {

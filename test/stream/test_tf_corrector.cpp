@@ -178,3 +178,23 @@ TEST(TfCorrector, RefusesConfigurationsThatWouldLoopOrCollide) {
   no_cal.sensors[0].calibration = nullptr;
   EXPECT_NE(error(no_cal).find("'~sensors[0]': no calibration"), std::string::npos);
 }
+
+// ~wait_for_calibration: a sensor without a calibration goes out as measured, under its output
+// frame, until one is set; without allow_uncalibrated it is refused.
+TEST(TfCorrector, AnUncalibratedSensorPassesAsMeasuredUntilItsCalibrationArrives) {
+  TfCorrector::Config c = filterConfig();
+  c.sensors[1].calibration = nullptr;
+  EXPECT_THROW(TfCorrector{c}, InputError);
+  c.allow_uncalibrated = true;
+  TfCorrector tc(c);
+  const FrameTransform in = reading("polhemus_station_2", 1.0);
+  FrameTransform out;
+  ASSERT_EQ(tc.process(in, &out), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(out.child, "hand");
+  EXPECT_EQ((out.pose.position - in.pose.position).norm(), 0.0);
+  EXPECT_EQ(tc.counters()[1].uncalibrated, 1);
+  tc.setCalibration(1, offsetCalibration());
+  ASSERT_EQ(tc.process(reading("polhemus_station_2", 2.0), &out), TfCorrector::Outcome::Corrected);
+  EXPECT_LT((out.pose.position - (in.pose.position + 0.3048 * Eigen::Vector3d(0.1, -0.2, 0.3))).norm(), 1e-12);
+  EXPECT_EQ(tc.counters()[1].uncalibrated, 1);
+}

@@ -243,7 +243,9 @@ TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
     if (std::isfinite(row.cv_score)) best = std::min(best, row.cv_score);
   EXPECT_LE(chosen.cv_score, best + chosen.cv_se);
   for (const auto& row : f.candidates) {
-    if (std::isfinite(row.cv_score) && row.cv_score <= best + row.cv_se) EXPECT_GE(costTier(row.correction_ns), costTier(chosen.correction_ns)) << row.label;
+    if (std::isfinite(row.cv_score) && row.cv_score <= best + row.cv_se) {
+      EXPECT_GE(costTier(row.correction_ns), costTier(chosen.correction_ns)) << row.label;
+    }
   }
   // An explicit --order N keeps meaning the paper's polynomial, with no model selection.
   ASSERT_EQ(runTool(kFit + " " + cal + " -o " + path("o3.yaml") + " --order 3 --length-unit ft").code, 0);

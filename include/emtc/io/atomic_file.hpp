@@ -48,4 +48,14 @@ inline void writeFileAtomically(const std::string& path, const std::string& cont
   }
 }
 
+/// Appends `text` with one write() and syncs it: a kill never leaves half a row (a table that
+/// grows row by row while recording, so that a restart resumes with everything recorded).
+inline void appendDurably(const std::string& path, const std::string& text) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT, 0644);
+  if (fd < 0) throw InputError(path + ": cannot open for appending: " + std::strerror(errno));
+  const bool ok = ::write(fd, text.data(), text.size()) == ssize_t(text.size()) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!ok) throw InputError(path + ": write failed");
+}
+
 }  // namespace emtc::io

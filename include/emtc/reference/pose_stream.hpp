@@ -6,6 +6,10 @@
 // A sample whose pose fields are empty, "nan" or a tracker's missing-value marker (NDI writes
 // -3.697314E28 for a tool out of view) is a dropout: counted, not an error. A field that is not a
 // number at all, or a row with too few fields, is malformed: an InputError naming file and line.
+//
+// NDI Track's tool-tracking export (.csv or .tsv, header "Tools, <tool>, Frame, Time [sec], Face,
+// State, Q0, Qx, Qy, Qz, Tx, Ty, Tz, Error, ..." per tool) is read as well: a tool by its name
+// (or part of it, e.g. its serial number), a State other than OK a dropout.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -74,6 +78,130 @@ inline bool missing(std::string_view f) {
   return end == low.c_str() + low.size() && std::abs(v) >= 1e20;
 }
 
+/// Splits on tabs when the line has one (a .tsv), else on commas.
+inline std::vector<std::string_view> splitFields(std::string_view line) {
+  if (line.find('\t') == std::string_view::npos) return io::detail::splitCsv(line);
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t tab = line.find('\t', start);
+    out.push_back(io::trim(line.substr(start, tab == std::string_view::npos ? line.npos : tab - start)));
+    if (tab == std::string_view::npos) break;
+    start = tab + 1;
+  }
+  return out;
+}
+
+/// NDI Track's tool-tracking export (.csv or .tsv): a header starting "Tools" with, per tool, a
+/// block "<tool name or Tool Info>, Frame, Time [sec], Face, State, Q0, Qx, Qy, Qz, Tx, Ty, Tz,
+/// Error, Markers, ..."; each row holds the tool's name in the first column of its block.
+inline bool isNdiHeader(std::string_view header) {
+  const auto f = splitFields(header);
+  if (f.empty()) return false;
+  std::string first(f[0]);
+  std::transform(first.begin(), first.end(), first.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  return first == "tools" && std::find(f.begin(), f.end(), "Q0") != f.end();
+}
+
+inline PoseStream parseNdiStream(std::istream& in, const std::string& source, const std::string& tool, std::string_view header_text,
+                                 long header_line) {
+  auto fail = [&](long ln, const std::string& what) { return InputError(source + ":" + std::to_string(ln) + ": " + what); };
+  const std::vector<std::string> header = [&] {
+    std::vector<std::string> h;
+    for (std::string_view f : splitFields(header_text)) h.emplace_back(f);
+    return h;
+  }();
+  // One block per Q0 column: its name column is the one before its "Frame" (or "Frame#").
+  struct Block {
+    std::size_t name = 0, time = 0, state = 0, q0 = 0, tx = 0;
+    bool has_time = false, has_state = false;
+    std::string header_name;
+  };
+  std::vector<Block> blocks;
+  for (std::size_t q = 0; q < header.size(); ++q) {
+    if (header[q] != "Q0") continue;
+    Block b;
+    b.q0 = q;
+    std::size_t frame = q;
+    while (frame > 0 && header[frame] != "Frame" && header[frame] != "Frame#" && header[frame] != "Frame Number") --frame;
+    if (frame == 0) throw fail(header_line, "NDI export: no 'Frame' column before column " + std::to_string(q + 1) + " (Q0)");
+    b.name = frame - 1;
+    b.header_name = header[b.name];
+    for (std::size_t k = frame; k < q; ++k) {
+      if (header[k].rfind("Time", 0) == 0) b.time = k, b.has_time = true;
+      if (header[k] == "State") b.state = k, b.has_state = true;
+    }
+    if (!b.has_time) throw fail(header_line, "NDI export: the block of '" + b.header_name + "' has no 'Time [sec]' column (export with time stamps)");
+    b.tx = q + 4;
+    if (b.tx + 2 >= header.size() || header[q + 1] != "Qx" || header[q + 2] != "Qy" || header[q + 3] != "Qz" || header[b.tx] != "Tx" ||
+        header[b.tx + 1] != "Ty" || header[b.tx + 2] != "Tz") {
+      throw fail(header_line, "NDI export: expected Q0,Qx,Qy,Qz,Tx,Ty,Tz from column " + std::to_string(q + 1));
+    }
+    blocks.push_back(b);
+  }
+  PoseStream s;
+  s.source = source;
+  std::string line;
+  long line_no = header_line;
+  std::vector<StampedPose> out;
+  std::vector<std::string> names;  // tool names seen
+  int chosen = -1;                 // the block of the tool asked for
+  auto matches = [&](const std::string& name) { return tool.empty() || name == tool || name.find(tool) != std::string::npos; };
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string_view t = io::trim(line);
+    if (t.empty() || t.front() == '#') continue;
+    const std::vector<std::string_view> f = splitFields(t);
+    for (std::size_t k = 0; k < blocks.size(); ++k) {
+      const Block& b = blocks[k];
+      if (b.tx + 2 >= f.size()) break;  // fewer tools in this row
+      const std::string name(f[b.name]);
+      if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+      if (chosen >= 0 ? int(k) != chosen : !matches(name)) {
+        ++s.other_tools;
+        continue;
+      }
+      if (chosen < 0) chosen = int(k);
+      const auto stamp = io::parseFinite(f[b.time]);
+      if (!stamp) throw fail(line_no, "'" + header[b.time] + "': '" + std::string(f[b.time]) + "' is not a finite number of seconds");
+      bool dropout = b.has_state && f[b.state] != "OK" && f[b.state] != "Enabled";
+      double v[7];
+      for (int j = 0; j < 7 && !dropout; ++j) {
+        const std::string_view field = f[b.q0 + std::size_t(j)];
+        if (missing(field)) {
+          dropout = true;
+          break;
+        }
+        const auto x = io::parseFinite(field);
+        if (!x) throw fail(line_no, "'" + header[b.q0 + std::size_t(j)] + "': '" + std::string(field) + "' is not a number");
+        v[j] = *x;
+      }
+      if (!dropout) {
+        const Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
+        if (std::abs(q.norm() - 1) > io::detail::kQuaternionNormTolerance) dropout = true;
+        else out.push_back({*stamp, Posed(q.normalized(), Eigen::Vector3d(v[4], v[5], v[6])), line_no});
+      }
+      if (dropout) ++s.dropouts;
+    }
+  }
+  if (in.bad()) throw InputError(source + ": read error");
+  std::string list;
+  for (const std::string& n : names) list += (list.empty() ? "'" : ", '") + n + "'";
+  if (tool.empty() && names.size() > 1) throw InputError(source + ": the NDI export holds several tools (" + list + "); choose one (--em-tool / --ref-tool)");
+  if (chosen < 0) throw InputError(source + ": no tool " + (tool.empty() ? std::string("rows") : "matching '" + tool + "'") + " (tools: " + (list.empty() ? "none" : list) + ")");
+  for (std::size_t i = 1; i < out.size(); ++i) s.reordered += out[i].t < out[i - 1].t;
+  std::stable_sort(out.begin(), out.end(), [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
+  for (const StampedPose& p : out) {
+    if (!s.samples.empty() && p.t == s.samples.back().t) {
+      ++s.duplicates;
+      continue;
+    }
+    s.samples.push_back(p);
+  }
+  if (s.samples.size() < 2) throw InputError(source + ": " + std::to_string(s.samples.size()) + " valid samples; a stream needs at least 2");
+  return s;
+}
+
 }  // namespace stream_detail
 
 /// Parses a pose stream; `tool`: keep only rows whose `tool` (or `id`) column equals it (empty:
@@ -92,6 +220,7 @@ inline PoseStream parsePoseStream(std::istream& in, const std::string& source, c
     const std::string_view t = io::trim(line);
     if (t.empty() || t.front() == '#') continue;
     header_line = line_no;
+    if (stream_detail::isNdiHeader(t)) return stream_detail::parseNdiStream(in, source, tool, t, line_no);
     int i = 0;
     for (std::string_view f : io::detail::splitCsv(t)) column[std::string(io::trim(f))] = i++;
     break;

@@ -37,6 +37,9 @@ struct NodeConfig {
   /// delete); with ~mappings or ~static_tf, tf_static_raw is republished, mapped, on tf_static.
   std::vector<FrameMappings::Mapping> mappings;
   bool static_tf = false;                    ///< ~static_tf: republish tf_static_raw on tf_static
+  /// ~wait_for_calibration: a calibration file that does not exist yet (a self-calibration in the
+  /// same manager will write it) is waited for: the sensors pass as measured until it arrives.
+  bool wait_for_calibration = false;
 };
 
 /// The node's configuration from its private parameters `params` (a dictionary; missing keys take

@@ -40,11 +40,16 @@ class TfCorrectionNode {
   /// Wires a node for a configuration already read (loads its calibration files, subscribes).
   TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, const NodeConfig& config);
 
+  ~TfCorrectionNode();
+  TfCorrectionNode(const TfCorrectionNode&) = delete;
+  TfCorrectionNode& operator=(const TfCorrectionNode&) = delete;
+
   /// The tf corrector (null when only pose topics are configured).
   const TfCorrector* corrector() const { return corrector_.get(); }
 
  private:
   void checkRobotModel();
+  void subscribeExchange();
   std::optional<Posed> calibrationFrameTransform(const std::string& tracker_frame);
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg);
   void onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg);
@@ -79,6 +84,8 @@ class TfCorrectionNode {
   std::vector<std::string> pose_locations_;         ///< per pose topic, for ~reload
   std::vector<SensorCounters> last_counters_;       ///< at the previous diagnostics update
   ros::WallTime last_diag_;
+  std::vector<long> exchange_ids_;  ///< CalibrationExchange subscriptions, one per file
+  long swaps_ = 0;                  ///< calibrations swapped in from the exchange
 };
 
 }  // namespace emtc

@@ -13,6 +13,8 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "emtc/core/calibration_table.hpp"
@@ -51,6 +53,59 @@ inline double minimumJerk(double s) { return s * s * s * (10 - 15 * s + 6 * s * 
 
 }  // namespace reference_detail
 
+/// A person's hand-held path through a box: pauses of pause_min..pause_max s at random places and
+/// random orientations, minimum-jerk moves of move_min..move_max s between them (fast turns,
+/// since consecutive orientations are unrelated). Places are drawn as the path is extended.
+struct WalkPath {
+  struct Key {
+    double t;
+    Posed pose;
+  };
+  Eigen::Vector3d lo, hi;
+  double pause_min = 1.0, pause_max = 3.0, move_min = 0.8, move_max = 2.5;
+  std::vector<Key> keys;
+  double end = 0;  ///< s, the end of the last pause
+
+  /// Appends one place (a move to it, then its pause).
+  template <typename Rng>
+  void addPlace(Rng& rng) {
+    std::uniform_real_distribution<double> u(0, 1);
+    Posed p(detail::uniformRotation(rng), lo + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo));
+    if (!keys.empty()) end += move_min + (move_max - move_min) * u(rng);
+    keys.push_back({end, p});
+    end += pause_min + (pause_max - pause_min) * u(rng);
+    keys.push_back({end, p});
+  }
+  /// Extends the path to cover time t.
+  template <typename Rng>
+  void extendTo(double t, Rng& rng) {
+    while (keys.empty() || end < t) addPlace(rng);
+  }
+  /// The pose at time t (the first or last place outside the path).
+  Posed at(double t) const {
+    const auto hi_it = std::lower_bound(keys.begin(), keys.end(), t, [](const Key& k, double v) { return k.t < v; });
+    if (hi_it == keys.begin()) return keys.front().pose;
+    if (hi_it == keys.end()) return keys.back().pose;
+    const Key& a = *(hi_it - 1);
+    const Key& b = *hi_it;
+    const double s = reference_detail::minimumJerk(std::clamp((t - a.t) / std::max(1e-9, b.t - a.t), 0.0, 1.0));
+    return Posed(a.pose.orientation.slerp(s, b.pose.orientation).normalized(), a.pose.position + s * (b.pose.position - a.pose.position));
+  }
+};
+
+/// The unknowns of a reference recording in a scene with calibration box `box` (scene units, `m`
+/// units per metre): a camera 2-3 m from the volume looking at it at a random rotation (Y), and
+/// a marker with a lever arm of `lever_arm_m` and a rotation (X). `g` is the caller's standard
+/// normal distribution (it caches half of each pair it draws).
+template <typename Rng>
+std::pair<Posed, Posed> referenceUnknowns(const Eigen::AlignedBox3d& box, double m, double lever_arm_m, Rng& rng,
+                                          std::normal_distribution<double>& g) {
+  const Eigen::Vector3d camera_at = box.center() + Eigen::Vector3d(0.7, 0.4, -0.6).normalized() * std::max(2.5 * m, box.diagonal().norm());
+  const Posed y(detail::uniformRotation(rng), camera_at);
+  const Eigen::Vector3d arm = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * lever_arm_m * m;
+  return {y, Posed(expRotation(Eigen::Vector3d(0.3, -1.1, 0.6)), arm)};
+}
+
 /// Records the scene `sc` (its calibration stations' box is the volume walked through).
 template <typename Rng>
 ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRecordingOptions& o, Rng& rng) {
@@ -61,38 +116,17 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   Eigen::AlignedBox3d box;
   for (const auto& p : sc.calibration) box.extend(p.position);
   // The unknowns: the camera 2-3 m from the volume, looking at it; a 50 mm lever arm.
-  const Eigen::Vector3d camera_at = box.center() + Eigen::Vector3d(0.7, 0.4, -0.6).normalized() * std::max(2.5 * m, box.diagonal().norm());
-  rec.tracker_from_reference = Posed(detail::uniformRotation(rng), camera_at);
-  const Eigen::Vector3d arm = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * o.lever_arm_m * m;
-  rec.marker_from_sensor = Posed(expRotation(Eigen::Vector3d(0.3, -1.1, 0.6)), arm);
+  std::tie(rec.tracker_from_reference, rec.marker_from_sensor) = referenceUnknowns(box, m, o.lever_arm_m, rng, g);
   rec.time_offset = o.time_offset;
   const Posed x_inv = rec.marker_from_sensor.inverse(), y_inv = rec.tracker_from_reference.inverse();
-  // Places: the volume shrunk a little (a hand does not reach the box's corners), random tool
-  // orientations; fast turns happen because consecutive orientations are unrelated.
-  struct Key {
-    double t;
-    Posed pose;
-  };
-  std::vector<Key> keys;
-  double t = 0;
-  const Eigen::Vector3d lo = box.min() + 0.05 * box.diagonal(), hi = box.max() - 0.05 * box.diagonal();
-  for (int k = 0; k < o.places; ++k) {
-    Posed p(detail::uniformRotation(rng), lo + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo));
-    if (!keys.empty()) t += o.move_min + (o.move_max - o.move_min) * u(rng);
-    keys.push_back({t, p});
-    t += o.pause_min + (o.pause_max - o.pause_min) * u(rng);
-    keys.push_back({t, p});
-  }
-  const double duration = t;
-  auto truthAt = [&](double tt) {
-    const auto hi_it = std::lower_bound(keys.begin(), keys.end(), tt, [](const Key& k, double v) { return k.t < v; });
-    if (hi_it == keys.begin()) return keys.front().pose;
-    if (hi_it == keys.end()) return keys.back().pose;
-    const Key& a = *(hi_it - 1);
-    const Key& b = *hi_it;
-    const double s = reference_detail::minimumJerk(std::clamp((tt - a.t) / std::max(1e-9, b.t - a.t), 0.0, 1.0));
-    return Posed(a.pose.orientation.slerp(s, b.pose.orientation).normalized(), a.pose.position + s * (b.pose.position - a.pose.position));
-  };
+  // Places: the volume shrunk a little (a hand does not reach the box's corners).
+  WalkPath path;
+  path.lo = box.min() + 0.05 * box.diagonal();
+  path.hi = box.max() - 0.05 * box.diagonal();
+  path.pause_min = o.pause_min, path.pause_max = o.pause_max, path.move_min = o.move_min, path.move_max = o.move_max;
+  for (int k = 0; k < o.places; ++k) path.addPlace(rng);
+  const double duration = path.end;
+  auto truthAt = [&](double tt) { return path.at(tt); };
   // EM stream (a little tremor on the true pose, then the scene's tracker).
   for (long i = 0; double(i) / o.em_rate <= duration; ++i) {
     const double tt = double(i) / o.em_rate;

@@ -46,6 +46,7 @@ struct SensorCounters {
   long wrong_parent = 0;    ///< parent is not the tracker frame
   long out_of_volume = 0;   ///< readings outside the calibrated volume (any policy)
   long dropped_out_of_volume = 0;
+  long uncalibrated = 0;    ///< published as measured: no calibration yet (Config::allow_uncalibrated)
   double correction_sum = 0;  ///< sum of |corrected - measured| position, metres
 };
 
@@ -63,6 +64,9 @@ class TfCorrector {
     /// transform taking tracker-frame coordinates to calibration-frame coordinates (metres). The
     /// correction is applied there and the result mapped back into the tracker frame.
     std::optional<Posed> calibration_from_tracker;
+    /// A sensor may start without a calibration (a self-calibration will provide one): until
+    /// setCalibration, its transforms go out as measured, under its output frame.
+    bool allow_uncalibrated = false;
   };
 
   /// What process() did with a transform.
@@ -78,7 +82,7 @@ class TfCorrector {
       const std::string where = "parameter '~sensors[" + std::to_string(i) + "]'";
       if (s.frame.empty()) throw InputError(where + ": 'frame' is empty");
       if (s.output_frame.empty()) s.output_frame = config_.republish_others ? s.frame : s.frame + "_corrected";
-      if (!s.calibration) throw InputError(where + ": no calibration (set '~calibration' or the sensor's 'calibration')");
+      if (!s.calibration && !config_.allow_uncalibrated) throw InputError(where + ": no calibration (set '~calibration' or the sensor's 'calibration')");
       if (!inputs.insert(s.frame).second) throw InputError(where + ": frame '" + s.frame + "' is listed twice");
       if (!outputs.insert(s.output_frame).second) {
         throw InputError(where + ": output_frame '" + s.output_frame + "' is used by two sensors");
@@ -164,6 +168,16 @@ class TfCorrector {
     if (state.published && !(stamp_ns > state.last_stamp_ns)) {
       ++c.dropped_stale;
       r.outcome = Outcome::DroppedStale;
+      return r;
+    }
+    if (!s.calibration) {  // no calibration yet: as measured
+      ++c.uncalibrated;
+      r.outcome = Outcome::Corrected;
+      r.child = s.output_frame;
+      r.pose = measured;
+      state.last_stamp_ns = stamp_ns;
+      state.published = true;
+      ++c.published;
       return r;
     }
     // Into the calibration frame, and metres to the calibration's unit; back after correcting.

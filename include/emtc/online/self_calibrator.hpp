@@ -1,0 +1,443 @@
+// emtc: self-calibration while in use (the seed's open problem): an EM sensor rigidly joined to a
+// reference tracker's marker streams both poses; still moments become stations of a calibration
+// table as they happen, and the calibration is refitted from them and kept only when it is
+// better on stations it was not fitted to. ROS-free: the self-calibration nodelet feeds it from
+// tf and runs collect() and fitCandidate() in its background thread.
+//
+// Frames and units: the EM stream is the sensor in the tracker frame, the reference stream the
+// marker in the reference frame, both in metres (ROS) on their own clocks; stations, the table
+// and the calibration are in `unit`. The true sensor pose is Y * marker * X (hand-eye, with the
+// lever arm), estimated jointly with every refit.
+#pragma once
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <tuple>
+#include <vector>
+
+#include "emtc/fitting.hpp"
+#include "emtc/reference/pairing.hpp"
+
+namespace emtc {
+
+struct SelfCalibrationOptions {
+  LengthUnit unit = LengthUnit::Metre;  ///< of the table and the calibration
+  PairingOptions pairing;               ///< still limits, voxel (in `unit`), time_offset (none: estimated)
+  double window_s = 20;                 ///< s of recent streams paired at each collect()
+  double offset_window_s = 30;          ///< s of both streams before the first clock-offset estimate
+  double offset_longest_s = 90;         ///< re-estimates use up to this much of the streams
+  double offset_every_s = 30;           ///< s between re-estimates of the clock offset
+  std::size_t min_stations = 30;        ///< fitted stations before the first fit
+  std::size_t refit_every = 10;         ///< new stations between refits
+  int holdout_every = 5;                ///< every 5th station is held out: the candidates are judged on them
+  std::size_t holdout_recent = 60;      ///< the most recent held-out stations judge
+  /// Change detection: a region is a cube of change_region voxels; a change is reported when
+  /// change_probes consecutive still probes there exceed change_factor times the 90th percentile
+  /// of the active calibration's errors on its held-out stations.
+  int change_region = 3;
+  int change_probes = 2;
+  double change_factor = 2.5;
+  FitRequest request;                   ///< the model (default: auto)
+  SelectionOptions selection;
+  FitOptions fit;
+};
+
+/// A station of the live table: `id` counts stations in the order they were recorded.
+struct LiveStation {
+  Stationd station;
+  double t = 0;  ///< EM clock, s: the end of its still segment
+  long id = 0;
+  bool held_out = false;
+};
+
+/// A changed environment: where the active calibration stopped fitting the reference.
+struct EnvironmentChange {
+  double t = 0;                ///< EM clock, s
+  Eigen::AlignedBox3d region;  ///< unit, tracker frame
+  double residual = 0;         ///< of the probe that confirmed it, unit
+  double threshold = 0;        ///< unit
+  std::size_t retired = 0;     ///< stations of the region (and its neighbours) recorded before it
+};
+
+/// A refitted calibration and how it did on the held-out stations.
+struct CalibrationCandidate {
+  std::shared_ptr<const Calibrationd> calibration;
+  FitReport report;
+  std::size_t stations = 0, held_out = 0;
+  double holdout_error = NAN;         ///< mean position error on the held-out stations, unit
+  double active_holdout_error = NAN;  ///< the active calibration's on the same stations (NaN: none)
+  double hand_eye_rms = NAN;          ///< registration residual on corrected readings, unit
+  double fit_seconds = 0;
+  bool better() const { return std::isfinite(holdout_error) && !(active_holdout_error <= holdout_error); }
+};
+
+class SelfCalibrator {
+ public:
+  explicit SelfCalibrator(SelfCalibrationOptions o) : o_(std::move(o)) {
+    if (o_.pairing.time_offset) offset_ = o_.pairing.time_offset;
+    if (o_.min_stations < 4) throw InputError("min_stations must be at least 4");
+    if (o_.refit_every < 1) throw InputError("refit_every must be at least 1");
+    if (o_.holdout_every < 2) throw InputError("holdout_every must be at least 2");
+  }
+
+  const SelfCalibrationOptions& options() const { return o_; }
+
+  /// A sample of the EM sensor (tracker frame, metres, EM clock). Thread-safe, O(1) amortised.
+  void addEm(double t, const Posed& p) { add(em_, t, p); }
+  /// A sample of the marker (reference frame, metres, reference clock). Thread-safe.
+  void addReference(double t, const Posed& p) { add(ref_, t, p); }
+
+  /// Resumes from a table recorded earlier (rows in recording order; a later row supersedes an
+  /// earlier one in its voxel, as when they were recorded).
+  void restore(const CalibrationTabled& table) {
+    for (const Stationd& s : table.stations) accept(s, 0.0);
+    fitted_since_ = 0;
+  }
+
+  /// Pairs the recent streams and accepts the still segments that ended since the last call;
+  /// returns them, in order, for the table file. `superseded` counts stations they replaced.
+  std::vector<LiveStation> collect(long* superseded = nullptr, std::vector<EnvironmentChange>* changes = nullptr) {
+    std::vector<LiveStation> out;
+    PoseStream em, ref;
+    snapshot(&em, &ref);
+    if (em.samples.size() < 10 || ref.samples.size() < 10) return out;
+    updateOffset(em, ref);
+    if (!offset_) return out;
+    // Pair only the recent window; a segment counts once it has ended (a moving or missing
+    // sample after it), so that a pause in progress is not cut in two.
+    const double end = em.end();
+    trimFront(&em, end - o_.window_s);
+    PairingOptions po = o_.pairing;
+    po.time_offset = *offset_;
+    po.keep_recent = true;
+    for (std::size_t i = 0; i < em.samples.size(); ++i) em.samples[i].line = long(i);
+    CalibrationTabled paired;
+    try {
+      PairingReport r;
+      paired = pairStreams(em, ref, po, &r);
+    } catch (const InputError&) {
+      return out;  // nothing still in the window, or no overlap yet
+    }
+    // Probes: every still segment of the window, ended or in progress, against the active
+    // calibration (a pause in progress is probed again at each call, with more samples).
+    for (const Stationd& s : paired.stations) {
+      const double t = em.samples[std::size_t(s.line)].t;
+      if (t > last_probe_t_) probe(s, t, changes);
+    }
+    if (!paired.stations.empty()) last_probe_t_ = std::max(last_probe_t_, em.samples[std::size_t(paired.stations.back().line)].t);
+    long replaced = 0;
+    for (const Stationd& s : paired.stations) {
+      const double t = em.samples[std::size_t(s.line)].t;
+      if (!(t > last_accepted_t_) || t > end - po.still_window) continue;
+      const std::size_t before = stationCount();
+      out.push_back(accept(s, t));
+      if (stationCount() == before) ++replaced;
+    }
+    if (!out.empty()) last_accepted_t_ = out.back().t;
+    if (superseded) *superseded = replaced;
+    return out;
+  }
+
+  /// Whether enough new stations arrived for a refit.
+  bool refitDue() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return fittedCount() >= o_.min_stations && fitted_since_ >= (active_ ? o_.refit_every : 0);
+  }
+  /// Marks a refit as taken (call when the fit starts, so stations arriving meanwhile count for the next).
+  void refitStarted() {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    fitted_since_ = 0;
+  }
+
+  /// Fits a candidate to the current stations (hand-eye registration jointly with the model) and
+  /// judges it and the active calibration on the held-out stations. Throws FitError when the
+  /// stations cannot determine it (too few, one rotation axis). Thread-safe; slow: call it from a
+  /// background thread.
+  CalibrationCandidate fitCandidate() const {
+    const auto start = std::chrono::steady_clock::now();
+    CalibrationTabled fitted, held;
+    std::shared_ptr<const Calibrationd> active;
+    {
+      std::lock_guard<std::mutex> lock(stations_mutex_);
+      fitted = tableOf(false);
+      held = tableOf(true);
+      active = active_;
+    }
+    if (fitted.size() < o_.min_stations) {
+      throw FitError(std::to_string(fitted.size()) + " stations, fewer than min_stations " + std::to_string(o_.min_stations));
+    }
+    CalibrationCandidate c;
+    c.stations = fitted.size();
+    c.held_out = held.size();
+    FitOptions fo = o_.fit;
+    const JointHandEye hand_eye = jointHandEye(fitted, fo);
+    const Registrationd reg = hand_eye.hand_eye.registration();
+    c.hand_eye_rms = hand_eye.pass_rms.empty() ? NAN : hand_eye.pass_rms.back();
+    FitResult<double> fit = fitRequested(registeredTable(fitted, reg), o_.request, fo, o_.selection);
+    c.report = fit.report;
+    c.calibration = std::make_shared<const Calibrationd>(fit.calibration.withRegistration(reg));
+    c.holdout_error = holdoutError(*c.calibration, held);
+    if (active) c.active_holdout_error = holdoutError(*active, held);
+    c.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return c;
+  }
+
+  /// The calibration in use (null before the first).
+  std::shared_ptr<const Calibrationd> active() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return active_;
+  }
+  /// Makes `c` the calibration in use; its errors on the held-out stations set the change
+  /// threshold, and changed regions are cleared (the new calibration has learnt them).
+  void setActive(std::shared_ptr<const Calibrationd> c) {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    active_ = std::move(c);
+    changed_.clear();
+    strikes_.clear();
+    threshold_ = NAN;
+    if (!active_ || !active_->registration()) return;
+    std::vector<double> e;
+    for (const Stationd& s : tableOf(true).stations) e.push_back(stationError(*active_, s));
+    if (e.size() < 4) return;  // too few to know the calibration's own error
+    std::sort(e.begin(), e.end());
+    threshold_ = o_.change_factor * e[std::size_t(0.9 * double(e.size() - 1))];
+  }
+  /// The change threshold in use (NaN: none yet), unit.
+  double changeThreshold() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return threshold_;
+  }
+  /// Regions reported changed since the active calibration was set.
+  std::vector<EnvironmentChange> changedRegions() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return changed_;
+  }
+
+  /// Position error of `cal` at a station (through its registration), unit.
+  static double stationError(const Calibrationd& cal, const Stationd& s) {
+    return (cal.correct(s.measured, OutOfVolume::Clamp).pose.position - cal.registration()->toTracker(s.true_pose).position).norm();
+  }
+
+  /// Forgets every station and the active calibration (the table file is the caller's).
+  void reset() {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    live_.clear();
+    by_voxel_.clear();
+    active_.reset();
+    fitted_since_ = 0;
+    next_id_ = 0;
+    changed_.clear();
+    strikes_.clear();
+    threshold_ = NAN;
+  }
+
+  /// Mean position error of `cal` (through its registration) on `table`'s stations, unit.
+  static double holdoutError(const Calibrationd& cal, const CalibrationTabled& table) {
+    if (table.stations.empty() || !cal.registration()) return NAN;
+    double sum = 0;
+    for (const Stationd& s : table.stations) {
+      const Posed truth = cal.registration()->toTracker(s.true_pose);
+      sum += (cal.correct(s.measured, OutOfVolume::Clamp).pose.position - truth.position).norm();
+    }
+    return sum / double(table.size());
+  }
+
+  // What the diagnostics show.
+  std::optional<double> timeOffset() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return offset_;
+  }
+  std::size_t stationCount() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return liveCount();
+  }
+  std::size_t heldOutCount() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return tableOf(true).size();
+  }
+  /// The stations in use (one per voxel), in recording order.
+  std::vector<LiveStation> stations() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    std::vector<LiveStation> out;
+    for (const auto& [id, s] : live_) out.push_back(s);
+    return out;
+  }
+  /// The table of the stations in use, fitted and held out alike (the compacted table file).
+  CalibrationTabled table() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    CalibrationTabled t = tableOf(false);
+    const CalibrationTabled h = tableOf(true);
+    t.stations.insert(t.stations.end(), h.stations.begin(), h.stations.end());
+    return t;
+  }
+  /// The voxel (integer cell of size pairing.voxel) of a position in `unit`.
+  std::tuple<long, long, long> voxelOf(const Eigen::Vector3d& p) const {
+    const double v = o_.pairing.voxel > 0 ? o_.pairing.voxel : 1e-9;
+    return {long(std::floor(p.x() / v)), long(std::floor(p.y() / v)), long(std::floor(p.z() / v))};
+  }
+
+ private:
+  struct Buffer {
+    std::mutex mutex;
+    std::deque<StampedPose> samples;
+  };
+
+  void add(Buffer& b, double t, const Posed& p_m) {
+    StampedPose s{t, p_m, 0};
+    s.pose.position /= metresPer(o_.unit);
+    std::lock_guard<std::mutex> lock(b.mutex);
+    if (!b.samples.empty() && !(t > b.samples.back().t)) return;  // out of order or repeated: dropped
+    b.samples.push_back(s);
+    const double keep = std::max({o_.window_s, o_.offset_window_s, o_.offset_longest_s}) + 5.0;
+    while (!b.samples.empty() && b.samples.front().t < t - keep) b.samples.pop_front();
+  }
+
+  void snapshot(PoseStream* em, PoseStream* ref) {
+    {
+      std::lock_guard<std::mutex> lock(em_.mutex);
+      em->samples.assign(em_.samples.begin(), em_.samples.end());
+    }
+    {
+      std::lock_guard<std::mutex> lock(ref_.mutex);
+      ref->samples.assign(ref_.samples.begin(), ref_.samples.end());
+    }
+    em->source = "EM stream";
+    ref->source = "reference stream";
+  }
+
+  static void trimFront(PoseStream* s, double t0) {
+    const auto it = std::lower_bound(s->samples.begin(), s->samples.end(), t0, [](const StampedPose& a, double v) { return a.t < v; });
+    s->samples.erase(s->samples.begin(), it);
+  }
+
+  // The clock offset: estimated once enough of both streams is in, then re-estimated now and
+  // then over all that is kept; the median of the estimates from the longest spans (within 10%
+  // of the longest: a longer stretch of rotation correlates more sharply).
+  void updateOffset(const PoseStream& em, const PoseStream& ref) {
+    if (o_.pairing.time_offset) return;
+    const double span = em.end() - em.start();
+    if (span < o_.offset_window_s) return;
+    if (offset_ && em.end() < last_offset_at_ + o_.offset_every_s) return;
+    TimeAlignmentOptions ao = o_.pairing.alignment;
+    ao.max_gap = o_.pairing.max_gap;
+    try {
+      const TimeAlignment a = estimateTimeOffset(em, ref, ao);
+      if (!(a.correlation > 0.5)) return;  // not enough rotation to correlate yet
+      estimates_.push_back({span, a.offset});
+      double longest = 0;
+      for (const auto& [s, v] : estimates_) longest = std::max(longest, s);
+      std::vector<double> e;
+      for (const auto& [s, v] : estimates_) {
+        if (s >= 0.9 * longest) e.push_back(v);
+      }
+      std::lock_guard<std::mutex> lock(stations_mutex_);
+      offset_ = hand_eye_detail::median(e);
+      last_offset_at_ = em.end();
+    } catch (const InputError&) {
+    }
+  }
+
+  using Cell = std::tuple<long, long, long>;
+  Cell regionOf(const Eigen::Vector3d& p) const {
+    const double r = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
+    return {long(std::floor(p.x() / r)), long(std::floor(p.y() / r)), long(std::floor(p.z() / r))};
+  }
+
+  // One probe: the active calibration's error at a still place. A region whose probes exceed
+  // the threshold change_probes times in a row has changed: reported once, its stations (and
+  // its neighbours', recorded before now) retired so that the new ones there are learnt.
+  void probe(const Stationd& s, double t, std::vector<EnvironmentChange>* changes) {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    if (!active_ || !active_->registration() || !std::isfinite(threshold_)) return;
+    const Cell cell = regionOf(s.measured.position);
+    for (const EnvironmentChange& c : changed_) {
+      if (c.region.contains(s.measured.position)) return;  // already reported
+    }
+    const double e = stationError(*active_, s);
+    int& strikes = strikes_[cell];
+    strikes = e > threshold_ ? strikes + 1 : 0;
+    if (strikes < o_.change_probes) return;
+    EnvironmentChange c;
+    c.t = t;
+    c.residual = e;
+    c.threshold = threshold_;
+    const double r = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
+    const Eigen::Vector3d lo(double(std::get<0>(cell)) * r, double(std::get<1>(cell)) * r, double(std::get<2>(cell)) * r);
+    c.region = Eigen::AlignedBox3d(lo, lo + Eigen::Vector3d::Constant(r));
+    Eigen::AlignedBox3d grown(c.region.min() - Eigen::Vector3d::Constant(r), c.region.max() + Eigen::Vector3d::Constant(r));
+    for (auto it = live_.begin(); it != live_.end();) {
+      if (grown.contains(it->second.station.measured.position) && it->second.t <= t) {
+        by_voxel_.erase(voxelOf(it->second.station.measured.position));
+        it = live_.erase(it);
+        ++c.retired;
+      } else {
+        ++it;
+      }
+    }
+    fitted_since_ = o_.refit_every;  // refit as soon as new stations come
+    changed_.push_back(c);
+    strikes_.erase(cell);
+    if (changes) changes->push_back(c);
+  }
+
+  LiveStation accept(const Stationd& s, double t) {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    LiveStation l;
+    l.station = s;
+    l.t = t;
+    l.id = next_id_++;
+    l.held_out = l.id % o_.holdout_every == o_.holdout_every - 1;
+    const auto key = voxelOf(s.measured.position);
+    const auto it = by_voxel_.find(key);
+    if (it != by_voxel_.end()) live_.erase(it->second);  // later supersedes older in a voxel
+    by_voxel_[key] = l.id;
+    live_[l.id] = l;
+    if (!l.held_out) ++fitted_since_;
+    return l;
+  }
+
+  std::size_t liveCount() const { return live_.size(); }
+  std::size_t fittedCount() const {
+    std::size_t n = 0;
+    for (const auto& [id, s] : live_) n += s.held_out ? 0 : 1;
+    return n;
+  }
+  CalibrationTabled tableOf(bool held_out) const {
+    CalibrationTabled t;
+    t.length_unit = o_.unit;
+    t.orientation = OrientationColumns::Quaternion;
+    t.source = held_out ? "held-out stations" : "live table";
+    std::vector<const LiveStation*> chosen;
+    for (const auto& [id, s] : live_) {
+      if (s.held_out == held_out) chosen.push_back(&s);
+    }
+    if (held_out && chosen.size() > o_.holdout_recent) chosen.erase(chosen.begin(), chosen.end() - long(o_.holdout_recent));
+    for (const LiveStation* s : chosen) t.stations.push_back(s->station);
+    return t;
+  }
+
+  SelfCalibrationOptions o_;
+  Buffer em_, ref_;
+  mutable std::mutex stations_mutex_;
+  std::map<long, LiveStation> live_;  ///< by id: recording order
+  std::map<std::tuple<long, long, long>, long> by_voxel_;
+  std::shared_ptr<const Calibrationd> active_;
+  std::optional<double> offset_;
+  std::vector<std::pair<double, double>> estimates_;  ///< (span, offset) of each estimate
+  double last_offset_at_ = -1e300;
+  double last_accepted_t_ = -1e300;
+  double last_probe_t_ = -1e300;
+  double threshold_ = NAN;
+  std::map<Cell, int> strikes_;
+  std::vector<EnvironmentChange> changed_;
+  std::size_t fitted_since_ = 0;
+  long next_id_ = 0;
+};
+
+}  // namespace emtc

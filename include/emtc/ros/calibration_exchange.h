@@ -1,0 +1,39 @@
+// emtc ROS layer: calibrations handed from one nodelet to another in the same process (the
+// self-calibration to the correction nodelet in one manager) as shared immutable objects: the
+// receiver swaps its pointer between two messages, so no transform is corrected by half of each.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "emtc/calibration/calibration.hpp"
+
+namespace emtc {
+
+class CalibrationExchange {
+ public:
+  using Listener = std::function<void(const std::shared_ptr<const Calibrationd>&)>;
+
+  /// The process's exchange (one per nodelet manager).
+  static CalibrationExchange& instance();
+
+  /// Calls `listener` for every calibration later published for the file at `location` (a path
+  /// or package:// URL, compared by canonical path). Returns an id for unsubscribe().
+  long subscribe(const std::string& location, Listener listener);
+  void unsubscribe(long id);
+  /// Hands `calibration` (just written to `location`) to its listeners; returns how many.
+  std::size_t publish(const std::string& location, const std::shared_ptr<const Calibrationd>& calibration);
+
+  /// A location as the key listeners are found by: package:// resolved, then the canonical path.
+  static std::string key(const std::string& location);
+
+ private:
+  std::mutex mutex_;
+  long next_ = 1;
+  std::map<long, std::pair<std::string, Listener>> listeners_;
+};
+
+}  // namespace emtc

@@ -1,0 +1,151 @@
+// The self-calibrator fed a simulated recording as it would stream: stations accrue from still
+// moments only once they have ended, the clock offset is found, candidates are judged on held-out
+// stations, and a table written row by row resumes to the same stations.
+#include <gtest/gtest.h>
+
+#include <random>
+#include <sstream>
+
+#include "emtc/io/table_csv.hpp"
+#include "emtc/online/self_calibrator.hpp"
+#include "emtc/sim/reference_streams.hpp"
+#include "emtc/sim/scenarios.hpp"
+
+using namespace emtc;
+
+namespace {
+
+struct Fed {
+  std::vector<LiveStation> stations;
+  long calls = 0;
+};
+
+// Streams the recording into `sc` in 0.5 s steps of EM time (metres, as from tf), collecting
+// after each step.
+Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_per_unit, double until_s = 1e300) {
+  Fed f;
+  std::size_t ie = 0, ir = 0;
+  const double t0 = rec.em.samples.front().t;
+  for (double t = t0 + 0.5; ie < rec.em.samples.size() && t - t0 < until_s; t += 0.5) {
+    for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= t; ++ie) {
+      Posed p = rec.em.samples[ie].pose;
+      p.position *= metres_per_unit;
+      sc.addEm(rec.em.samples[ie].t, p);
+    }
+    // The reference arrives on its own clock: the samples whose EM-clock time has passed.
+    for (; ir < rec.reference.samples.size() && rec.reference.samples[ir].t + rec.time_offset <= t; ++ir) {
+      Posed p = rec.reference.samples[ir].pose;
+      p.position *= metres_per_unit;
+      sc.addReference(rec.reference.samples[ir].t, p);
+    }
+    for (const LiveStation& s : sc.collect()) f.stations.push_back(s);
+    ++f.calls;
+  }
+  return f;
+}
+
+const sim::ReferenceRecording& recording() {
+  static const sim::ReferenceRecording rec = [] {
+    std::mt19937 rng(11);
+    sim::ReferenceRecordingOptions o;
+    o.places = 45;
+    return sim::recordReferenceStreams(sim::makeScenario("cave", 1), o, rng);
+  }();
+  return rec;
+}
+
+SelfCalibrationOptions caveOptions() {
+  SelfCalibrationOptions o;
+  o.unit = LengthUnit::Foot;
+  o.pairing.voxel = 0.5;
+  o.pairing.still_speed = 0.01 / 0.3048;
+  o.min_stations = 20;
+  o.request.order = 2;  // quick: the mechanics, not the model choice, are under test
+  return o;
+}
+
+}  // namespace
+
+TEST(SelfCalibrator, StationsAccrueFromEndedPausesWithTheClockOffsetFoundLive) {
+  const auto& rec = recording();
+  SelfCalibrator sc(caveOptions());
+  const Fed f = feed(sc, rec, 0.3048);
+  ASSERT_TRUE(sc.timeOffset());
+  // Live, from at most 90 s of both streams: within 2.5 ms (offline, over the whole recording,
+  // emtc_pair gets 0.5 ms); at the still limit of 0.01 m/s a millisecond is 0.01 mm.
+  EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
+  // About one station per pause (45), never more; ids in recording order, times increasing.
+  EXPECT_GE(f.stations.size(), 30u);
+  EXPECT_LE(f.stations.size(), 46u);
+  for (std::size_t i = 1; i < f.stations.size(); ++i) {
+    EXPECT_GT(f.stations[i].t, f.stations[i - 1].t);
+    EXPECT_EQ(f.stations[i].id, f.stations[i - 1].id + 1);
+  }
+  // Every station is a still place: its EM reading within the scene's distortion of the truth
+  // carried through the true X and Y (a moving sample would be off by the motion).
+  const Registrationd truth = [&] {
+    HandEyeResult h;
+    h.tracker_from_reference = rec.tracker_from_reference;
+    h.marker_from_sensor = rec.marker_from_sensor;
+    return h.registration();
+  }();
+  for (const LiveStation& s : f.stations) {
+    EXPECT_LT((s.station.measured.position - truth.toTracker(s.station.true_pose).position).norm(), 1.5) << s.id;
+  }
+  // Every fifth is held out.
+  std::size_t held = 0;
+  for (const LiveStation& s : f.stations) held += s.held_out ? 1 : 0;
+  EXPECT_EQ(held, f.stations.size() / 5);
+}
+
+TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheSameStations) {
+  const auto& rec = recording();
+  SelfCalibrator sc(caveOptions());
+  const Fed f = feed(sc, rec, 0.3048);
+  ASSERT_TRUE(sc.refitDue());
+  const CalibrationCandidate first = sc.fitCandidate();
+  EXPECT_FALSE(std::isfinite(first.active_holdout_error));  // nothing active yet
+  EXPECT_TRUE(first.better());
+  ASSERT_TRUE(first.calibration->registration());
+  // The hand-eye lever arm (50 mm = 0.164 ft) found within 30 mm from these few stations in the
+  // distorted CAVE (raw registration would be off by the distortion, tenths of a foot).
+  EXPECT_NEAR((first.calibration->registration()->sensor_translation - rec.marker_from_sensor.position).norm(), 0, 0.1);
+  // Better than no correction on the held-out stations.
+  CalibrationTabled held;
+  for (const LiveStation& s : sc.stations())
+    if (s.held_out) held.stations.push_back(s.station);
+  double raw = 0;
+  for (const Stationd& s : held.stations) raw += (s.measured.position - first.calibration->registration()->toTracker(s.true_pose).position).norm();
+  raw /= double(held.size());
+  EXPECT_LT(first.holdout_error, 0.7 * raw);
+  sc.setActive(first.calibration);
+  // The same calibration is not better than itself: no swap.
+  const CalibrationCandidate again = sc.fitCandidate();
+  EXPECT_NEAR(again.active_holdout_error, first.holdout_error, 1e-12);
+  EXPECT_FALSE(again.better());  // deterministic: the same stations give the same fit
+
+  // The rows as the node appends them, then a restart: the same stations, in the same voxels.
+  std::string text = io::tableHeader(OrientationColumns::Quaternion);
+  for (const LiveStation& s : f.stations) text += io::tableRow(s.station, OrientationColumns::Quaternion);
+  std::istringstream in(text);
+  SelfCalibrator resumed(caveOptions());
+  resumed.restore(io::parseCalibrationTable<double>(in, "table.csv", LengthUnit::Foot));
+  const auto a = sc.stations(), b = resumed.stations();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].id, b[i].id);
+    EXPECT_EQ(a[i].held_out, b[i].held_out);
+    EXPECT_LE((a[i].station.measured.position - b[i].station.measured.position).norm(), 1e-12);
+  }
+}
+
+TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
+  SelfCalibrationOptions o;
+  o.min_stations = 2;
+  EXPECT_THROW(SelfCalibrator{o}, InputError);
+  o = SelfCalibrationOptions();
+  o.refit_every = 0;
+  EXPECT_THROW(SelfCalibrator{o}, InputError);
+  SelfCalibrator sc(caveOptions());
+  EXPECT_THROW(sc.fitCandidate(), FitError);  // no stations
+}
