@@ -3,6 +3,7 @@
 // stations, and a table written row by row resumes to the same stations.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 #include <sstream>
 
@@ -21,12 +22,12 @@ struct Fed {
 };
 
 // Streams the recording into `sc` in 0.5 s steps of EM time (metres, as from tf), collecting
-// after each step.
-Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_per_unit, double until_s = 1e300) {
+// after each step; with `changes`, the changes reported, stopping at the first.
+Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_per_unit, std::vector<EnvironmentChange>* changes = nullptr) {
   Fed f;
   std::size_t ie = 0, ir = 0;
   const double t0 = rec.em.samples.front().t;
-  for (double t = t0 + 0.5; ie < rec.em.samples.size() && t - t0 < until_s; t += 0.5) {
+  for (double t = t0 + 0.5; ie < rec.em.samples.size() && !(changes && !changes->empty()); t += 0.5) {
     for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= t; ++ie) {
       Posed p = rec.em.samples[ie].pose;
       p.position *= metres_per_unit;
@@ -38,7 +39,7 @@ Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_p
       p.position *= metres_per_unit;
       sc.addReference(rec.reference.samples[ir].t, p);
     }
-    for (const LiveStation& s : sc.collect()) f.stations.push_back(s);
+    for (const LiveStation& s : sc.collect(nullptr, changes)) f.stations.push_back(s);
     ++f.calls;
   }
   return f;
@@ -148,4 +149,48 @@ TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
   EXPECT_THROW(SelfCalibrator{o}, InputError);
   SelfCalibrator sc(caveOptions());
   EXPECT_THROW(sc.fitCandidate(), FitError);  // no stations
+}
+
+// A steel object added beside the walked volume: the same walk again (same unknowns, path and
+// noise), with a dipole at one corner. A change is reported, in a region near the object, only
+// after it came; the walk without it reports none.
+TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
+  sim::Scenario scene = sim::makeScenario("cave", 1);
+  sim::ReferenceRecordingOptions o;
+  o.places = 45;
+  std::mt19937 rng1(11);
+  const sim::ReferenceRecording first = sim::recordReferenceStreams(scene, o, rng1);
+  SelfCalibrator sc(caveOptions());
+  feed(sc, first, 0.3048);
+  sc.setActive(sc.fitCandidate().calibration);
+  ASSERT_TRUE(std::isfinite(sc.changeThreshold()));
+  // The same walk without a change: nothing reported.
+  o.em_clock_start = first.em.samples.back().t + 5;
+  std::mt19937 rng2(11);
+  const sim::ReferenceRecording same = sim::recordReferenceStreams(scene, o, rng2);
+  std::vector<EnvironmentChange> changes;
+  feed(sc, same, 0.3048, &changes);
+  EXPECT_TRUE(changes.empty()) << changes.size() << " false alarms, the first at " << (changes.empty() ? Eigen::Vector3d(Eigen::Vector3d::Zero()) : Eigen::Vector3d(changes[0].region.center())).transpose();
+  // Then with the metal: a dipole just outside a corner of the walked box.
+  Eigen::AlignedBox3d box;
+  for (const auto& p : scene.calibration) box.extend(p.position);
+  const Eigen::Vector3d metal = box.center() + 0.5 * Eigen::Vector3d(0.9, -0.5, 0.9).cwiseProduct(box.sizes());
+  sim::InducedDipole<double> d;
+  d.position = scene.toTransmitter(Posed(Eigen::Quaterniond::Identity(), metal)).position;
+  const double r = 0.12 * box.diagonal().norm();
+  d.polarisability = r * r * r * Eigen::Matrix3d::Identity();
+  scene.tracker.metal.dipoles.push_back(d);
+  o.em_clock_start = same.em.samples.back().t + 5;
+  std::mt19937 rng3(11);
+  const sim::ReferenceRecording changed = sim::recordReferenceStreams(scene, o, rng3);
+  changes.clear();
+  feed(sc, changed, 0.3048, &changes);
+  ASSERT_FALSE(changes.empty());
+  // Near the metal: the region's centre within half the box's diagonal of it, closer than the
+  // box's centre is.
+  EXPECT_LT((changes[0].region.center() - metal).norm(), (box.center() - metal).norm()) << changes[0].region.center().transpose();
+  EXPECT_GT(changes[0].residual, changes[0].threshold);
+  EXPECT_EQ(sc.changedRegions().size(), 1u);
+  std::printf("change reported %.1f s into the walk with the metal, region centre %.2f ft from it\n",
+              changes[0].t - changed.em.samples.front().t, (changes[0].region.center() - metal).norm());
 }

@@ -39,7 +39,8 @@ struct SelfCalibrationOptions {
   std::size_t holdout_recent = 60;      ///< the most recent held-out stations judge
   /// Change detection: a region is a cube of change_region voxels; a change is reported when
   /// change_probes consecutive still probes there exceed change_factor times the 90th percentile
-  /// of the active calibration's errors on its held-out stations.
+  /// of the active calibration's errors on its held-out stations, in a region where the active
+  /// calibration had at least 2 stations (the region and its neighbours).
   int change_region = 3;
   int change_probes = 2;
   double change_factor = 2.5;
@@ -198,6 +199,8 @@ class SelfCalibrator {
   void setActive(std::shared_ptr<const Calibrationd> c) {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     active_ = std::move(c);
+    active_stations_.clear();
+    for (const auto& [id, l] : live_) active_stations_.push_back(l.station.measured.position);
     changed_.clear();
     strikes_.clear();
     threshold_ = NAN;
@@ -232,6 +235,7 @@ class SelfCalibrator {
     active_.reset();
     fitted_since_ = 0;
     next_id_ = 0;
+    active_stations_.clear();
     changed_.clear();
     strikes_.clear();
     threshold_ = NAN;
@@ -359,6 +363,13 @@ class SelfCalibrator {
     for (const EnvironmentChange& c : changed_) {
       if (c.region.contains(s.measured.position)) return;  // already reported
     }
+    // Only where the calibration had stations: elsewhere a large error is extrapolation, not a change.
+    const double r0 = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
+    const Eigen::Vector3d lo0(double(std::get<0>(cell)) * r0, double(std::get<1>(cell)) * r0, double(std::get<2>(cell)) * r0);
+    const Eigen::AlignedBox3d near(lo0 - Eigen::Vector3d::Constant(r0), lo0 + Eigen::Vector3d::Constant(2 * r0));
+    int known = 0;
+    for (const Eigen::Vector3d& p : active_stations_) known += near.contains(p) ? 1 : 0;
+    if (known < 2) return;
     const double e = stationError(*active_, s);
     int& strikes = strikes_[cell];
     strikes = e > threshold_ ? strikes + 1 : 0;
@@ -433,6 +444,7 @@ class SelfCalibrator {
   double last_offset_at_ = -1e300;
   double last_accepted_t_ = -1e300;
   double last_probe_t_ = -1e300;
+  std::vector<Eigen::Vector3d> active_stations_;  ///< where the stations were when the active calibration was set
   double threshold_ = NAN;
   std::map<Cell, int> strikes_;
   std::vector<EnvironmentChange> changed_;
