@@ -12,15 +12,22 @@ CalibrationExchange& CalibrationExchange::instance() {
   return exchange;
 }
 
+std::string resolveCalibrationLocation(const std::string& location) {
+  const std::string scheme = "package://";
+  if (location.rfind(scheme, 0) != 0) return location;
+  const std::string rest = location.substr(scheme.size());
+  const std::string pkg = rest.substr(0, rest.find('/'));
+  const std::string dir = ros::package::getPath(pkg);
+  if (dir.empty()) throw InputError(location + ": package '" + pkg + "' not found");
+  return dir + rest.substr(pkg.size());
+}
+
 std::string CalibrationExchange::key(const std::string& location) {
   std::string path = location;
-  const std::string scheme = "package://";
-  if (path.rfind(scheme, 0) == 0) {
-    const std::string rest = path.substr(scheme.size());
-    const std::string pkg = rest.substr(0, rest.find('/'));
-    const std::string dir = ros::package::getPath(pkg);
-    if (!dir.empty()) path = dir + rest.substr(pkg.size());
-  }
+  try {
+    path = resolveCalibrationLocation(location);
+  } catch (const InputError&) {
+  }  // unresolvable: compared as written
   std::error_code ec;
   const std::filesystem::path p = std::filesystem::weakly_canonical(std::filesystem::absolute(path, ec), ec);
   return ec ? path : p.string();

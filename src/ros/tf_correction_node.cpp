@@ -19,16 +19,7 @@
 namespace emtc {
 
 std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location) {
-  std::string path = location;
-  const std::string scheme = "package://";
-  if (path.rfind(scheme, 0) == 0) {
-    const std::string rest = path.substr(scheme.size());
-    const std::string pkg = rest.substr(0, rest.find('/'));
-    const std::string dir = ros::package::getPath(pkg);
-    if (dir.empty()) throw InputError(location + ": package '" + pkg + "' not found");
-    path = dir + rest.substr(pkg.size());
-  }
-  return std::make_shared<const Calibrationd>(io::readCalibration(path));
+  return std::make_shared<const Calibrationd>(io::readCalibration(resolveCalibrationLocation(location)));
 }
 
 NodeConfig readNodeConfig(const ros::NodeHandle& pnh) {

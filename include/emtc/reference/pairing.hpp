@@ -22,6 +22,7 @@
 #include <tuple>
 #include <vector>
 
+#include "emtc/calibration/hand_eye.hpp"
 #include "emtc/core/calibration_table.hpp"
 #include "emtc/reference/pose_stream.hpp"
 #include "emtc/reference/time_alignment.hpp"
@@ -157,9 +158,7 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
     const bool extend = !segments.empty() && segments.back().samples.back() + 1 == i &&
                         em.samples[i].t - em.samples[i - 1].t <= o.max_gap &&
                         voxelOf(em.samples[i].pose.position) == voxelOf(em.samples[segments.back().samples.front()].pose.position);
-    if (o.voxel <= 0 && extend) {
-      segments.back().samples.push_back(i);
-    } else if (extend) {
+    if (extend) {
       segments.back().samples.push_back(i);
     } else {
       segments.push_back({{i}});

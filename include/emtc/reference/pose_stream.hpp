@@ -78,6 +78,20 @@ inline bool missing(std::string_view f) {
   return end == low.c_str() + low.size() && std::abs(v) >= 1e20;
 }
 
+/// The samples as read, into `s` in time order: rows out of order sorted in (counted), a repeated
+/// stamp kept once (the first, counted).
+inline void putInTimeOrder(std::vector<StampedPose> out, PoseStream* s) {
+  for (std::size_t i = 1; i < out.size(); ++i) s->reordered += out[i].t < out[i - 1].t;
+  std::stable_sort(out.begin(), out.end(), [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
+  for (const StampedPose& p : out) {
+    if (!s->samples.empty() && p.t == s->samples.back().t) {
+      ++s->duplicates;
+      continue;
+    }
+    s->samples.push_back(p);
+  }
+}
+
 /// Splits on tabs when the line has one (a .tsv), else on commas.
 inline std::vector<std::string_view> splitFields(std::string_view line) {
   if (line.find('\t') == std::string_view::npos) return io::detail::splitCsv(line);
@@ -189,15 +203,7 @@ inline PoseStream parseNdiStream(std::istream& in, const std::string& source, co
   for (const std::string& n : names) list += (list.empty() ? "'" : ", '") + n + "'";
   if (tool.empty() && names.size() > 1) throw InputError(source + ": the NDI export holds several tools (" + list + "); choose one (--em-tool / --ref-tool)");
   if (chosen < 0) throw InputError(source + ": no tool " + (tool.empty() ? std::string("rows") : "matching '" + tool + "'") + " (tools: " + (list.empty() ? "none" : list) + ")");
-  for (std::size_t i = 1; i < out.size(); ++i) s.reordered += out[i].t < out[i - 1].t;
-  std::stable_sort(out.begin(), out.end(), [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
-  for (const StampedPose& p : out) {
-    if (!s.samples.empty() && p.t == s.samples.back().t) {
-      ++s.duplicates;
-      continue;
-    }
-    s.samples.push_back(p);
-  }
+  stream_detail::putInTimeOrder(std::move(out), &s);
   if (s.samples.size() < 2) throw InputError(source + ": " + std::to_string(s.samples.size()) + " valid samples; a stream needs at least 2");
   return s;
 }
@@ -284,15 +290,7 @@ inline PoseStream parsePoseStream(std::istream& in, const std::string& source, c
   if (tool.empty() && several_tools) {
     throw InputError(source + ": the recording holds several tools (first '" + first_tool + "'); choose one (--em-tool / --ref-tool)");
   }
-  for (std::size_t i = 1; i < out.size(); ++i) s.reordered += out[i].t < out[i - 1].t;
-  std::stable_sort(out.begin(), out.end(), [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
-  for (const StampedPose& p : out) {
-    if (!s.samples.empty() && p.t == s.samples.back().t) {
-      ++s.duplicates;
-      continue;
-    }
-    s.samples.push_back(p);
-  }
+  stream_detail::putInTimeOrder(std::move(out), &s);
   if (s.samples.size() < 2) {
     throw InputError(source + ": " + std::to_string(s.samples.size()) + " valid samples" + (tool.empty() ? "" : " of tool '" + tool + "'") +
                      "; a stream needs at least 2");

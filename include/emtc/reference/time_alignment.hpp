@@ -19,7 +19,6 @@
 #include <string>
 #include <vector>
 
-#include "emtc/calibration/hand_eye.hpp"
 #include "emtc/reference/pose_stream.hpp"
 
 namespace emtc {

@@ -13,6 +13,10 @@
 
 namespace emtc {
 
+/// A calibration location as a file path: package://PKG/... resolved through rospack. Throws
+/// InputError naming the location when the package is not found.
+std::string resolveCalibrationLocation(const std::string& location);
+
 class CalibrationExchange {
  public:
   using Listener = std::function<void(const std::shared_ptr<const Calibrationd>&)>;

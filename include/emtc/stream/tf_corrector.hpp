@@ -170,15 +170,19 @@ class TfCorrector {
       r.outcome = Outcome::DroppedStale;
       return r;
     }
-    if (!s.calibration) {  // no calibration yet: as measured
-      ++c.uncalibrated;
+    // What goes out under the output frame, and the stamp it must beat next time.
+    auto publish = [&](const Posed& pose) {
       r.outcome = Outcome::Corrected;
       r.child = s.output_frame;
-      r.pose = measured;
+      r.pose = pose;
       state.last_stamp_ns = stamp_ns;
       state.published = true;
       ++c.published;
       return r;
+    };
+    if (!s.calibration) {  // no calibration yet: as measured
+      ++c.uncalibrated;
+      return publish(measured);
     }
     // Into the calibration frame, and metres to the calibration's unit; back after correcting.
     const Calibrationd& cal = *s.calibration;
@@ -202,14 +206,8 @@ class TfCorrector {
       corrected = tracker_from_calibration_ * corrected;
       corrected.orientation.normalize();
     }
-    r.outcome = Outcome::Corrected;
-    r.child = s.output_frame;
-    r.pose = corrected;
-    state.last_stamp_ns = stamp_ns;
-    state.published = true;
-    ++c.published;
     c.correction_sum += (corrected.position - measured.position).norm();
-    return r;
+    return publish(corrected);
   }
 
   /// The same decision for an owned transform; `out` is set when Outcome is Corrected or
