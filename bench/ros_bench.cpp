@@ -3,13 +3,26 @@
 // the nodelet) and /bench/relay_in (into the relay), receives /bench/tf and /bench/relay_out, and
 // reports per path the latency from publish to arrival (p50, p99) at 16 sensors x 240 Hz, then the
 // highest message rate each path held without dropping a transform. Run by bench/run_ros_bench.sh.
+//
+// With ~refit_service (bench/run_ros_bench.sh refit): the self-calibration nodelet sits in the
+// same manager, restored from a table of 300 stations, and its ~refit is called every 0.3 s
+// during the B phases, so that refits run back to back in the background; phases A (no refits)
+// and B alternate 5 times and the medians are compared. With ~cpu_node, that node's CPU time
+// per second (from /proc, over the whole run) is reported too.
 #include <ros/ros.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
+#include <unistd.h>
+#include <xmlrpcpp/XmlRpcClient.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <fstream>
 #include <mutex>
+#include <sstream>
+#include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -74,6 +87,46 @@ long drive(ros::Publisher* a, ros::Publisher* b, int sensors, double rate, doubl
   return sent;
 }
 
+// The process id of ROS node `name` (the master's lookupNode, then the node's getPid), or -1.
+int nodePid(const std::string& name) {
+  XmlRpc::XmlRpcValue args, result, payload;
+  args[0] = ros::this_node::getName();
+  args[1] = name;
+  if (!ros::master::execute("lookupNode", args, result, payload, true)) return -1;
+  const std::string uri = payload;  // http://host:port/
+  const std::size_t h = uri.find("//"), c = uri.rfind(':');
+  if (h == std::string::npos || c == std::string::npos || c < h) return -1;
+  const std::string host = uri.substr(h + 2, c - h - 2);
+  const int port = std::atoi(uri.c_str() + c + 1);
+  XmlRpc::XmlRpcClient client(host.c_str(), port, "/");
+  XmlRpc::XmlRpcValue a, r;
+  a[0] = ros::this_node::getName();
+  if (!client.execute("getPid", a, r) || r.getType() != XmlRpc::XmlRpcValue::TypeArray || r.size() < 3) return -1;
+  return int(r[2]);
+}
+
+// User + system CPU seconds of process `pid` so far (/proc/PID/stat, fields 14 and 15).
+double cpuSeconds(int pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/stat");
+  std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::size_t close = text.rfind(')');  // the command name may hold spaces
+  if (close == std::string::npos) return -1;
+  std::istringstream rest(text.substr(close + 2));
+  std::string field;
+  double ticks = 0;
+  for (int i = 3; rest >> field; ++i) {
+    if (i == 14 || i == 15) ticks += std::stod(field);
+    if (i == 15) break;
+  }
+  return ticks / double(sysconf(_SC_CLK_TCK));
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -98,6 +151,71 @@ int main(int argc, char** argv) {
   }
   drive(&p1, &p2, sensors, rate, 1.0);  // warm-up
   ros::WallDuration(0.5).sleep();
+
+  std::string refit_service, cpu_node;
+  pnh.param<std::string>("refit_service", refit_service, "");
+  pnh.param<std::string>("cpu_node", cpu_node, "");
+  if (!refit_service.empty()) {
+    const int pid = cpu_node.empty() ? -1 : nodePid(cpu_node);
+    const double cpu0 = pid > 0 ? cpuSeconds(pid) : -1;
+    const ros::WallTime wall0 = ros::WallTime::now();
+    std::atomic<bool> refitting{false}, stop{false};
+    std::atomic<long> refit_calls{0};
+    std::thread caller([&] {
+      while (!stop) {
+        if (refitting) {
+          std_srvs::Trigger t;
+          if (ros::service::call(refit_service, t) && t.response.success) ++refit_calls;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
+      }
+    });
+    std::vector<double> p50[2], p99[2], got[2];
+    for (int run = 0; run < 5; ++run) {
+      for (int phase = 0; phase < 2; ++phase) {  // A: no refits, B: refits running
+        refitting = phase == 1;
+        ros::WallDuration(phase == 1 ? 1.0 : 0.5).sleep();  // B: let the first refit start
+        corrected.reset();
+        const long n = drive(&p1, nullptr, sensors, rate, seconds);
+        ros::WallDuration(0.5).sleep();
+        p50[phase].push_back(corrected.percentile(0.5));
+        p99[phase].push_back(corrected.percentile(0.99));
+        got[phase].push_back(double(corrected.transforms.load()) / double(std::max(1L, n * sensors)));
+        std::printf("  run %d %s: p50 %.1f us, p99 %.1f us, %.4f of the transforms arrived\n", run + 1, phase ? "B (refitting)" : "A (idle)     ",
+                    p50[phase].back(), p99[phase].back(), got[phase].back());
+      }
+    }
+    refitting = false;
+    // Throughput under refits: the nodelet alone at rising rates, A then B.
+    double held[2] = {0, 0};
+    for (int phase = 0; phase < 2; ++phase) {
+      refitting = phase == 1;
+      ros::WallDuration(1.0).sleep();
+      for (double r : {1000.0, 2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0, 16000.0}) {
+        corrected.reset();
+        const long n = drive(&p1, nullptr, sensors, r, 2.0);
+        ros::WallDuration(1.0).sleep();
+        if (corrected.transforms.load() < n * sensors) break;
+        held[phase] = double(n * sensors) / 2.0;
+      }
+    }
+    stop = true;
+    caller.join();
+    std::printf("emtc CorrectionNodelet with the self-calibration refitting in the same manager (%ld refits requested), medians of 5:\n",
+                refit_calls.load());
+    std::printf("  latency p50: idle %.1f us, refitting %.1f us (%+.1f%%)\n", median(p50[0]), median(p50[1]),
+                100 * (median(p50[1]) / median(p50[0]) - 1));
+    std::printf("  latency p99: idle %.1f us, refitting %.1f us (%+.1f%%)\n", median(p99[0]), median(p99[1]),
+                100 * (median(p99[1]) / median(p99[0]) - 1));
+    std::printf("  highest rate held without drops: idle %.0f, refitting %.0f transforms/s\n", held[0], held[1]);
+    if (pid > 0) {
+      const double cpu = cpuSeconds(pid) - cpu0, wall = (ros::WallTime::now() - wall0).toSec();
+      std::printf("  %s (pid %d): %.1f ms of CPU per second over %.0f s\n", cpu_node.c_str(), pid, 1000 * cpu / wall, wall);
+    }
+    std::fflush(stdout);
+    ros::shutdown();
+    return 0;
+  }
   corrected.reset();
   relayed.reset();
   const long sent = drive(&p1, &p2, sensors, rate, seconds);

@@ -4,8 +4,18 @@ set -euo pipefail
 HERE=$(cd "$(dirname "$0")/../scripts" && pwd)
 "$HERE/install_deps.sh"
 source "$HERE/env.sh"
-emtc_build_catkin
+emtc_build_catkin nodes
 emtc_source_ros
 # The benchmark ends the launch when it is done (required="true"); only its report is shown.
+if [ "${1:-}" = refit ]; then
+  # The correction nodelet while the self-calibration refits beside it: a 300-station table of
+  # the random-orientation scene (the true poses as the reference, X = Y = identity) to refit from.
+  WORK=/tmp/emtc_ros_bench
+  rm -rf "$WORK" && mkdir -p "$WORK"
+  "$EMTC_WS/devel/lib/emtc/emtc_simulate" random-orientation --stations 300 -o "$WORK" >/dev/null
+  roslaunch --screen "$EMTC_ROOT/bench/ros_bench.launch" refit:=true table:="$WORK/sim_random-orientation_calibration.csv" work:="$WORK" 2>&1 |
+    grep -E "^(  run |emtc CorrectionNodelet with|  latency|  highest rate|  /bench)" || true
+  exit 0
+fi
 roslaunch --screen "$EMTC_ROOT/bench/ros_bench.launch" 2>&1 |
   grep -E "^(emtc node benchmark|path |topic_tools relay|emtc CorrectionNodelet|added by emtc|rate sweep|  (topic_tools|emtc)|highest rate)" || true

@@ -24,12 +24,22 @@ emtc_link_package() {
   done
 }
 
-# The catkin workspace in $EMTC_BUILD/catkin_ws, built (Release); benchmarks stay in the plain build.
+# The catkin workspace in $EMTC_BUILD/catkin_ws, built (Release): the nodes and tools, and with
+# `tests` also every test and the benchmarks (what run_tests.sh runs; the demo needs neither).
 emtc_build_catkin() {
+  local what=${1:-nodes} tests=OFF
+  [ "$what" = tests ] && tests=ON
   EMTC_WS=$EMTC_BUILD/catkin_ws
   emtc_link_package "$EMTC_WS"
-  (cd "$EMTC_WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_BENCHMARKS=OFF -j"$JOBS" >"$EMTC_WS/build.log" 2>&1) ||
-    { tail -40 "$EMTC_WS/build.log"; return 1; }
+  (cd "$EMTC_WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_TESTS=$tests -DEMTC_BUILD_BENCHMARKS=$tests -j"$JOBS" \
+    >"$EMTC_WS/build.log" 2>&1) || { tail -40 "$EMTC_WS/build.log"; return 1; }
+}
+
+# The plain CMake configuration a C++ engine consumes, header-only (no tools, tests or
+# benchmarks: the catkin build has built and run those), in $EMTC_BUILD/plain_package.
+emtc_configure_package() {
+  cmake -S "$EMTC_ROOT" -B "$EMTC_BUILD/plain_package" -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_TESTS=OFF \
+    -DEMTC_BUILD_BENCHMARKS=OFF >/dev/null
 }
 
 # A shell that can run the workspace's ROS programs (trap 3 of the Debian notes: Debian's own

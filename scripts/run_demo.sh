@@ -9,7 +9,7 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 source "$HERE/env.sh"
 MODE=${1:-main}
 echo "== building (catkin workspace in $EMTC_BUILD/catkin_ws)"
-emtc_build_catkin
+emtc_build_catkin nodes
 emtc_source_ros
 if [ "$MODE" = self-calibration ]; then
   # Self-calibration while in use (launch/self_calibration_demo.launch): no calibration at the

@@ -1,21 +1,29 @@
 #!/usr/bin/env bash
 # emtc's test command (the README's, and the only thing .ci/run calls): installs what is missing,
-# builds with plain CMake and runs every library, tool and golden test with ctest, then builds the
-# same package with catkin and runs the ROS tests there (rostests against a real roscore, launch
-# file checks), and checks that `rosrun emtc ...` works.
+# builds the package once, with catkin (everything: library tests, tools, nodes, benchmarks), runs
+# the library, tool and golden tests with ctest side by side, then the ROS tests (rostests against
+# a real roscore, launch file checks), then checks the plain CMake package a C++ engine installs
+# (find_package and add_subdirectory) and that `rosrun emtc ...` works.
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
 "$HERE/install_deps.sh"
 source "$HERE/env.sh"
 
-echo "== plain CMake: build and ctest"
-emtc_build_plain
-(cd "$EMTC_BUILD/plain" && ctest --output-on-failure -j "$JOBS")
-
-echo "== catkin: build, run_tests (rostests, launch checks), rosrun"
-emtc_build_catkin
+echo "== catkin: one build of everything (library tests, tools, nodes, benchmarks)"
+emtc_build_catkin tests
+echo "== library, tool and golden tests (ctest, side by side)"
+(cd "$EMTC_WS/build" && ctest --output-on-failure -j "$JOBS" -E '^_ctest_')
+echo "== ROS tests (rostests against a real roscore, one at a time; launch file checks)"
 (cd "$EMTC_WS" && catkin_make run_tests -j"$JOBS" >"$EMTC_WS/run_tests.log" 2>&1) || { tail -50 "$EMTC_WS/run_tests.log"; exit 1; }
 catkin_test_results "$EMTC_WS/build/test_results"
+echo "== plain CMake: the installed package, consumed by find_package and add_subdirectory"
+emtc_configure_package
+for mode in find_package add_subdirectory; do
+  cmake -DEMTC_SOURCE="$EMTC_ROOT" -DEMTC_BUILD="$EMTC_BUILD/plain_package" -DWORK="$EMTC_BUILD/plain_package/consumer_$mode" \
+    -DMODE=$mode -P "$EMTC_ROOT/test/consumer/run.cmake" >"$EMTC_BUILD/plain_package/consumer_$mode.log" 2>&1 ||
+    { tail -30 "$EMTC_BUILD/plain_package/consumer_$mode.log"; exit 1; }
+done
+echo "== rosrun"
 (
   emtc_source_ros
   rosrun emtc emtc_fit --help >/dev/null

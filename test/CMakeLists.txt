@@ -1,11 +1,12 @@
-# emtc tests. The library's GoogleTest suites, the tool tests and the golden outputs run in the
-# plain CMake build (ctest); under catkin the same code would only be compiled and run a second
-# time, so catkin_make run_tests runs the ROS tests (rostests, launch file checks).
-if(NOT EMTC_CATKIN)
+# emtc tests. The library's GoogleTest suites, the tool tests and the golden outputs are plain
+# ctest tests in either build; the catkin build adds the ROS tests (rostests, launch file checks:
+# catkin_make run_tests). scripts/run_tests.sh builds everything once, in the catkin workspace,
+# and checks the plain build by what only it has: the installed package a C++ engine consumes.
+if(EMTC_BUILD_TESTS)
   find_package(GTest REQUIRED)
   function(emtc_add_gtest name)
     add_executable(${name} ${ARGN})
-    target_link_libraries(${name} PRIVATE emtc::io GTest::gtest GTest::gtest_main)
+    target_link_libraries(${name} PRIVATE emtc::io emtc::fitting GTest::gtest GTest::gtest_main)
     target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # test_support.hpp
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
@@ -45,9 +46,11 @@ if(NOT EMTC_CATKIN)
   emtc_add_gtest(test_sim sim/test_sim.cpp)
   # Every public header compiles alone, and the float templates instantiate (one TU each).
   emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
+  # A compile check: the instantiations must compile and run, not be fast (-O0 halves its build).
+  target_compile_options(test_headers PRIVATE -O0)
 endif()
 
-if(EMTC_BUILD_TOOLS AND NOT EMTC_CATKIN)
+if(EMTC_BUILD_TOOLS)
   emtc_add_gtest(test_tools tools/test_tools.cpp)
   target_compile_definitions(test_tools PRIVATE
     EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"
@@ -105,7 +108,7 @@ if(EMTC_CATKIN)
   add_dependencies(test_collect_ros collect_node)
 endif()
 
-if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
+if(EMTC_BUILD_TOOLS)
   # euler mode against an independent numpy implementation of the seed's method, through the tools.
   # Debian's python3 (with python3-numpy), not a pyenv one that may come first on PATH.
   foreach(order 1 2 3 4 5)
@@ -118,7 +121,7 @@ if(NOT EMTC_CATKIN AND EMTC_BUILD_TOOLS)
   # those of f85cff0 (test/golden/golden.py), one test per table so that ctest -j runs them side by side.
   foreach(group bundled cave aurora random-orientation dense)
     add_test(NAME golden_${group} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/golden/golden.py check
-      ${PROJECT_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected ${group})
+      $<TARGET_FILE_DIR:emtc_fit> ${CMAKE_CURRENT_SOURCE_DIR}/golden/expected ${group})
   endforeach()
   # The plotting script draws the seed's four figures from emtc_eval --residuals output.
   add_test(NAME plot_residuals_draws_figures COMMAND ${CMAKE_COMMAND}

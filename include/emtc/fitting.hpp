@@ -14,4 +14,8 @@
 #include "emtc/models/model_spec.hpp"
 #include "emtc/selection/candidates.hpp"
 #include "emtc/selection/cross_validation.hpp"
+#include "emtc/selection/error_estimate.hpp"
 #include "emtc/selection/learning_curve.hpp"
+
+// emtc::fitting (a compiled library of the double instantiations) declares them extern here.
+#include "emtc/detail/fitting_instantiations.hpp"

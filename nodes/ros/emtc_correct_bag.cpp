@@ -13,6 +13,7 @@
 #include <set>
 
 #include "cli.hpp"
+#include "emtc/io/atomic_file.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/report.hpp"
 #include "emtc/ros/bag_streams.h"
@@ -160,7 +161,9 @@ int correctBagMain(int argc, char** argv) {
   const std::string report_frame = config.sensors.empty() ? "" : config.sensors.front().frame;
   std::map<TfCorrector::Outcome, long> outcomes;
   long messages = 0, static_mapped = 0;
-  const std::string tmp = out_path + ".tmp";
+  // Written under a temporary name and renamed: an interrupted run leaves no half bag at out_path.
+  const std::string out_target = io::replaceablePath(out_path);
+  const std::string tmp = io::temporaryPathFor(out_target);
   try {
     rosbag::Bag out(tmp, rosbag::bagmode::Write);
     for (const rosbag::MessageInstance& m : view) {
@@ -215,16 +218,13 @@ int correctBagMain(int argc, char** argv) {
     }
     out.close();
   } catch (const rosbag::BagException& e) {
-    std::remove(tmp.c_str());
+    io::removeTemporary(tmp);
     throw InputError(std::string("rosbag: ") + e.what());
   } catch (...) {
-    std::remove(tmp.c_str());
+    io::removeTemporary(tmp);
     throw;
   }
-  if (std::rename(tmp.c_str(), out_path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw InputError(out_path + ": cannot rename " + tmp + " onto it");
-  }
+  io::commitTemporary(tmp, out_target, out_path);
 
   long corrected = outcomes[TfCorrector::Outcome::Corrected];
   std::cout << "emtc_correct_bag: " << in_path << ": " << messages << " messages copied to " << out_path << "; sensor transforms: "

@@ -11,6 +11,7 @@
 #include <map>
 #include <set>
 
+#include "emtc/io/atomic_file.hpp"
 #include "emtc/ros/msg_conversions.h"
 
 namespace emtc {
@@ -114,7 +115,8 @@ std::vector<PoseStream> readBagStreams(const std::string& path, const std::vecto
 }
 
 void writeBagStreams(const std::string& path, const std::vector<BagStreamOut>& streams, const std::string& tf_topic) {
-  const std::string tmp = path + ".tmp";
+  // Written under a temporary name and renamed: an interrupted run leaves no half bag at `path`.
+  const std::string target = io::replaceablePath(path);
   struct Item {
     double t;
     const BagStreamOut* s;
@@ -125,6 +127,7 @@ void writeBagStreams(const std::string& path, const std::vector<BagStreamOut>& s
     for (const StampedPose& p : s.stream->samples) items.push_back({p.t + s.stamp_offset_s, &s, &p});
   }
   std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.t < b.t; });
+  const std::string tmp = io::temporaryPathFor(target);
   try {
     rosbag::Bag bag(tmp, rosbag::bagmode::Write);
     for (const Item& it : items) {
@@ -137,16 +140,13 @@ void writeBagStreams(const std::string& path, const std::vector<BagStreamOut>& s
     }
     bag.close();
   } catch (const rosbag::BagException& e) {
-    std::remove(tmp.c_str());
+    io::removeTemporary(tmp);
     throw InputError(path + ": cannot write: " + e.what());
   } catch (...) {
-    std::remove(tmp.c_str());
+    io::removeTemporary(tmp);
     throw;
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    throw InputError(path + ": cannot rename " + tmp + " onto it");
-  }
+  io::commitTemporary(tmp, target, path);
 }
 
 }  // namespace emtc

@@ -1,6 +1,8 @@
 // emtc ROS layer: reading the correction node's private parameters (no roscore needed).
 #include "emtc/ros/node_config.h"
 
+#include <algorithm>
+
 #include "emtc/core/error.hpp"
 
 namespace emtc {
@@ -101,6 +103,10 @@ NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& 
       t.output = stringField(poses[i], "output", where);
       if (t.output.empty()) t.output = t.input + "_corrected";
       t.calibration = calibrationOr(stringField(poses[i], "calibration", where), where);
+      t.covariance_output = stringField(poses[i], "covariance_output", where);
+      if (!t.covariance_output.empty() && (t.covariance_output == t.output || t.covariance_output == t.input)) {
+        throw InputError(where + ": 'covariance_output' must differ from 'input' and 'output' (it carries another message type)");
+      }
       c.poses.push_back(t);
     }
   }
@@ -119,6 +125,34 @@ NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& 
       throw InputError("parameter '" + p.name("wait_for_calibration") + "' must be true or false");
     }
     c.wait_for_calibration = static_cast<bool>(p.at("wait_for_calibration"));
+  }
+  if (p.has("rigid_pairs")) {
+    XmlRpc::XmlRpcValue& r = p.at("rigid_pairs");
+    if (r.getType() != XmlRpc::XmlRpcValue::TypeArray) {
+      throw InputError("parameter '" + p.name("rigid_pairs") + "' must be a list of {a, b, distance, tolerance}");
+    }
+    for (int i = 0; i < r.size(); ++i) {
+      const std::string where = "parameter '" + p.name("rigid_pairs") + "[" + std::to_string(i) + "]'";
+      if (r[i].getType() != XmlRpc::XmlRpcValue::TypeStruct) throw InputError(where + ": expected {a, b, distance, tolerance}");
+      auto length = [&](const char* key) {
+        if (!r[i].hasMember(key)) throw InputError(where + ": '" + key + "' is not set (metres)");
+        XmlRpc::XmlRpcValue& v = r[i][key];
+        if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) return static_cast<double>(v);
+        if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) return double(static_cast<int>(v));
+        throw InputError(where + ": '" + key + "' must be a number (metres)");
+      };
+      c.rigid_pairs.push_back({stringField(r[i], "a", where), stringField(r[i], "b", where), length("distance"), length("tolerance")});
+    }
+    RigidPairMonitor check(c.rigid_pairs, 1, 1, p.name("rigid_pairs"));  // distances, tolerances, two frames
+    for (std::size_t i = 0; i < c.rigid_pairs.size(); ++i) {
+      for (const std::string* f : {&c.rigid_pairs[i].a, &c.rigid_pairs[i].b}) {
+        const bool known = std::any_of(c.sensors.begin(), c.sensors.end(), [&](const NodeConfig::Sensor& s) { return s.frame == *f; });
+        if (!known) {
+          throw InputError("parameter '" + p.name("rigid_pairs") + "[" + std::to_string(i) + "]': '" + *f +
+                           "' is not a sensor frame of '" + p.name("sensors") + "'");
+        }
+      }
+    }
   }
   if (p.has("static_tf")) {
     if (p.at("static_tf").getType() != XmlRpc::XmlRpcValue::TypeBoolean) throw InputError("parameter '" + p.name("static_tf") + "' must be true or false");

@@ -77,6 +77,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     auto topic = std::make_unique<PoseTopic>();
     topic->corrector = std::make_unique<TfCorrector>(std::move(pc));
     topic->pub = nh_.advertise<geometry_msgs::PoseStamped>(t.output, 100);
+    if (!t.covariance_output.empty()) topic->covariance_pub = nh_.advertise<geometry_msgs::PoseWithCovarianceStamped>(t.covariance_output, 100);
     PoseTopic* raw = topic.get();
     topic->sub = nh_.subscribe<geometry_msgs::PoseStamped>(
         t.input, 100, [this, raw](const geometry_msgs::PoseStamped::ConstPtr& m) { onPose(*raw, m); }, ros::VoidConstPtr(),
@@ -122,6 +123,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
              registration_tf->child_frame_id.c_str(), registration_tf->header.frame_id.c_str());
   }
   mappings_ = FrameMappings(node.mappings, pnh_.resolveName("mappings"));
+  if (!node.rigid_pairs.empty()) rigid_pairs_ = std::make_unique<RigidPairMonitor>(node.rigid_pairs, 10'000'000, 10, pnh_.resolveName("rigid_pairs"));
   if (node.static_tf || !mappings_.empty()) {
     // Latched: a late subscriber gets the last message, so each one holds every static transform.
     static_ = std::make_unique<StaticTransforms>(mappings_);
@@ -221,9 +223,16 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   const TfCorrector::Config& config = topic.corrector->config();
   const std::string& parent = msg->header.frame_id.empty() ? config.tracker_frame : msg->header.frame_id;
   TfCorrector::Result r;
+  std::optional<Eigen::Matrix<double, 6, 6>> covariance;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    r = topic.corrector->process(parent, config.sensors[0].frame, stampNs(msg->header.stamp), poseFromMsg(msg->pose));
+    const Posed measured = poseFromMsg(msg->pose);
+    r = topic.corrector->process(parent, config.sensors[0].frame, stampNs(msg->header.stamp), measured);
+    // Under the same lock: the covariance from the calibration that corrected this pose.
+    if (r.outcome == TfCorrector::Outcome::Corrected && topic.covariance_pub) {
+      covariance = topic.corrector->covariance(0, measured);
+      if (!covariance) ++topic.without_error_model;
+    }
   }
   if (r.outcome == TfCorrector::Outcome::WrongParent) {
     ROS_WARN_THROTTLE(5.0, "emtc: pose on '%s' is in frame '%s', not the tracker frame '%s'; dropped", config.sensors[0].frame.c_str(),
@@ -234,6 +243,17 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   c.header = msg->header;
   poseToMsg(r.pose, &c.pose.position, &c.pose.orientation);
   topic.pub.publish(c);
+  if (covariance) {
+    geometry_msgs::PoseWithCovarianceStamped w;
+    w.header = msg->header;
+    w.pose.pose = c.pose;
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) w.pose.covariance[std::size_t(6 * i + j)] = (*covariance)(i, j);
+    topic.covariance_pub.publish(w);
+  } else if (topic.covariance_pub) {
+    ROS_WARN_THROTTLE(30.0, "emtc: '%s': the calibration has no error model (refit it with this emtc's emtc_fit); no covariance published",
+                      config.sensors[0].frame.c_str());
+  }
 }
 
 void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
@@ -246,6 +266,15 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
                           t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());
       } else if (r.outcome == TfCorrector::Outcome::DroppedInvalid) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s': NaN or non-unit quaternion; dropped", t.child_frame_id.c_str());
+      } else if (r.outcome == TfCorrector::Outcome::Corrected && rigid_pairs_) {
+        const int started = rigid_pairs_->observe(t.child_frame_id, stampNs(t.header.stamp), r.pose.position);
+        if (started >= 0) {
+          const RigidPairStatus st = rigid_pairs_->status()[std::size_t(started)];
+          const RigidPair& p = rigid_pairs_->pairs()[std::size_t(started)];
+          ROS_WARN("emtc: rigid pair '%s'-'%s' disagrees by %.1f mm (tolerance %.1f mm) near [%.3f, %.3f, %.3f] m: the calibration "
+                   "does not fit there (metal moved, or outside the calibrated volume)",
+                   p.a.c_str(), p.b.c_str(), 1000 * st.last_error, 1000 * p.tolerance, st.where.x(), st.where.y(), st.where.z());
+        }
       }
     });
   }
@@ -298,6 +327,7 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
   const double dt = std::max(1e-6, (now - last_diag_).toSec());
   const auto& counters = corrector_->counters();
   long dropped = 0;
+  std::string outside_volume;
   for (std::size_t i = 0; i < counters.size(); ++i) {
     const SensorCounters& c = counters[i];
     const SensorCounters& l = last_counters_[i];
@@ -310,11 +340,32 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
     stat.add(f + " out of volume", c.out_of_volume);
     stat.add(f + " mean correction (m)", c.published > 0 ? c.correction_sum / double(c.published) : 0.0);
     dropped += (c.dropped_invalid - l.dropped_invalid) + (c.wrong_parent - l.wrong_parent);
+    // Mostly outside the calibrated volume: the corrections there are the edge's (clamp) or none.
+    const long seen = c.received - l.received, outside = c.out_of_volume - l.out_of_volume;
+    if (seen > 0 && 2 * outside > seen) outside_volume += (outside_volume.empty() ? "" : ", ") + f;
   }
   long uncalibrated = 0;
   for (std::size_t i = 0; i < counters.size(); ++i) uncalibrated += counters[i].uncalibrated - last_counters_[i].uncalibrated;
   stat.add("calibrations swapped in", swaps_);
-  if (uncalibrated > 0) {
+  std::string disagreeing;
+  if (rigid_pairs_) {
+    for (const RigidPairStatus& st : rigid_pairs_->status()) {
+      const RigidPair& p = rigid_pairs_->pairs()[st.pair];
+      const std::string name = "rigid pair " + p.a + "-" + p.b;
+      stat.add(name + " checks", st.checks);
+      stat.add(name + " disagreements", st.disagreements);
+      stat.add(name + " median error (m)", st.median_error);
+      if (st.disagreeing) {
+        disagreeing += (disagreeing.empty() ? "" : "; ") + name + " off by " + std::to_string(int(std::lround(1000 * st.last_error))) +
+                       " mm near [" + std::to_string(st.where.x()) + ", " + std::to_string(st.where.y()) + ", " + std::to_string(st.where.z()) + "] m";
+      }
+    }
+  }
+  if (!disagreeing.empty()) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "calibration does not fit: " + disagreeing);
+  } else if (!outside_volume.empty()) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "mostly outside the calibrated volume: " + outside_volume);
+  } else if (uncalibrated > 0) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "waiting for a calibration: passing readings as measured");
   } else if (dropped > 0) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "dropping sensor transforms");

@@ -21,7 +21,7 @@ and every later build must reproduce them:
 
 Text outputs are compared byte for byte. Calibration files are compared as YAML trees with every
 scalar as its text (so numbers must match digit for digit), without `provenance` (it holds the
-time of the fit) and `format_version`, and with the sections a later format moved put back where
+time of the fit), `format_version` and `error_model` (a section added later), and with the sections a later format moved put back where
 format 1 had them (`as_format_1`). emtc_compare's fit-time and ns/pose columns are timings and
 are blanked.
 """
@@ -73,6 +73,10 @@ def as_format_1(tree):
     tree = dict(tree)
     tree.pop("provenance", None)
     tree.pop("format_version", None)
+    # Added after the golden files (issue 12): each calibration's error model from held-out
+    # errors, an optional section; it is checked by test_io (round trip) and test_models (the
+    # estimate against the true errors), and everything else must still match digit for digit.
+    tree.pop("error_model", None)
     if "physics" in tree:  # format 2 stores the physics model's tabulated inverse
         tree["physics"] = dict(tree["physics"])
         tree["physics"].pop("inverse", None)

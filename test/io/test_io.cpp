@@ -309,6 +309,37 @@ TEST(CalibrationYaml, MalformedOrIncompleteFilesNameTheKey) {
   EXPECT_NE(zero_half.find("'basis.normalization.half_extent'"), std::string::npos) << zero_half;
 }
 
+TEST(AtomicWrite, FollowsASymlinkToItsTargetAndRefusesADevice) {
+  const fs::path dir = tempDir();
+  fs::create_directories(dir / "store");
+  const fs::path target = dir / "store" / "cal.yaml";
+  io::writeFileAtomically(target.string(), "old\n");
+  // A relative link, as `ln -s store/cal.yaml active.yaml` makes, and a link to that link.
+  fs::create_symlink("store/cal.yaml", dir / "active.yaml");
+  fs::create_symlink("active.yaml", dir / "current.yaml");
+  io::writeFileAtomically((dir / "current.yaml").string(), "new\n");
+  EXPECT_TRUE(fs::is_symlink(dir / "active.yaml"));
+  EXPECT_TRUE(fs::is_symlink(dir / "current.yaml"));
+  EXPECT_EQ(slurp(target), "new\n");
+  // A dangling link: its target is created, the link kept.
+  fs::create_symlink("store/next.yaml", dir / "next.yaml");
+  io::writeFileAtomically((dir / "next.yaml").string(), "n\n");
+  EXPECT_TRUE(fs::is_symlink(dir / "next.yaml"));
+  EXPECT_EQ(slurp(dir / "store" / "next.yaml"), "n\n");
+  // A device is refused before anything is created, naming the path (as root, renaming onto
+  // /dev/null would replace the device node with a regular file).
+  try {
+    io::writeFileAtomically("/dev/null", "x");
+    ADD_FAILURE() << "no error for /dev/null";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/null: not a regular file"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::is_regular_file("/dev/null"));
+  fs::create_symlink("/dev/null", dir / "sink");
+  EXPECT_THROW(io::writeFileAtomically((dir / "sink").string(), "x"), InputError);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir / "store"), fs::directory_iterator()), 2);  // no temporaries
+}
+
 TEST(AtomicWrite, FailureLeavesTheOldFileAndNoTemporary) {
   const fs::path dir = tempDir();
   const fs::path target = dir / "cal.yaml";

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
+#include "emtc/sim/scenarios.hpp"
 #include "test_support.hpp"
 
 using namespace emtc;
@@ -283,4 +285,51 @@ TEST(PhysicsModel, RefusesATableWhoseStationsStraddleTheTransmitter) {
   EXPECT_FALSE(has_physics(candidateModels(t, sel, "grid")));
   sel.physics.reset();
   EXPECT_FALSE(has_physics(candidateModels(t, sel)));
+}
+
+// The error model (calibration/error_model.hpp) against the true errors of a simulated CAVE:
+// its mean estimate where the validation points are is the size of their real error, it grows
+// away from the stations, and outside the volume it grows with the distance.
+TEST(ErrorModel, EstimatesTheSizeOfTheRealErrorAndGrowsOutsideTheVolume) {
+  const sim::Scenario sc = sim::makeScenario("cave", 1);
+  std::mt19937 rng(4);
+  const CalibrationTabled table = sim::recordTable(sc, sc.calibration, rng, true, "cave.csv");
+  const PolynomialSpec spec{3};
+  const FitResult<double> fit = fitPolynomial(table, spec, FitOptions{});
+  const Calibrationd cal = withHeldOutErrorModel(fit.calibration, fit.report, table, ModelSpec(spec), FitOptions{}, SelectionOptions{});
+  ASSERT_TRUE(cal.errorModel());
+  const ErrorModel& m = *cal.errorModel();
+  EXPECT_NE(m.source.find("fold cross-validation"), std::string::npos) << m.source;
+  EXPECT_GT(m.spacing, 1.5);  // the 2 ft grid, less the placement jitter
+  EXPECT_LT(m.spacing, 2.5);
+  // Inside the volume, at the validation points (random places between the stations).
+  double real2 = 0, predicted2 = 0;
+  int n = 0;
+  for (const auto& v : sc.validation) {
+    const Posed reading = sc.toRoom(sc.tracker.measure(sc.toTransmitter(v), rng));
+    if (!cal.inVolume(reading.position)) continue;
+    real2 += (cal.correct(reading).position - v.position).squaredNorm();
+    predicted2 += std::pow(m.sigmaAt(reading.position, cal.volume()).first, 2);
+    ++n;
+  }
+  ASSERT_GT(n, 40);
+  const double real = std::sqrt(real2 / n), predicted = std::sqrt(predicted2 / n);
+  std::printf("error model: real rms %.4f ft, estimated %.4f ft at %d validation points\n", real, predicted, n);
+  EXPECT_GT(predicted, 0.5 * real);
+  EXPECT_LT(predicted, 2.0 * real);
+  // At a station it is 1/sqrt(2) of the held-out rms; far outside it grows with the distance.
+  const Eigen::Vector3d at = m.stations.front();
+  EXPECT_NEAR(m.sigmaAt(at, cal.volume()).first, m.position_rms / std::sqrt(2.0), 1e-12);
+  const Eigen::Vector3d out1 = cal.volume().box.max() + Eigen::Vector3d::Constant(1), out3 = cal.volume().box.max() + Eigen::Vector3d::Constant(3);
+  EXPECT_GT(m.sigmaAt(out3, cal.volume()).first, m.sigmaAt(out1, cal.volume()).first);
+  EXPECT_GT(m.sigmaAt(out1, cal.volume()).first, m.position_rms);
+  // The ROS covariance: metres squared, split over the axes.
+  const Eigen::Matrix<double, 6, 6> c = m.covarianceAt(at, cal.volume(), 0.3048);
+  EXPECT_NEAR(c(0, 0) + c(1, 1) + c(2, 2), std::pow(m.sigmaAt(at, cal.volume()).first * 0.3048, 2), 1e-15);
+  EXPECT_GT(c(3, 3), 0);
+  // It survives the file.
+  const Calibrationd back = io::calibrationFromYaml(io::calibrationToYaml(cal), "cal.yaml");
+  ASSERT_TRUE(back.errorModel());
+  EXPECT_EQ(back.errorModel()->stations.size(), m.stations.size());
+  EXPECT_EQ(back.errorModel()->sigmaAt(out1, back.volume()), m.sigmaAt(out1, cal.volume()));
 }

@@ -10,6 +10,7 @@
 #include "emtc/io/table_csv.hpp"
 #include "emtc/online/self_calibrator.hpp"
 #include "emtc/sim/reference_streams.hpp"
+#include "emtc/sim/self_calibration_replay.hpp"
 #include "emtc/sim/scenarios.hpp"
 
 using namespace emtc;
@@ -193,4 +194,166 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   EXPECT_EQ(sc.changedRegions().size(), 1u);
   std::printf("change reported %.1f s into the walk with the metal, region centre %.2f ft from it\n",
               changes[0].t - changed.em.samples.front().t, (changes[0].region.center() - metal).norm());
+}
+
+// ---- The demo scene replayed as the node runs it (sim/self_calibration_replay.hpp) ----------
+
+namespace {
+
+// The self-calibration demo's scene (launch/self_calibration_demo.launch, simulated_tracker):
+// the CAVE, walked through its stations' box shrunk to 85%, a brisk user (0.6-1.2 s pauses,
+// 0.5-1.2 s moves), the node's parameters of the launch file.
+sim::ReferenceRecordingOptions demoWalk(const sim::Scenario& scene, int places) {
+  Eigen::AlignedBox3d box;
+  for (const auto& s : scene.calibration) box.extend(s.position);
+  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
+  sim::ReferenceRecordingOptions o;
+  o.places = places;
+  o.pause_min = 0.6, o.pause_max = 1.2, o.move_min = 0.5, o.move_max = 1.2;
+  o.walk_box = Eigen::AlignedBox3d(box.center() - half, box.center() + half);
+  return o;
+}
+
+SelfCalibrationOptions demoNode() {
+  SelfCalibrationOptions o;
+  o.unit = LengthUnit::Foot;
+  o.pairing.voxel = 0.5;
+  o.pairing.still_speed = 0.01 / 0.3048;
+  o.min_stations = 15;
+  o.refit_every = 5;
+  return o;  // model auto, as the node's default
+}
+
+// What emtc_pair + emtc_fit --register hand-eye make of the same streams (the same pairing
+// settings, the offset estimated, every station fitted).
+Calibrationd offlineCalibration(const sim::ReferenceRecording& rec, const SelfCalibrationOptions& node) {
+  PairingOptions po = node.pairing;
+  PairingReport report;
+  const CalibrationTabled table = pairStreams(rec.em, rec.reference, po, &report);
+  const JointHandEye he = jointHandEye(table, node.fit);
+  const Registrationd reg = he.hand_eye.registration();
+  return fitRequested(registeredTable(table, reg), node.request, node.fit, node.selection).calibration.withRegistration(reg);
+}
+
+}  // namespace
+
+TEST(SelfCalibrationReplay, AfterSixtySecondsOfUseWithinFifteenPercentOfPairingAndFittingOffline) {
+  const sim::Scenario scene = sim::makeScenario("cave", 1);
+  std::mt19937 rng(1);
+  const sim::ReferenceRecording rec = sim::recordReferenceStreams(scene, demoWalk(scene, 75), rng);
+  ASSERT_GT(rec.em.end() - rec.em.start(), 120);
+  SelfCalibrator sc(demoNode());
+  sim::ReplayOptions ro;
+  ro.until_s = 60;
+  const sim::ReplayResult live = sim::replaySelfCalibration(sc, rec, 0.3048, ro);
+  ASSERT_FALSE(live.swaps.empty()) << "no calibration within 60 s";
+  const auto live_cal = live.activeAt(60);
+  const Calibrationd offline = offlineCalibration(sim::cutRecording(rec, 0, 60), demoNode());
+  // Both judged on the next minute of the same use, against the truth.
+  const sim::ReplayWindow l = sim::pathError(rec, live_cal.get(), 60, 120);
+  const sim::ReplayWindow f = sim::pathError(rec, &offline, 60, 120);
+  std::printf("60 s of use: %zu swaps (first at %.1f s), %zu stations; error over the next 60 s: raw %.4f ft, live %.4f ft, offline %.4f ft "
+              "(live/offline %.3f); rotation raw %.2f, live %.2f, offline %.2f deg\n",
+              live.swaps.size(), live.swaps.front().t, sc.stationCount(), l.raw, l.corrected, f.corrected, l.corrected / f.corrected,
+              l.raw_deg, l.corrected_deg, f.corrected_deg);
+  EXPECT_LE(l.corrected, 1.15 * f.corrected);
+  EXPECT_LT(l.corrected, l.raw);  // and a correction at all
+}
+
+namespace {
+
+// `a` then `b` (recorded later on the same rig) as one recording.
+sim::ReferenceRecording joined(sim::ReferenceRecording a, const sim::ReferenceRecording& b) {
+  a.em.samples.insert(a.em.samples.end(), b.em.samples.begin(), b.em.samples.end());
+  a.em_truth.samples.insert(a.em_truth.samples.end(), b.em_truth.samples.begin(), b.em_truth.samples.end());
+  a.reference.samples.insert(a.reference.samples.end(), b.reference.samples.begin(), b.reference.samples.end());
+  return a;
+}
+
+}  // namespace
+
+// The demo's metal change replayed: 150 s of use, then a steel cart beside a corner of the
+// volume (the demo's ~added_metal) and 150 s more. The affected region is where the cart moves
+// a reading by more than the change threshold. Detected within 5 s of the first pause there,
+// and the error there back within 20% of its level before the cart within 60 s of use.
+TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMinute) {
+  sim::Scenario scene = sim::makeScenario("cave", 1);
+  const sim::Scenario before_scene = scene;
+  std::mt19937 rng1(1);
+  sim::ReferenceRecordingOptions o = demoWalk(scene, 90);
+  const sim::ReferenceRecording before = sim::recordReferenceStreams(scene, o, rng1);
+  // The cart: simulated_tracker's default ~added_metal, at a corner of the walked box.
+  Eigen::AlignedBox3d box;
+  for (const auto& s : scene.calibration) box.extend(s.position);
+  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
+  const Eigen::Vector3d cart = box.center() + Eigen::Vector3d(1.05, -0.6, 1.05).cwiseProduct(half);
+  sim::InducedDipole<double> d;
+  d.position = scene.toTransmitter(Posed(Eigen::Quaterniond::Identity(), cart)).position;
+  const double r = 0.12 * box.diagonal().norm();
+  d.polarisability = r * r * r * Eigen::Matrix3d::Identity();
+  scene.tracker.metal.dipoles.push_back(d);
+  o.places = 90;
+  o.em_clock_start = before.em.samples.back().t + 1.0 / o.em_rate;
+  o.unknowns = std::make_pair(before.tracker_from_reference, before.marker_from_sensor);
+  std::mt19937 rng2(2);
+  const sim::ReferenceRecording after = sim::recordReferenceStreams(scene, o, rng2);
+  const sim::ReferenceRecording all = joined(before, after);
+  const double start = all.em.samples.front().t, metal_at = after.em.samples.front().t - start;
+
+  SelfCalibrator sc(demoNode());
+  const sim::ReplayResult run = sim::replaySelfCalibration(sc, all, 0.3048);
+  ASSERT_FALSE(run.swaps.empty());
+  const auto old_cal = run.activeAt(metal_at);
+  ASSERT_TRUE(old_cal);
+  // The change threshold of the calibration active when the cart came (setActive derives it).
+  double threshold = NAN;
+  for (const sim::ReplaySwap& s : run.swaps)
+    if (s.t <= metal_at) threshold = s.change_threshold;
+  ASSERT_TRUE(std::isfinite(threshold));
+  // The affected region: readings the cart moves by more than the threshold (noise-free).
+  auto affected = [&](const Posed& truth) {
+    const Posed a = scene.toRoom(scene.tracker.measure(scene.toTransmitter(truth)));
+    const Posed b = before_scene.toRoom(before_scene.tracker.measure(before_scene.toTransmitter(truth)));
+    return (a.position - b.position).norm() > threshold;
+  };
+  double first_in = NAN, first_pause_in = NAN;
+  std::vector<std::size_t> region_after;  // samples of `after` in the region
+  for (std::size_t i = 0; i < after.em.samples.size(); ++i) {
+    if (!affected(after.em_truth.samples[i].pose)) continue;
+    region_after.push_back(i);
+    const double s = after.em.samples[i].t - start;
+    if (std::isnan(first_in)) first_in = s;
+    // Still: the truth has not moved over 0.2 s (a pause of the walk).
+    if (std::isnan(first_pause_in) && i + 48 < after.em_truth.samples.size() &&
+        (after.em_truth.samples[i + 48].pose.position - after.em_truth.samples[i].pose.position).norm() < 1e-6) {
+      first_pause_in = s;
+    }
+  }
+  ASSERT_FALSE(region_after.empty()) << "the walk never entered the region the cart affects";
+  ASSERT_FALSE(run.changes.empty()) << "no change detected";
+  const double detected = run.changes.front().t - start;
+  EXPECT_GT(detected, metal_at);  // nothing before the cart came
+  // Error in the region: before the cart (its level with the calibration then), with the old
+  // calibration after it, and with the calibration in use 60 s after the detection.
+  auto regionError = [&](const sim::ReferenceRecording& rec, const std::vector<std::size_t>& idx, const Calibrationd* cal) {
+    double e = 0;
+    for (std::size_t i : idx) e += sim::readingError(rec.em.samples[i].pose, rec.em_truth.samples[i].pose, cal).first;
+    return e / double(idx.size());
+  };
+  std::vector<std::size_t> region_before;
+  for (std::size_t i = 0; i < before.em.samples.size(); ++i) {
+    if (affected(before.em_truth.samples[i].pose) && before.em.samples[i].t - start > 60) region_before.push_back(i);
+  }
+  ASSERT_FALSE(region_before.empty());
+  const double pre = regionError(before, region_before, old_cal.get());
+  const double hit = regionError(after, region_after, old_cal.get());
+  const auto recovered_cal = run.activeAt(detected + 60);
+  const double post = regionError(after, region_after, recovered_cal.get());
+  std::printf("metal at %.1f s: region entered %.1f s, first pause there %.1f s, detected %.1f s (%.1f s after the pause); region error "
+              "before %.4f ft, with the old calibration after %.4f ft, 60 s after detection %.4f ft (%.2f of before); %zu swaps after\n",
+              metal_at, first_in, first_pause_in, detected, detected - first_pause_in, pre, hit, post, post / pre,
+              std::size_t(std::count_if(run.swaps.begin(), run.swaps.end(), [&](const sim::ReplaySwap& s) { return s.t > detected; })));
+  EXPECT_LE(detected - first_pause_in, 5.0);
+  EXPECT_GT(hit, 1.2 * pre);  // the cart matters there
+  EXPECT_LE(post, 1.2 * pre);
 }

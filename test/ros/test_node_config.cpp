@@ -104,3 +104,34 @@ TEST(NodeConfig, ReadsTfRemapperStyleMappingsAndRefusesBadOnes) {
   ok["static_tf"] = std::string("yes");
   EXPECT_EQ(error(ok), "parameter '/correction/static_tf' must be true or false");
 }
+
+TEST(NodeConfig, ReadsRigidPairsAndCovarianceOutputsAndRefusesBadOnes) {
+  XmlRpc::XmlRpcValue p = base();
+  XmlRpc::XmlRpcValue pairs;
+  pairs[0]["a"] = std::string("station_1");
+  pairs[0]["b"] = std::string("station_2");
+  pairs[0]["distance"] = 0.15;
+  pairs[0]["tolerance"] = 0.005;
+  p["rigid_pairs"] = pairs;
+  XmlRpc::XmlRpcValue poses;
+  poses[0]["input"] = std::string("/vrpn/rigid_body/pose");
+  poses[0]["covariance_output"] = std::string("/vrpn/rigid_body/pose_with_covariance");
+  p["poses"] = poses;
+  const NodeConfig c = readNodeConfig(p, "/correction");
+  ASSERT_EQ(c.rigid_pairs.size(), 1u);
+  EXPECT_EQ(c.rigid_pairs[0].b, "station_2");
+  EXPECT_EQ(c.rigid_pairs[0].distance, 0.15);
+  EXPECT_EQ(c.poses[0].covariance_output, "/vrpn/rigid_body/pose_with_covariance");
+  XmlRpc::XmlRpcValue bad = p;
+  bad["rigid_pairs"][0]["b"] = std::string("hand");  // an output frame, not a sensor frame
+  EXPECT_EQ(error(bad), "parameter '/correction/rigid_pairs[0]': 'hand' is not a sensor frame of '/correction/sensors'");
+  bad = p;
+  bad["rigid_pairs"][0]["tolerance"] = std::string("5 mm");
+  EXPECT_EQ(error(bad), "parameter '/correction/rigid_pairs[0]': 'tolerance' must be a number (metres)");
+  bad = p;
+  bad["rigid_pairs"][0]["distance"] = -1;
+  EXPECT_EQ(error(bad), "parameter '/correction/rigid_pairs[0]': 'distance' must be a length in metres, not negative");
+  bad = p;
+  bad["poses"][0]["covariance_output"] = std::string("/vrpn/rigid_body/pose");
+  EXPECT_NE(error(bad).find("'covariance_output' must differ"), std::string::npos) << error(bad);
+}

@@ -3,6 +3,7 @@
 #include <unistd.h>
 #include <ros/ros.h>
 #include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
@@ -160,13 +161,21 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   // vrpn_client_ros style: geometry_msgs/PoseStamped in, corrected PoseStamped out.
   ros::Publisher in = nh_.advertise<geometry_msgs::PoseStamped>("/vrpn/tracker/pose", 10);
   std::vector<geometry_msgs::PoseStamped> got;
+  std::vector<geometry_msgs::PoseWithCovarianceStamped> got_cov;
   std::mutex m;
   ros::Subscriber out = nh_.subscribe<geometry_msgs::PoseStamped>("/vrpn/tracker/pose_corrected", 10,
                                                                   [&](const geometry_msgs::PoseStamped::ConstPtr& p) {
                                                                     std::lock_guard<std::mutex> lock(m);
                                                                     got.push_back(*p);
                                                                   });
-  for (int i = 0; i < 100 && (in.getNumSubscribers() == 0 || out.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
+  ros::Subscriber out_cov = nh_.subscribe<geometry_msgs::PoseWithCovarianceStamped>(
+      "/vrpn/tracker/pose_with_covariance", 10, [&](const geometry_msgs::PoseWithCovarianceStamped::ConstPtr& p) {
+        std::lock_guard<std::mutex> lock(m);
+        got_cov.push_back(*p);
+      });
+  for (int i = 0; i < 100 && (in.getNumSubscribers() == 0 || out.getNumPublishers() == 0 || out_cov.getNumPublishers() == 0); ++i) {
+    ros::WallDuration(0.05).sleep();
+  }
   geometry_msgs::PoseStamped p;
   p.header.stamp = ros::Time::now();
   p.header.frame_id = "tracker";
@@ -188,6 +197,23 @@ TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
   EXPECT_LT(q.angularDistance(want.orientation), 1e-9);
   EXPECT_EQ(got[0].header.stamp, p.header.stamp);
   EXPECT_EQ(got[0].header.frame_id, "tracker");
+  // The same pose with the covariance of the calibration's error model at the reading (feet to
+  // metres), as the library computes it; a calibration without one (an older file) gives none.
+  bool expect_error_model = false;
+  ros::param::get("/expect_error_model", expect_error_model);
+  EXPECT_EQ(bool(calibration_.errorModel()), expect_error_model);
+  if (!calibration_.errorModel()) {
+    EXPECT_TRUE(got_cov.empty());
+    return;
+  }
+  ASSERT_EQ(got_cov.size(), 1u);
+  EXPECT_EQ(got_cov[0].header.stamp, p.header.stamp);
+  EXPECT_EQ(got_cov[0].pose.pose.position.x, got[0].pose.position.x);
+  const double ft = emtc::metresPer(calibration_.lengthUnit());
+  const Eigen::Matrix<double, 6, 6> want_cov = calibration_.errorModel()->covarianceAt(kReading / ft, calibration_.volume(), ft);
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) EXPECT_NEAR(got_cov[0].pose.covariance[std::size_t(6 * i + j)], want_cov(i, j), 1e-15) << i << "," << j;
+  EXPECT_GT(got_cov[0].pose.covariance[0], 0);
 }
 
 // Runs a node of the class in `ns` with calibration_frame set, feeds one reading, returns the output.

@@ -1,6 +1,7 @@
 // The tf rewriting rules, without ROS: which frames, names, units, policies, stamps, bad values.
 #include <gtest/gtest.h>
 
+#include "emtc/stream/rigid_pairs.hpp"
 #include "emtc/stream/tf_corrector.hpp"
 
 using namespace emtc;
@@ -197,4 +198,49 @@ TEST(TfCorrector, AnUncalibratedSensorPassesAsMeasuredUntilItsCalibrationArrives
   ASSERT_EQ(tc.process(reading("polhemus_station_2", 2.0), &out), TfCorrector::Outcome::Corrected);
   EXPECT_LT((out.pose.position - (in.pose.position + 0.3048 * Eigen::Vector3d(0.1, -0.2, 0.3))).norm(), 1e-12);
   EXPECT_EQ(tc.counters()[1].uncalibrated, 1);
+}
+
+// Two sensors on one rigid body, 0.2 m apart: corrected readings that keep the distance pass;
+// a stretch where they disagree by more than the tolerance is reported once, at its place,
+// after `persist` checks in a row; readings far apart in time are not compared.
+TEST(RigidPairMonitor, ReportsAPairThatStopsAgreeingWhereItHappens) {
+  emtc::RigidPairMonitor m({{"hand_a", "hand_b", 0.2, 0.005}}, 10'000'000, 5);
+  const Eigen::Vector3d offset(0.2, 0, 0);
+  std::int64_t t = 1'000'000'000;
+  for (int i = 0; i < 50; ++i, t += 4'000'000) {
+    const Eigen::Vector3d p(0.01 * i, 0.5, 0);
+    EXPECT_EQ(m.observe("hand_a", t, p), -1);
+    EXPECT_EQ(m.observe("hand_b", t + 1'000'000, p + offset + Eigen::Vector3d(0, 0.001, 0)), -1);  // 1 mm off: within
+  }
+  auto s = m.status()[0];
+  EXPECT_EQ(s.checks, 99);  // every reading after the first has a partner within 10 ms
+  EXPECT_EQ(s.disagreements, 0);
+  EXPECT_FALSE(s.disagreeing);
+  // Near new metal: b reads 2 cm too far.
+  int started = -1, at = -1;
+  for (int i = 0; i < 10; ++i, t += 4'000'000) {
+    const Eigen::Vector3d p(1.0, 0.5, 0.3);
+    for (const int r : {m.observe("hand_a", t, p), m.observe("hand_b", t + 1'000'000, p + offset * 1.1)}) {
+      if (r >= 0 && started < 0) started = r, at = i;
+    }
+  }
+  EXPECT_EQ(started, 0);
+  EXPECT_EQ(at, 2);  // the 5th disagreeing check in a row: a's first check against b's old place, then both each step
+  s = m.status()[0];
+  EXPECT_TRUE(s.disagreeing);
+  EXPECT_NEAR(s.last_error, 0.02, 1e-12);
+  EXPECT_NEAR((s.where - Eigen::Vector3d(1.11, 0.5, 0.3)).norm(), 0, 1e-12);
+  // A reading of b 50 ms after a's: not compared.
+  const long checks = s.checks;
+  m.observe("hand_a", t + 100'000'000, Eigen::Vector3d::Zero());
+  m.observe("hand_b", t + 150'000'000, Eigen::Vector3d::Zero());
+  EXPECT_EQ(m.status()[0].checks, checks);
+  // Bad settings name the parameter.
+  EXPECT_THROW(emtc::RigidPairMonitor({{"a", "a", 0.1, 0.01}}), emtc::InputError);
+  try {
+    emtc::RigidPairMonitor({{"a", "b", 0.1, 0}});
+    ADD_FAILURE();
+  } catch (const emtc::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("~rigid_pairs[0]': 'tolerance'"), std::string::npos) << e.what();
+  }
 }

@@ -28,6 +28,7 @@
 #include <variant>
 #include <vector>
 
+#include "emtc/calibration/error_model.hpp"
 #include "emtc/calibration/policies.hpp"
 #include "emtc/calibration/registration.hpp"
 #include "emtc/calibration/volume.hpp"
@@ -146,6 +147,8 @@ struct CalibrationParts {
   /// in another frame; the correction itself always maps tracker readings to the tracker frame.
   std::optional<Registration<Scalar>> registration;
   std::string provenance;                        ///< free text: rig, table, who, when
+  /// How wrong a corrected pose may be, by place (error_model.hpp): from the fit's held-out errors.
+  std::optional<ErrorModel> error_model;
 };
 
 /// The result of correcting one reading under an out-of-volume policy.
@@ -231,6 +234,12 @@ class Calibration {
     q.provenance = std::move(text);
     return Calibration(std::move(q));
   }
+  Calibration withErrorModel(std::optional<ErrorModel> m) const {
+    Parts q = p_;
+    q.error_model = std::move(m);
+    return Calibration(std::move(q));
+  }
+  const std::optional<ErrorModel>& errorModel() const { return p_.error_model; }
 
   /// The six fitted error values (dx, dy, dz, r0, r1, r2) at a measured position. No heap use.
   Eigen::Matrix<Scalar, 6, 1> errorAt(const Vector3& measured_position) const {
@@ -339,6 +348,7 @@ class Calibration {
     q.volume = p_.volume.template cast<Other>();
     if (p_.registration) q.registration = p_.registration->template cast<Other>();
     q.provenance = p_.provenance;
+    q.error_model = p_.error_model;
     return Calibration<Other>(std::move(q));
   }
 

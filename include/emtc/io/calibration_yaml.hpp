@@ -52,6 +52,7 @@ inline std::string calibrationToYaml(const Calibrationd& cal, const FitReport* r
   std::visit([&](const auto& f) { emitField(out, f, mode); }, cal.field());
   emitVolume(out, cal.volume());
   if (cal.registration()) emitRegistration(out, *cal.registration());
+  if (cal.errorModel()) emitErrorModel(out, *cal.errorModel());
   emitFitReport(out, report ? *report : FitReport{}, mode);
   out << YAML::Key << "provenance" << YAML::Value << YAML::Literal << cal.provenance();
   out << YAML::EndMap;
@@ -110,6 +111,7 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
     throw InputError(source + ": model '" + model_text + "': " + what);
   }
   parts.registration = readRegistration(r, root);
+  parts.error_model = readErrorModel(r, root);
   const YAML::Node prov = r.optional(root, "provenance");
   if (prov.IsDefined() && !prov.IsNull()) parts.provenance = r.text(prov, "provenance");
   FitReport report = readFitReport(r, root, *mode, parts.order, parts.coefficients);

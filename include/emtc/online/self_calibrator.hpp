@@ -182,8 +182,22 @@ class SelfCalibrator {
     c.hand_eye_rms = hand_eye.pass_rms.empty() ? NAN : hand_eye.pass_rms.back();
     FitResult<double> fit = fitRequested(registeredTable(fitted, reg), o_.request, fo, o_.selection);
     c.report = fit.report;
-    c.calibration = std::make_shared<const Calibrationd>(fit.calibration.withRegistration(reg));
-    c.holdout_error = holdoutError(*c.calibration, held);
+    const Calibrationd cal = fit.calibration.withRegistration(reg);
+    c.holdout_error = holdoutError(cal, held);
+    // The per-place error estimate the correction node publishes: from these held-out stations.
+    double rms2 = 0, angle = 0;
+    for (const Stationd& s : held.stations) {
+      const Posed truth = reg.toTracker(s.true_pose), corrected = cal.correct(s.measured, OutOfVolume::Clamp).pose;
+      rms2 += (corrected.position - truth.position).squaredNorm();
+      angle += corrected.orientation.angularDistance(truth.orientation);
+    }
+    ErrorModel em;
+    if (!held.stations.empty()) {
+      const double n = double(held.size());
+      em = errorModelFor(registeredTable(fitted, reg), std::sqrt(rms2 / n), rmsFromMeanAngle(angle / n),
+                         std::to_string(held.size()) + " held-out stations of the self-calibration");
+    }
+    c.calibration = std::make_shared<const Calibrationd>(em.valid() ? cal.withErrorModel(std::move(em)) : cal);
     if (active) c.active_holdout_error = holdoutError(*active, held);
     c.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return c;

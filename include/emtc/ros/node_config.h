@@ -12,6 +12,7 @@
 
 #include "emtc/calibration/policies.hpp"
 #include "emtc/stream/frame_mappings.hpp"
+#include "emtc/stream/rigid_pairs.hpp"
 
 namespace emtc {
 
@@ -25,8 +26,10 @@ struct NodeConfig {
   };
   std::vector<Sensor> sensors;
   /// ~poses: geometry_msgs/PoseStamped topics to correct (names as given; the node resolves them).
+  /// `covariance_output`: also publish geometry_msgs/PoseWithCovarianceStamped there, with the
+  /// calibration's error model at that place (an estimate; none without an error model).
   struct PoseTopic {
-    std::string input, output, calibration;
+    std::string input, output, calibration, covariance_output;
   };
   std::vector<PoseTopic> poses;
   std::string calibration_frame;             ///< ~calibration_frame (empty: the tracker frame)
@@ -40,6 +43,10 @@ struct NodeConfig {
   /// ~wait_for_calibration: a calibration file that does not exist yet (a self-calibration in the
   /// same manager will write it) is waited for: the sensors pass as measured until it arrives.
   bool wait_for_calibration = false;
+  /// ~rigid_pairs: [{a, b, distance, tolerance}] (sensor frames of ~sensors, metres): sensors on one rigid
+  /// body whose corrected distance must stay `distance`; a pair that disagrees turns the
+  /// diagnostics WARN, naming it and where (a check that needs no reference tracker).
+  std::vector<RigidPair> rigid_pairs;
 };
 
 /// The node's configuration from its private parameters `params` (a dictionary; missing keys take

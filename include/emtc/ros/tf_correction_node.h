@@ -9,6 +9,7 @@
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/PoseStamped.h>
+#include <geometry_msgs/PoseWithCovarianceStamped.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
@@ -22,6 +23,7 @@
 
 #include "emtc/ros/node_config.h"
 #include "emtc/stream/frame_mappings.hpp"
+#include "emtc/stream/rigid_pairs.hpp"
 #include "emtc/stream/tf_corrector.hpp"
 
 namespace emtc {
@@ -66,6 +68,7 @@ class TfCorrectionNode {
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
   FrameMappings mappings_;             ///< ~mappings, for the frames not corrected
+  std::unique_ptr<RigidPairMonitor> rigid_pairs_;  ///< ~rigid_pairs (null: none)
   std::unique_ptr<StaticTransforms> static_;  ///< tf_static_raw seen so far, mapped
   ros::Subscriber static_sub_;
   ros::Publisher static_pub_;
@@ -77,6 +80,8 @@ class TfCorrectionNode {
     std::unique_ptr<TfCorrector> corrector;
     ros::Subscriber sub;
     ros::Publisher pub;
+    ros::Publisher covariance_pub;  ///< PoseWithCovarianceStamped, when covariance_output is set
+    long without_error_model = 0;   ///< corrected poses whose calibration had no error model
   };
   std::vector<std::unique_ptr<PoseTopic>> pose_topics_;
   void onPose(PoseTopic& topic, const geometry_msgs::PoseStamped::ConstPtr& msg);

@@ -119,7 +119,9 @@ class DipoleTracker {
     out.position = range * u;
     // S = R^T F0(p)  =>  R^T = S F0(p)^-1, then the nearest rotation.
     const M3 rt = s * freeCoupling(out.position).inverse();
-    Eigen::JacobiSVD<M3> svd(rt.transpose(), Eigen::ComputeFullU | Eigen::ComputeFullV);
+    // Square: JacobiSVD never QR-preconditions it, so without the preconditioner the result is the
+    // same and there is far less to compile in every file that includes the simulator.
+    Eigen::JacobiSVD<M3, Eigen::NoQRPreconditioner> svd(rt.transpose(), Eigen::ComputeFullU | Eigen::ComputeFullV);
     M3 d = M3::Identity();
     d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? Scalar(-1) : Scalar(1);
     out.orientation = Eigen::Quaternion<Scalar>(svd.matrixU() * d * svd.matrixV().transpose()).normalized();

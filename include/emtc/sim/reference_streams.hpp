@@ -12,6 +12,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <random>
 #include <tuple>
 #include <utility>
@@ -36,6 +37,11 @@ struct ReferenceRecordingOptions {
   double lever_arm_m = 0.05;                 ///< |X's translation|
   double em_clock_start = 12.5;              ///< s, the EM clock at the start of the recording
   double time_offset = 187.0423;             ///< s added to reference stamps gives the EM clock
+  /// Where the places are drawn (scene units, room frame); default: the calibration stations' box
+  /// shrunk by 5% of its diagonal on each side (a hand does not reach the box's corners).
+  std::optional<Eigen::AlignedBox3d> walk_box;
+  /// The unknowns (Y, X) to use instead of drawing them: a second recording of the same rig.
+  std::optional<std::pair<Posed, Posed>> unknowns;
 };
 
 /// The recording and what the estimators should find.
@@ -45,6 +51,7 @@ struct ReferenceRecording {
   Posed marker_from_sensor;      ///< X
   double time_offset = 0;        ///< s added to reference stamps to put them on the EM clock
   CalibrationTabled validation;  ///< true: the marker in the reference frame; measured: EM reading
+  PoseStream em_truth;           ///< the sensor's true pose (tracker frame) at each EM sample, no tremor
 };
 
 namespace reference_detail {
@@ -117,12 +124,13 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   for (const auto& p : sc.calibration) box.extend(p.position);
   // The unknowns: the camera 2-3 m from the volume, looking at it; a 50 mm lever arm.
   std::tie(rec.tracker_from_reference, rec.marker_from_sensor) = referenceUnknowns(box, m, o.lever_arm_m, rng, g);
+  if (o.unknowns) std::tie(rec.tracker_from_reference, rec.marker_from_sensor) = *o.unknowns;  // drawn anyway: the same path
   rec.time_offset = o.time_offset;
   const Posed x_inv = rec.marker_from_sensor.inverse(), y_inv = rec.tracker_from_reference.inverse();
   // Places: the volume shrunk a little (a hand does not reach the box's corners).
   WalkPath path;
-  path.lo = box.min() + 0.05 * box.diagonal();
-  path.hi = box.max() - 0.05 * box.diagonal();
+  path.lo = o.walk_box ? o.walk_box->min() : Eigen::Vector3d(box.min() + 0.05 * box.diagonal());
+  path.hi = o.walk_box ? o.walk_box->max() : Eigen::Vector3d(box.max() - 0.05 * box.diagonal());
   path.pause_min = o.pause_min, path.pause_max = o.pause_max, path.move_min = o.move_min, path.move_max = o.move_max;
   for (int k = 0; k < o.places; ++k) path.addPlace(rng);
   const double duration = path.end;
@@ -135,6 +143,7 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
     const Posed reported_tx = sc.tracker.measure(sc.toTransmitter(truth), rng);
     if (!reported_tx.position.allFinite() || reported_tx.position.norm() > sc.workable_range) continue;
     rec.em.samples.push_back({o.em_clock_start + tt, sc.toRoom(reported_tx), 0});
+    rec.em_truth.samples.push_back({o.em_clock_start + tt, truthAt(tt), 0});
   }
   // Reference stream with dropouts.
   std::exponential_distribution<double> next_dropout(1.0 / o.dropout_every_s);

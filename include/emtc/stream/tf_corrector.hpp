@@ -210,6 +210,20 @@ class TfCorrector {
     return publish(corrected);
   }
 
+  /// The covariance (ROS's 6x6 order, metres and radians) of sensor `sensor`'s corrected pose for
+  /// a reading `measured` (tracker frame, metres): its calibration's error model at that place
+  /// (calibration/error_model.hpp; isotropic, so the same in the tracker and calibration frames).
+  /// None without a calibration or without an error model in it.
+  std::optional<Eigen::Matrix<double, 6, 6>> covariance(std::size_t sensor, const Posed& measured) const {
+    const SensorFrame& s = config_.sensors.at(sensor);
+    if (!s.calibration || !s.calibration->errorModel() || !s.calibration->errorModel()->valid()) return std::nullopt;
+    const Calibrationd& cal = *s.calibration;
+    Eigen::Vector3d p = config_.calibration_from_tracker ? (*config_.calibration_from_tracker * measured).position : measured.position;
+    const double metres = metresPer(cal.lengthUnit());
+    p /= metres;
+    return cal.errorModel()->covarianceAt(p, cal.volume(), metres);
+  }
+
   /// The same decision for an owned transform; `out` is set when Outcome is Corrected or
   /// PassedThrough (a copy of `in`).
   Outcome process(const FrameTransform& in, FrameTransform* out) {

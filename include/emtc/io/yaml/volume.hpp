@@ -5,6 +5,7 @@
 #include <cmath>
 #include <optional>
 
+#include "emtc/calibration/error_model.hpp"
 #include "emtc/calibration/registration.hpp"
 #include "emtc/calibration/volume.hpp"
 #include "emtc/io/yaml/reader.hpp"
@@ -84,6 +85,39 @@ inline std::optional<Registrationd> readRegistration(const Reader& r, const YAML
   reg.translation = r.vector3(rg, "registration", "translation");
   reg.sensor_offset = r.quaternion(rg, "registration", "sensor_offset");
   return reg;
+}
+
+/// The error model (calibration/error_model.hpp): how wrong a corrected pose may be, by place.
+inline void emitErrorModel(YAML::Emitter& out, const ErrorModel& m) {
+  out << YAML::Key << "error_model" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "source" << YAML::Value << m.source;
+  out << YAML::Key << "position_rms" << YAML::Value << formatExact(m.position_rms);
+  out << YAML::Key << "rotation_rms" << YAML::Value << (std::isfinite(m.rotation_rms) ? formatExact(m.rotation_rms) : std::string("nan"));
+  out << YAML::Key << "spacing" << YAML::Value << formatExact(m.spacing);
+  out << YAML::Key << "position_gradient" << YAML::Value << formatExact(m.position_gradient);
+  out << YAML::Key << "rotation_gradient" << YAML::Value << formatExact(m.rotation_gradient);
+  out << YAML::Key << "stations" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+  for (const Eigen::Vector3d& p : m.stations) emitNumbers(out, p.data(), 3);
+  out << YAML::EndSeq << YAML::EndMap;
+}
+
+inline std::optional<ErrorModel> readErrorModel(const Reader& r, const YAML::Node& root) {
+  const YAML::Node e = r.optional(root, "error_model");
+  if (!e.IsDefined()) return std::nullopt;
+  ErrorModel m;
+  const YAML::Node source = r.optional(e, "source");
+  if (source.IsDefined() && !source.IsNull()) m.source = r.text(source, "error_model.source");
+  m.position_rms = r.number(r.child(e, "error_model", "position_rms"), "error_model.position_rms");
+  m.rotation_rms = r.numberOrNan(r.child(e, "error_model", "rotation_rms"), "error_model.rotation_rms");
+  m.spacing = r.number(r.child(e, "error_model", "spacing"), "error_model.spacing");
+  m.position_gradient = r.number(r.child(e, "error_model", "position_gradient"), "error_model.position_gradient");
+  m.rotation_gradient = r.number(r.child(e, "error_model", "rotation_gradient"), "error_model.rotation_gradient");
+  if (m.position_rms < 0) r.fail("error_model.position_rms", e["position_rms"], "must not be negative");
+  if (!(m.spacing > 0)) r.fail("error_model.spacing", e["spacing"], "must be positive");
+  if (m.position_gradient < 0 || m.rotation_gradient < 0) r.fail("error_model", e, "gradients must not be negative");
+  const auto rows = r.rows3(r.child(e, "error_model", "stations"), "error_model.stations");
+  for (long i = 0; i < rows.rows(); ++i) m.stations.emplace_back(rows(i, 0), rows(i, 1), rows(i, 2));
+  return m;
 }
 
 }  // namespace emtc::io::yaml

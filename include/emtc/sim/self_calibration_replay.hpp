@@ -1,0 +1,174 @@
+// emtc: a simulated recording replayed through a SelfCalibrator as the self-calibration node
+// drives it (a collect() every worker step, a refit when due, the candidate swapped in when it is
+// better, once its fit has had the time it took), with the corrected error along the walked path
+// against the truth. ROS-free, deterministic apart from the fit times: the tests and the README's
+// figures for self-calibration come from it.
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "emtc/online/self_calibrator.hpp"
+#include "emtc/sim/reference_streams.hpp"
+
+namespace emtc::sim {
+
+struct ReplayOptions {
+  double step_s = 0.5;     ///< the node's worker period (its collect() and refit checks)
+  bool fit_latency = true; ///< a candidate is swapped in fit_seconds after its refit started (the node fits in the background)
+  double window_s = 10;    ///< error windows along the path
+  double until_s = std::numeric_limits<double>::infinity();  ///< stop after this much of the recording
+};
+
+/// Mean errors of the EM readings against the truth in [t0, t1): raw and through the calibration
+/// active at each sample (position in scene units, rotation in degrees).
+struct ReplayWindow {
+  double t0 = 0, t1 = 0;  ///< s from the start of the recording
+  double raw = NAN, corrected = NAN, raw_deg = NAN, corrected_deg = NAN;
+  long samples = 0;
+};
+
+struct ReplaySwap {
+  double t = 0;  ///< s from the start of the recording, when the candidate became active
+  std::size_t stations = 0;
+  double holdout_error = NAN, fit_seconds = 0;
+  double change_threshold = NAN;  ///< the one setActive derived for it, unit
+};
+
+struct ReplayResult {
+  std::vector<ReplayWindow> windows;
+  std::vector<ReplaySwap> swaps;
+  std::vector<EnvironmentChange> changes;  ///< t on the EM clock
+  /// (from s after the start, calibration): the calibration in use from then on.
+  std::vector<std::pair<double, std::shared_ptr<const Calibrationd>>> active;
+  std::size_t refits = 0;
+  double longest_fit_s = 0;
+  /// The calibration in use at s after the start (null: none yet).
+  std::shared_ptr<const Calibrationd> activeAt(double s) const {
+    std::shared_ptr<const Calibrationd> c;
+    for (const auto& [t, cal] : active) {
+      if (t <= s) c = cal;
+    }
+    return c;
+  }
+};
+
+/// Position and rotation error of one reading against its truth, through `cal` (null: raw).
+inline std::pair<double, double> readingError(const Posed& measured, const Posed& truth, const Calibrationd* cal) {
+  const Posed p = cal ? cal->correct(measured, OutOfVolume::Clamp).pose : measured;
+  return {(p.position - truth.position).norm(), p.orientation.angularDistance(truth.orientation) * 180 / EIGEN_PI};
+}
+
+/// Mean errors over the readings of `rec` in [t0, t1) s from its start, each through the
+/// calibration `calibrationAt(s)` returns (null: raw): what an error monitor along the walked
+/// path shows.
+template <typename CalibrationAt>
+ReplayWindow pathError(const ReferenceRecording& rec, CalibrationAt&& calibrationAt, double t0, double t1) {
+  ReplayWindow w;
+  w.t0 = t0;
+  w.t1 = t1;
+  if (rec.em.samples.empty()) return w;
+  const double start = rec.em.samples.front().t;
+  double raw = 0, cor = 0, raw_deg = 0, cor_deg = 0;
+  for (std::size_t i = 0; i < rec.em.samples.size() && i < rec.em_truth.samples.size(); ++i) {
+    const double s = rec.em.samples[i].t - start;
+    if (s < t0 || !(s < t1)) continue;
+    const auto [rp, ra] = readingError(rec.em.samples[i].pose, rec.em_truth.samples[i].pose, nullptr);
+    const auto [cp, ca] = readingError(rec.em.samples[i].pose, rec.em_truth.samples[i].pose, calibrationAt(s));
+    raw += rp, raw_deg += ra, cor += cp, cor_deg += ca;
+    ++w.samples;
+  }
+  if (w.samples) {
+    const double n = double(w.samples);
+    w.raw = raw / n, w.raw_deg = raw_deg / n, w.corrected = cor / n, w.corrected_deg = cor_deg / n;
+  }
+  return w;
+}
+
+/// The same through one fixed calibration.
+inline ReplayWindow pathError(const ReferenceRecording& rec, const Calibrationd* cal, double t0, double t1) {
+  return pathError(rec, [cal](double) { return cal; }, t0, t1);
+}
+
+/// Streams `rec` (scene units, converted to metres by `metres_per_unit` as tf would carry them)
+/// into `sc` step by step; the reference arrives when its EM-clock time has passed. Returns the
+/// swaps, the changes reported and the error per window with the calibration active then.
+inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRecording& rec, double metres_per_unit,
+                                          const ReplayOptions& o = {}) {
+  ReplayResult out;
+  if (rec.em.samples.empty()) return out;
+  const double start = rec.em.samples.front().t;
+  std::size_t ie = 0, ir = 0;
+  std::optional<CalibrationCandidate> pending;  // fitting "in the background"
+  double pending_ready = 0;
+  const auto swapIn = [&](const CalibrationCandidate& c, double s) {
+    sc.setActive(c.calibration);
+    out.active.push_back({s, c.calibration});
+    out.swaps.push_back({s, c.stations, c.holdout_error, c.fit_seconds, sc.changeThreshold()});
+  };
+  if (const auto a = sc.active()) out.active.push_back({0.0, a});
+  for (double t = start + o.step_s; ie < rec.em.samples.size() && t - start <= o.until_s + 1e-9; t += o.step_s) {
+    for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= t; ++ie) {
+      Posed p = rec.em.samples[ie].pose;
+      p.position *= metres_per_unit;
+      sc.addEm(rec.em.samples[ie].t, p);
+    }
+    for (; ir < rec.reference.samples.size() && rec.reference.samples[ir].t + rec.time_offset <= t; ++ir) {
+      Posed p = rec.reference.samples[ir].pose;
+      p.position *= metres_per_unit;
+      sc.addReference(rec.reference.samples[ir].t, p);
+    }
+    if (pending && t - start >= pending_ready) {
+      if (pending->better()) swapIn(*pending, t - start);
+      pending.reset();
+    }
+    std::vector<EnvironmentChange> changes;
+    sc.collect(nullptr, &changes);
+    out.changes.insert(out.changes.end(), changes.begin(), changes.end());
+    if (!pending && sc.refitDue()) {
+      sc.refitStarted();
+      try {
+        CalibrationCandidate c = sc.fitCandidate();
+        ++out.refits;
+        out.longest_fit_s = std::max(out.longest_fit_s, c.fit_seconds);
+        // The node keeps collecting while it fits: the swap comes when the fit would have ended.
+        pending_ready = t - start + (o.fit_latency ? c.fit_seconds : 0.0);
+        pending = std::move(c);
+        if (!o.fit_latency) {
+          if (pending->better()) swapIn(*pending, t - start);
+          pending.reset();
+        }
+      } catch (const FitError&) {
+      }
+    }
+  }
+  // Errors per window along the path, with the calibration active at each reading.
+  const double end = std::min(rec.em.samples.back().t - start, o.until_s);
+  const auto at = [&out](double s) { return out.activeAt(s).get(); };
+  for (double w0 = 0; w0 < end; w0 += o.window_s) out.windows.push_back(pathError(rec, at, w0, std::min(end, w0 + o.window_s)));
+  return out;
+}
+
+/// `rec` cut to the readings in [t0, t1) s from its start (both streams, on their own clocks).
+inline ReferenceRecording cutRecording(const ReferenceRecording& rec, double t0, double t1) {
+  ReferenceRecording out = rec;
+  const double start = rec.em.samples.empty() ? 0 : rec.em.samples.front().t;
+  auto keep = [&](const PoseStream& in, double shift) {
+    PoseStream s = in;
+    s.samples.clear();
+    for (const StampedPose& p : in.samples) {
+      const double at = p.t + shift - start;
+      if (at >= t0 && at < t1) s.samples.push_back(p);
+    }
+    return s;
+  };
+  out.em = keep(rec.em, 0);
+  out.em_truth = keep(rec.em_truth, 0);
+  out.reference = keep(rec.reference, rec.time_offset);
+  return out;
+}
+
+}  // namespace emtc::sim
