@@ -206,8 +206,7 @@ int fitMain(int argc, char** argv) {
                      std::to_string(table.size()) + " stations)\n";
   if (!provenance.empty()) prov += provenance + "\n";
   // The error model (per-place uncertainty for PoseWithCovarianceStamped) from held-out errors.
-  const ModelSpec chosen_spec = candidates.size() == 1 ? candidates[0] : candidates[std::size_t(std::max(0, fitted.report.chosen))];
-  const Calibrationd with_errors = withHeldOutErrorModel(fitted.calibration, fitted.report, table, chosen_spec, options, sel);
+  const Calibrationd with_errors = withHeldOutErrorModel(fitted.calibration, table, chosenSpec(candidates, fitted.report), options, sel, &fitted.report);
   const Calibrationd cal = with_errors.withRegistration(registration).withProvenance(prov);
   io::writeCalibration(out_path, cal, &fitted.report);
 

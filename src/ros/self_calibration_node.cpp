@@ -246,9 +246,12 @@ void SelfCalibrationNode::refit() {
   ROS_INFO("emtc self-calibration: candidate on %zu stations (%.1f s): held-out error %.5f, active %.5f %s", c.stations, c.fit_seconds,
            c.holdout_error, c.active_holdout_error, toString(unit_).data());
   if (!c.better()) return;
-  io::writeCalibration(calibration_path_, *c.calibration, &c.report);  // atomic: temporary, then rename
+  // The chosen model refitted to every station is what the correction uses; the one fitted
+  // without the held-out stations stays the calibrator's yardstick for the next candidates.
+  const std::shared_ptr<const Calibrationd> use = c.deployed ? c.deployed : c.calibration;
+  io::writeCalibration(calibration_path_, *use, &c.report);  // atomic: temporary, then rename
   calibrator_->setActive(c.calibration);
-  const std::size_t took = CalibrationExchange::instance().publish(calibration_path_, c.calibration);
+  const std::size_t took = CalibrationExchange::instance().publish(calibration_path_, use);
   if (took == 0 && !correction_node_.empty()) {
     std_srvs::Trigger call;
     const std::string service = correction_node_ + "/reload";

@@ -3,6 +3,7 @@
 // physics model finds its own class of metal.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
@@ -296,7 +297,7 @@ TEST(ErrorModel, EstimatesTheSizeOfTheRealErrorAndGrowsOutsideTheVolume) {
   const CalibrationTabled table = sim::recordTable(sc, sc.calibration, rng, true, "cave.csv");
   const PolynomialSpec spec{3};
   const FitResult<double> fit = fitPolynomial(table, spec, FitOptions{});
-  const Calibrationd cal = withHeldOutErrorModel(fit.calibration, fit.report, table, ModelSpec(spec), FitOptions{}, SelectionOptions{});
+  const Calibrationd cal = withHeldOutErrorModel(fit.calibration, table, ModelSpec(spec), FitOptions{}, SelectionOptions{});
   ASSERT_TRUE(cal.errorModel());
   const ErrorModel& m = *cal.errorModel();
   EXPECT_NE(m.source.find("fold cross-validation"), std::string::npos) << m.source;
@@ -317,12 +318,17 @@ TEST(ErrorModel, EstimatesTheSizeOfTheRealErrorAndGrowsOutsideTheVolume) {
   std::printf("error model: real rms %.4f ft, estimated %.4f ft at %d validation points\n", real, predicted, n);
   EXPECT_GT(predicted, 0.5 * real);
   EXPECT_LT(predicted, 2.0 * real);
-  // At a station it is 1/sqrt(2) of the held-out rms; far outside it grows with the distance.
+  // Local: at the station the model missed most when it was held out, larger than at the one it
+  // missed least; far outside it grows with the distance.
+  ASSERT_EQ(m.station_position_error.size(), m.stations.size());
+  const auto worst = std::max_element(m.station_position_error.begin(), m.station_position_error.end());
+  const auto best = std::min_element(m.station_position_error.begin(), m.station_position_error.end());
+  EXPECT_GT(m.sigmaAt(m.stations[std::size_t(worst - m.station_position_error.begin())], cal.volume()).first,
+            m.sigmaAt(m.stations[std::size_t(best - m.station_position_error.begin())], cal.volume()).first);
   const Eigen::Vector3d at = m.stations.front();
-  EXPECT_NEAR(m.sigmaAt(at, cal.volume()).first, m.position_rms / std::sqrt(2.0), 1e-12);
   const Eigen::Vector3d out1 = cal.volume().box.max() + Eigen::Vector3d::Constant(1), out3 = cal.volume().box.max() + Eigen::Vector3d::Constant(3);
   EXPECT_GT(m.sigmaAt(out3, cal.volume()).first, m.sigmaAt(out1, cal.volume()).first);
-  EXPECT_GT(m.sigmaAt(out1, cal.volume()).first, m.position_rms);
+  EXPECT_GT(m.sigmaAt(out1, cal.volume()).first, m.sigmaAt(at, cal.volume()).first);
   // The ROS covariance: metres squared, split over the axes.
   const Eigen::Matrix<double, 6, 6> c = m.covarianceAt(at, cal.volume(), 0.3048);
   EXPECT_NEAR(c(0, 0) + c(1, 1) + c(2, 2), std::pow(m.sigmaAt(at, cal.volume()).first * 0.3048, 2), 1e-15);

@@ -208,7 +208,7 @@ TEST(RigidPairMonitor, ReportsAPairThatStopsAgreeingWhereItHappens) {
   const Eigen::Vector3d offset(0.2, 0, 0);
   std::int64_t t = 1'000'000'000;
   for (int i = 0; i < 50; ++i, t += 4'000'000) {
-    const Eigen::Vector3d p(0.01 * i, 0.5, 0);
+    const Eigen::Vector3d p(0.001 * i, 0.5, 0);  // 0.25 m/s: 0.75 mm in the 3 ms between the two
     EXPECT_EQ(m.observe("hand_a", t, p), -1);
     EXPECT_EQ(m.observe("hand_b", t + 1'000'000, p + offset + Eigen::Vector3d(0, 0.001, 0)), -1);  // 1 mm off: within
   }

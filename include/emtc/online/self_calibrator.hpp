@@ -68,7 +68,11 @@ struct EnvironmentChange {
 
 /// A refitted calibration and how it did on the held-out stations.
 struct CalibrationCandidate {
+  /// Fitted without the held-out stations: what is judged (and what change detection compares).
   std::shared_ptr<const Calibrationd> calibration;
+  /// The same model refitted to every station, held-out ones included: what is written and used
+  /// (chosen on stations it did not see, then fitted to all of them, as a user would offline).
+  std::shared_ptr<const Calibrationd> deployed;
   FitReport report;
   std::size_t stations = 0, held_out = 0;
   double holdout_error = NAN;         ///< mean position error on the held-out stations, unit
@@ -180,7 +184,9 @@ class SelfCalibrator {
     const JointHandEye hand_eye = jointHandEye(fitted, fo);
     const Registrationd reg = hand_eye.hand_eye.registration();
     c.hand_eye_rms = hand_eye.pass_rms.empty() ? NAN : hand_eye.pass_rms.back();
-    FitResult<double> fit = fitRequested(registeredTable(fitted, reg), o_.request, fo, o_.selection);
+    const CalibrationTabled registered = registeredTable(fitted, reg);
+    const std::vector<ModelSpec> specs = candidatesFor(registered, o_.request, o_.selection);
+    FitResult<double> fit = specs.size() == 1 ? fitModel(registered, specs[0], fo) : fitSelected(registered, specs, fo, o_.selection);
     c.report = fit.report;
     const Calibrationd cal = fit.calibration.withRegistration(reg);
     c.holdout_error = holdoutError(cal, held);
@@ -197,7 +203,26 @@ class SelfCalibrator {
       em = errorModelFor(registeredTable(fitted, reg), std::sqrt(rms2 / n), rmsFromMeanAngle(angle / n),
                          std::to_string(held.size()) + " held-out stations of the self-calibration");
     }
-    c.calibration = std::make_shared<const Calibrationd>(em.valid() ? cal.withErrorModel(std::move(em)) : cal);
+    c.calibration = std::make_shared<const Calibrationd>(em.valid() ? cal.withErrorModel(em) : cal);
+    // The model chosen, refitted to all stations for use (its errors estimated by the held-out ones).
+    // The report's rows may hold more than the candidates given (a stacked ensemble, a robust
+    // refit): the spec is found by its label, and without one the judged fit is used as it is.
+    const ModelSpec* chosen = specs.size() == 1 ? &specs[0] : nullptr;
+    if (!chosen && fit.report.chosen >= 0 && std::size_t(fit.report.chosen) < fit.report.candidates.size()) {
+      const std::string& want = fit.report.candidates[std::size_t(fit.report.chosen)].label;
+      for (const ModelSpec& m : specs)
+        if (label(m) == want) chosen = &m;
+    }
+    c.deployed = c.calibration;
+    if (chosen && !held.stations.empty()) {
+      CalibrationTabled all = fitted;
+      all.stations.insert(all.stations.end(), held.stations.begin(), held.stations.end());
+      try {
+        const Calibrationd full = fitModel(registeredTable(all, reg), *chosen, fo).calibration.withRegistration(reg);
+        c.deployed = std::make_shared<const Calibrationd>(em.valid() ? full.withErrorModel(em) : full);
+      } catch (const FitError&) {
+      }
+    }
     if (active) c.active_holdout_error = holdoutError(*active, held);
     c.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return c;

@@ -62,11 +62,22 @@ inline std::pair<double, double> readingError(const Posed& measured, const Posed
   return {(p.position - truth.position).norm(), p.orientation.angularDistance(truth.orientation) * 180 / EIGEN_PI};
 }
 
+/// Against what the errors are measured. The tracker frame itself is not observable from a
+/// reference: a rigid part of the distortion is indistinguishable from an error of the hand-eye Y
+/// (the correction's affine terms absorb one as well as the other), so a self-calibration learns
+/// poses in the frame its registration defines. `Truth`: the simulator's truth in the tracker
+/// frame (gauge included: what a monitor of the tracker frame sees). `Reference`: the true
+/// marker pose carried into the tracker frame by each calibration's own registration (what the
+/// reference tracker can check, and what held-out errors measure; raw readings as for Truth
+/// where no calibration is active).
+enum class ErrorFrame { Truth, Reference };
+
 /// Mean errors over the readings of `rec` in [t0, t1) s from its start, each through the
 /// calibration `calibrationAt(s)` returns (null: raw): what an error monitor along the walked
 /// path shows.
 template <typename CalibrationAt>
-ReplayWindow pathError(const ReferenceRecording& rec, CalibrationAt&& calibrationAt, double t0, double t1) {
+ReplayWindow pathError(const ReferenceRecording& rec, CalibrationAt&& calibrationAt, double t0, double t1,
+                       ErrorFrame frame = ErrorFrame::Truth) {
   ReplayWindow w;
   w.t0 = t0;
   w.t1 = t1;
@@ -76,8 +87,14 @@ ReplayWindow pathError(const ReferenceRecording& rec, CalibrationAt&& calibratio
   for (std::size_t i = 0; i < rec.em.samples.size() && i < rec.em_truth.samples.size(); ++i) {
     const double s = rec.em.samples[i].t - start;
     if (s < t0 || !(s < t1)) continue;
-    const auto [rp, ra] = readingError(rec.em.samples[i].pose, rec.em_truth.samples[i].pose, nullptr);
-    const auto [cp, ca] = readingError(rec.em.samples[i].pose, rec.em_truth.samples[i].pose, calibrationAt(s));
+    const Calibrationd* cal = calibrationAt(s);
+    Posed truth = rec.em_truth.samples[i].pose;
+    if (frame == ErrorFrame::Reference && cal && cal->registration()) {
+      const Posed marker = rec.tracker_from_reference.inverse() * truth * rec.marker_from_sensor.inverse();
+      truth = cal->registration()->toTracker(marker);
+    }
+    const auto [rp, ra] = readingError(rec.em.samples[i].pose, truth, nullptr);
+    const auto [cp, ca] = readingError(rec.em.samples[i].pose, truth, cal);
     raw += rp, raw_deg += ra, cor += cp, cor_deg += ca;
     ++w.samples;
   }
@@ -89,8 +106,9 @@ ReplayWindow pathError(const ReferenceRecording& rec, CalibrationAt&& calibratio
 }
 
 /// The same through one fixed calibration.
-inline ReplayWindow pathError(const ReferenceRecording& rec, const Calibrationd* cal, double t0, double t1) {
-  return pathError(rec, [cal](double) { return cal; }, t0, t1);
+inline ReplayWindow pathError(const ReferenceRecording& rec, const Calibrationd* cal, double t0, double t1,
+                              ErrorFrame frame = ErrorFrame::Truth) {
+  return pathError(rec, [cal](double) { return cal; }, t0, t1, frame);
 }
 
 /// Streams `rec` (scene units, converted to metres by `metres_per_unit` as tf would carry them)
@@ -106,7 +124,7 @@ inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRec
   double pending_ready = 0;
   const auto swapIn = [&](const CalibrationCandidate& c, double s) {
     sc.setActive(c.calibration);
-    out.active.push_back({s, c.calibration});
+    out.active.push_back({s, c.deployed ? c.deployed : c.calibration});  // what the node writes and corrects with
     out.swaps.push_back({s, c.stations, c.holdout_error, c.fit_seconds, sc.changeThreshold()});
   };
   if (const auto a = sc.active()) out.active.push_back({0.0, a});

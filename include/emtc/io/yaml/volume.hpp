@@ -98,7 +98,16 @@ inline void emitErrorModel(YAML::Emitter& out, const ErrorModel& m) {
   out << YAML::Key << "rotation_gradient" << YAML::Value << formatExact(m.rotation_gradient);
   out << YAML::Key << "stations" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (const Eigen::Vector3d& p : m.stations) emitNumbers(out, p.data(), 3);
-  out << YAML::EndSeq << YAML::EndMap;
+  out << YAML::EndSeq;
+  if (!m.station_position_error.empty()) {
+    out << YAML::Key << "station_position_error" << YAML::Value;
+    emitNumbers(out, m.station_position_error.data(), int(m.station_position_error.size()));
+  }
+  if (!m.station_rotation_error.empty()) {
+    out << YAML::Key << "station_rotation_error" << YAML::Value;
+    emitNumbers(out, m.station_rotation_error.data(), int(m.station_rotation_error.size()));
+  }
+  out << YAML::EndMap;
 }
 
 inline std::optional<ErrorModel> readErrorModel(const Reader& r, const YAML::Node& root) {
@@ -117,6 +126,15 @@ inline std::optional<ErrorModel> readErrorModel(const Reader& r, const YAML::Nod
   if (m.position_gradient < 0 || m.rotation_gradient < 0) r.fail("error_model", e, "gradients must not be negative");
   const auto rows = r.rows3(r.child(e, "error_model", "stations"), "error_model.stations");
   for (long i = 0; i < rows.rows(); ++i) m.stations.emplace_back(rows(i, 0), rows(i, 1), rows(i, 2));
+  for (const auto& [key, list] : {std::pair<const char*, std::vector<double>*>{"station_position_error", &m.station_position_error},
+                                  {"station_rotation_error", &m.station_rotation_error}}) {
+    const YAML::Node n = r.optional(e, key);
+    if (!n.IsDefined()) continue;
+    *list = r.numbers(n, std::string("error_model.") + key, m.stations.size());
+    for (double v : *list) {
+      if (v < 0) r.fail(std::string("error_model.") + key, n, "errors must not be negative");
+    }
+  }
   return m;
 }
 
