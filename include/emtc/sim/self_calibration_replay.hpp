@@ -1,8 +1,7 @@
 // emtc: a simulated recording replayed through a SelfCalibrator as the self-calibration node
 // drives it (a collect() every worker step, a refit when due, the candidate swapped in when it is
-// better, once its fit has had the time it took), with the corrected error along the walked path
-// against the truth. ROS-free, deterministic apart from the fit times: the tests and the README's
-// figures for self-calibration come from it.
+// better, once its fit has had the time a refit takes), with the corrected error along the
+// walked path. ROS-free and deterministic: the tests and the README's figures come from it.
 #pragma once
 
 #include <cmath>
@@ -18,7 +17,10 @@ namespace emtc::sim {
 
 struct ReplayOptions {
   double step_s = 0.5;     ///< the node's worker period (its collect() and refit checks)
-  bool fit_latency = true; ///< a candidate is swapped in fit_seconds after its refit started (the node fits in the background)
+  bool fit_latency = true; ///< a candidate is swapped in some time after its refit started (the node fits in the background)
+  /// That time, s: fixed (the demo's refits take 3-7 s), so that a replay does not depend on how
+  /// busy the machine is; negative: each fit's own measured time.
+  double fit_latency_s = 4.0;
   double window_s = 10;    ///< error windows along the path
   double until_s = std::numeric_limits<double>::infinity();  ///< stop after this much of the recording
 };
@@ -153,7 +155,7 @@ inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRec
         ++out.refits;
         out.longest_fit_s = std::max(out.longest_fit_s, c.fit_seconds);
         // The node keeps collecting while it fits: the swap comes when the fit would have ended.
-        pending_ready = t - start + (o.fit_latency ? c.fit_seconds : 0.0);
+        pending_ready = t - start + (o.fit_latency ? (o.fit_latency_s >= 0 ? o.fit_latency_s : c.fit_seconds) : 0.0);
         pending = std::move(c);
         if (!o.fit_latency) {
           if (pending->better()) swapIn(*pending, t - start);
