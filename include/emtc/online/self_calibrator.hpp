@@ -200,19 +200,13 @@ class SelfCalibrator {
     ErrorModel em;
     if (!held.stations.empty()) {
       const double n = double(held.size());
-      em = errorModelFor(registeredTable(fitted, reg), std::sqrt(rms2 / n), rmsFromMeanAngle(angle / n),
+      em = errorModelFor(registered, std::sqrt(rms2 / n), rmsFromMeanAngle(angle / n),
                          std::to_string(held.size()) + " held-out stations of the self-calibration");
     }
     c.calibration = std::make_shared<const Calibrationd>(em.valid() ? cal.withErrorModel(em) : cal);
     // The model chosen, refitted to all stations for use (its errors estimated by the held-out ones).
-    // The report's rows may hold more than the candidates given (a stacked ensemble, a robust
-    // refit): the spec is found by its label, and without one the judged fit is used as it is.
-    const ModelSpec* chosen = specs.size() == 1 ? &specs[0] : nullptr;
-    if (!chosen && fit.report.chosen >= 0 && std::size_t(fit.report.chosen) < fit.report.candidates.size()) {
-      const std::string& want = fit.report.candidates[std::size_t(fit.report.chosen)].label;
-      for (const ModelSpec& m : specs)
-        if (label(m) == want) chosen = &m;
-    }
+    // Without a spec for it (a stacked ensemble the selection built) the judged fit is used as it is.
+    const std::optional<ModelSpec> chosen = chosenSpec(specs, fit.report);
     c.deployed = c.calibration;
     if (chosen && !held.stations.empty()) {
       CalibrationTabled all = fitted;
