@@ -13,7 +13,7 @@ if [ "${1:-}" = refit ]; then
   WORK=/tmp/emtc_ros_bench
   rm -rf "$WORK" && mkdir -p "$WORK"
   "$EMTC_WS/devel/lib/emtc/emtc_simulate" random-orientation --stations 300 -o "$WORK" >/dev/null
-  roslaunch --screen "$EMTC_ROOT/bench/ros_bench.launch" refit:=true table:="$WORK/sim_random-orientation_calibration.csv" work:="$WORK" 2>&1 |
+  roslaunch --screen "$EMTC_ROOT/bench/ros_bench.launch" refit:=true table:="$WORK/random-orientation_calibration.csv" work:="$WORK" 2>&1 |
     grep -E "^(  run |emtc CorrectionNodelet with|  latency|  highest rate|  /bench)" || true
   exit 0
 fi

@@ -73,6 +73,8 @@ if(EMTC_CATKIN)
   add_dependencies(test_correction_ros correction_node)
   # The same test binary against the node running the bundled --model auto calibration (an RBF).
   add_rostest(rostest/correction_rbf.test DEPENDENCIES test_correction_ros)
+  # And under /use_sim_time, the test driving /clock (restarts, stamps ahead of it).
+  add_rostest(rostest/correction_sim_time.test DEPENDENCIES test_correction_ros)
   # Every launch file loads (substitutions, args, packages), in both modes of correction.launch.
   find_package(roslaunch REQUIRED)
   roslaunch_add_file_check(${PROJECT_SOURCE_DIR}/launch/demo.launch)

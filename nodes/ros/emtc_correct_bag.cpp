@@ -231,6 +231,7 @@ int correctBagMain(int argc, char** argv) {
             << corrected << " corrected";
   const std::pair<TfCorrector::Outcome, const char*> reasons[] = {{TfCorrector::Outcome::DroppedInvalid, "dropped (NaN or non-unit quaternion)"},
                                                                   {TfCorrector::Outcome::DroppedStale, "dropped (stamp not newer)"},
+                                                                  {TfCorrector::Outcome::DroppedFuture, "dropped (stamp in the future)"},
                                                                   {TfCorrector::Outcome::WrongParent, "dropped (parent not the tracker frame)"},
                                                                   {TfCorrector::Outcome::DroppedOutOfVolume, "dropped (out of volume)"}};
   for (const auto& [o, what] : reasons) std::cout << ", " << outcomes[o] << " " << what;

@@ -57,6 +57,12 @@ NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& 
   c.calibration = p.text("calibration", "");
   c.calibration_frame = p.text("calibration_frame", "");
   c.calibration_frame_timeout = p.number("calibration_frame_timeout", 5.0);
+  c.max_future_stamp = p.number("max_future_stamp", c.max_future_stamp);
+  if (!(c.max_future_stamp >= 0 && c.max_future_stamp <= 1e9)) {
+    throw InputError("parameter '" + p.name("max_future_stamp") + "': must be seconds >= 0 (0: no check)");
+  }
+  c.time_jump_back = p.number("time_jump_back", c.time_jump_back);
+  if (!(c.time_jump_back > 0 && c.time_jump_back <= 1e9)) throw InputError("parameter '" + p.name("time_jump_back") + "': must be seconds > 0");
   c.registration_frame = p.text("registration_frame", "");
   c.urdf = p.text("urdf", "");
   if (!p.has("sensors") && !p.has("poses")) {

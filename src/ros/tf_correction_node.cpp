@@ -36,6 +36,8 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   TfCorrector::Config config;
   config.tracker_frame = node.tracker_frame;
   config.out_of_volume = node.out_of_volume;
+  config.max_future_ns = std::int64_t(std::llround(node.max_future_stamp * 1e9));
+  config.time_jump_back_ns = std::int64_t(std::llround(node.time_jump_back * 1e9));
   // Same topic in and out: publish only corrected frames, under new names (loop guard).
   config.republish_others = nh_.resolveName("tf_raw") != nh_.resolveName("tf");
 
@@ -71,6 +73,8 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     TfCorrector::Config pc;
     pc.tracker_frame = config.tracker_frame;
     pc.out_of_volume = config.out_of_volume;
+    pc.max_future_ns = config.max_future_ns;
+    pc.time_jump_back_ns = config.time_jump_back_ns;
     pc.republish_others = false;
     pc.allow_uncalibrated = node.wait_for_calibration;
     pc.sensors.push_back({nh_.resolveName(t.input), nh_.resolveName(t.output), calibrationFor(t.calibration, where)});
@@ -219,6 +223,20 @@ void TfCorrectionNode::checkRobotModel() {
   }
 }
 
+std::int64_t TfCorrectionNode::clockNowNs() {
+  // Under mutex_. ROS time (sim time from /clock when /use_sim_time); 0 before the first /clock.
+  const std::int64_t now = ros::Time::isValid() ? stampNs(ros::Time::now()) : 0;
+  // The clock went back (a looping bag's /clock, a restarted simulation): as tf2's listener
+  // clears its buffer, every frame's stamp order starts again.
+  if (now > 0 && now < last_clock_ns_) {
+    ROS_WARN("emtc: time went back by %.3f s; every frame's stamps start again", 1e-9 * double(last_clock_ns_ - now));
+    if (corrector_) corrector_->rearm();
+    for (auto& t : pose_topics_) t->corrector->rearm();
+  }
+  if (now > 0) last_clock_ns_ = now;
+  return now;
+}
+
 void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped::ConstPtr& msg) {
   const TfCorrector::Config& config = topic.corrector->config();
   const std::string& parent = msg->header.frame_id.empty() ? config.tracker_frame : msg->header.frame_id;
@@ -226,13 +244,18 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   std::optional<Eigen::Matrix<double, 6, 6>> covariance;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    const std::int64_t now = clockNowNs();
     const Posed measured = poseFromMsg(msg->pose);
-    r = topic.corrector->process(parent, config.sensors[0].frame, stampNs(msg->header.stamp), measured);
+    r = topic.corrector->process(parent, config.sensors[0].frame, stampNs(msg->header.stamp), measured, now);
     // Under the same lock: the covariance from the calibration that corrected this pose.
     if (r.outcome == TfCorrector::Outcome::Corrected && topic.covariance_pub) {
       covariance = topic.corrector->covariance(0, measured);
       if (!covariance) ++topic.without_error_model;
     }
+  }
+  if (r.outcome == TfCorrector::Outcome::DroppedFuture) {
+    ROS_WARN_THROTTLE(5.0, "emtc: pose on '%s' stamped %.3f s, more than %.3f s after the clock; dropped", config.sensors[0].frame.c_str(),
+                      msg->header.stamp.toSec(), node_.max_future_stamp);
   }
   if (r.outcome == TfCorrector::Outcome::WrongParent) {
     ROS_WARN_THROTTLE(5.0, "emtc: pose on '%s' is in frame '%s', not the tracker frame '%s'; dropped", config.sensors[0].frame.c_str(),
@@ -260,12 +283,16 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   tf2_msgs::TFMessage::ConstPtr out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    const std::int64_t now = clockNowNs();
     out = correctTfMessage(*corrector_, mappings_, msg, [&](const geometry_msgs::TransformStamped& t, const TfCorrector::Result& r) {
       if (r.outcome == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",
                           t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());
       } else if (r.outcome == TfCorrector::Outcome::DroppedInvalid) {
-        ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s': NaN or non-unit quaternion; dropped", t.child_frame_id.c_str());
+        ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s': NaN, infinite or absurd values, or a non-unit quaternion; dropped", t.child_frame_id.c_str());
+      } else if (r.outcome == TfCorrector::Outcome::DroppedFuture) {
+        ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' stamped %.3f s, more than %.3f s after the clock (%.3f s); dropped",
+                          t.child_frame_id.c_str(), t.header.stamp.toSec(), node_.max_future_stamp, 1e-9 * double(now));
       } else if (r.outcome == TfCorrector::Outcome::Corrected && rigid_pairs_) {
         const int started = rigid_pairs_->observe(t.child_frame_id, stampNs(t.header.stamp), r.pose.position);
         if (started >= 0) {
@@ -276,7 +303,7 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
                    p.a.c_str(), p.b.c_str(), 1000 * st.last_error, 1000 * p.tolerance, st.where.x(), st.where.y(), st.where.z());
         }
       }
-    });
+    }, now);
   }
   if (!out->transforms.empty()) pub_.publish(out);
 }
@@ -313,6 +340,9 @@ bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::
     return true;
   }
   std::lock_guard<std::mutex> lock(mutex_);
+  // A reload also re-arms the stamp order: whatever time the frames are at now goes out.
+  if (corrector_) corrector_->rearm();
+  for (auto& t : pose_topics_) t->corrector->rearm();
   for (std::size_t i = 0; i < calibration_locations_.size(); ++i) corrector_->setCalibration(i, loaded[calibration_locations_[i]]);
   for (std::size_t i = 0; i < pose_topics_.size(); ++i) pose_topics_[i]->corrector->setCalibration(0, loaded[pose_locations_[i]]);
   res.success = true;
@@ -327,7 +357,7 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
   const double dt = std::max(1e-6, (now - last_diag_).toSec());
   const auto& counters = corrector_->counters();
   long dropped = 0;
-  std::string outside_volume;
+  std::string outside_volume, silent;
   for (std::size_t i = 0; i < counters.size(); ++i) {
     const SensorCounters& c = counters[i];
     const SensorCounters& l = last_counters_[i];
@@ -336,10 +366,16 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
     stat.add(f + " output rate (Hz)", (c.published - l.published) / dt);
     stat.add(f + " dropped (invalid)", c.dropped_invalid);
     stat.add(f + " dropped (stale stamp)", c.dropped_stale);
+    stat.add(f + " dropped (stamp in the future)", c.dropped_future);
+    stat.add(f + " time jumps back", c.time_jumps_back);
+    stat.add(f + " dropped (out of volume)", c.dropped_out_of_volume);
     stat.add(f + " dropped (wrong parent)", c.wrong_parent);
     stat.add(f + " out of volume", c.out_of_volume);
     stat.add(f + " mean correction (m)", c.published > 0 ? c.correction_sum / double(c.published) : 0.0);
-    dropped += (c.dropped_invalid - l.dropped_invalid) + (c.wrong_parent - l.wrong_parent);
+    dropped += (c.dropped_invalid - l.dropped_invalid) + (c.wrong_parent - l.wrong_parent) + (c.dropped_future - l.dropped_future);
+    // Arriving but none of it going out (stale or future stamps, bad values, the wrong parent):
+    // the one failure a user cannot see in an output that looks merely quiet.
+    if (c.received > l.received && c.published == l.published) silent += (silent.empty() ? "" : ", ") + f;
     // Mostly outside the calibrated volume: the corrections there are the edge's (clamp) or none.
     const long seen = c.received - l.received, outside = c.out_of_volume - l.out_of_volume;
     if (seen > 0 && 2 * outside > seen) outside_volume += (outside_volume.empty() ? "" : ", ") + f;
@@ -361,7 +397,9 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
       }
     }
   }
-  if (!disagreeing.empty()) {
+  if (!silent.empty()) {
+    stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "receiving but publishing nothing for: " + silent + " (see the dropped counts)");
+  } else if (!disagreeing.empty()) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "calibration does not fit: " + disagreeing);
   } else if (!outside_volume.empty()) {
     stat.summary(diagnostic_msgs::DiagnosticStatus::WARN, "mostly outside the calibrated volume: " + outside_volume);

@@ -291,8 +291,9 @@ TEST(Fit, ReportsConditionNumberOfTheNormalisedDesign) {
   std::mt19937 rng(10);
   const PositionDistortion e(3, rng);
   const auto table = positionTable<double>(e, 500, rng);
-  const auto& d3 = fitPolynomial(table, {3}, {RotationMode::None}).report.design;
-  const auto& d6 = fitPolynomial(table, {6}, {RotationMode::None}).report.design;
+  // Copies: the fits are temporaries (a reference into one is how ASan caught a use after scope).
+  const auto d3 = fitPolynomial(table, {3}, {RotationMode::None}).report.design;
+  const auto d6 = fitPolynomial(table, {6}, {RotationMode::None}).report.design;
   EXPECT_EQ(d3.rows, 500);
   EXPECT_EQ(d3.terms, 20);
   EXPECT_GT(d3.condition, 1.0);

@@ -52,6 +52,8 @@ TEST(NodeConfig, ReadsSensorsWithTheirCalibrationsAndDefaults) {
   EXPECT_EQ(c.poses[0].calibration, "cave.yaml");
   EXPECT_EQ(c.calibration_frame_timeout, 2.0);
   EXPECT_EQ(c.calibration_frame, "");
+  EXPECT_EQ(c.max_future_stamp, 1.0);
+  EXPECT_EQ(c.time_jump_back, 1.0);
 }
 
 TEST(NodeConfig, EveryBadValueIsRefusedNamingTheParameter) {
@@ -75,6 +77,12 @@ TEST(NodeConfig, EveryBadValueIsRefusedNamingTheParameter) {
   p = base();
   p["calibration_frame_timeout"] = std::string("soon");
   EXPECT_EQ(error(p), "parameter '/correction/calibration_frame_timeout' must be a number");
+  p = base();
+  p["max_future_stamp"] = -1.0;
+  EXPECT_EQ(error(p), "parameter '/correction/max_future_stamp': must be seconds >= 0 (0: no check)");
+  p = base();
+  p["time_jump_back"] = 0;
+  EXPECT_EQ(error(p), "parameter '/correction/time_jump_back': must be seconds > 0");
   p = base();
   XmlRpc::XmlRpcValue poses;
   poses[0]["output"] = std::string("/x");

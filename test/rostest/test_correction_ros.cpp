@@ -3,7 +3,9 @@
 #include <unistd.h>
 #include <ros/ros.h>
 #include <geometry_msgs/PoseStamped.h>
+#include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/PoseWithCovarianceStamped.h>
+#include <rosgraph_msgs/Clock.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 #include <tf2_ros/buffer.h>
@@ -143,7 +145,7 @@ TEST_F(CorrectionRos, NaNAndStaleStampsAreNeverPublished) {
   publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.01), {std::nan(""), 0, 0}, kRotation)});
   publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.02), kReading, Eigen::Quaterniond(0.5, 0, 0, 0))});
   publish({transform("tracker", "sensor_1", t0, kReading, kRotation)});
-  publish({transform("tracker", "sensor_1", t0 - ros::Duration(1), kReading, kRotation)});
+  publish({transform("tracker", "sensor_1", t0 - ros::Duration(0.5), kReading, kRotation)});  // within ~time_jump_back
   publish({transform("map", "sensor_1", t0 + ros::Duration(0.03), kReading, kRotation)});
   // A good one after them all arrives; none of the bad ones did.
   publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.05), kReading, kRotation)});
@@ -155,6 +157,63 @@ TEST_F(CorrectionRos, NaNAndStaleStampsAreNeverPublished) {
     EXPECT_TRUE(std::isfinite(t.transform.translation.x));
   }
   EXPECT_EQ(received_["sensor_1"].back().header.stamp, t0 + ros::Duration(0.05));
+}
+
+TEST_F(CorrectionRos, TimeGoingBackAndAFutureStampDoNotSilenceASensor) {
+  // Issue 13: one stamp an hour ahead used to silence the sensor for an hour, and stamps 60 s
+  // back (a looping bag) dropped everything for 60 s.
+  const ros::Time t0 = ros::Time::now();
+  publish({transform("tracker", "sensor_1", t0, kReading, kRotation)});
+  ASSERT_TRUE(waitFor("sensor_1", 1));
+  std::size_t n = count("sensor_1");
+  publish({transform("tracker", "sensor_1", t0 + ros::Duration(3600), kReading, kRotation)});  // ahead of the clock: dropped
+  for (int i = 1; i <= 5; ++i) publish({transform("tracker", "sensor_1", t0 + ros::Duration(0.01 * i), kReading, kRotation)});
+  ASSERT_TRUE(waitFor("sensor_1", n + 5));
+  ros::WallDuration(0.2).sleep();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    EXPECT_EQ(received_["sensor_1"].size(), n + 5);  // the five real ones, not the future one
+    EXPECT_EQ(received_["sensor_1"].back().header.stamp, t0 + ros::Duration(0.05));
+  }
+  // 60 s back, as `rosbag play --loop` starts over: published at once, and onwards from there.
+  n = count("sensor_1");
+  for (int i = 0; i < 3; ++i) publish({transform("tracker", "sensor_1", t0 - ros::Duration(60 - 0.01 * i), kReading, kRotation)});
+  ASSERT_TRUE(waitFor("sensor_1", n + 3));
+  std::lock_guard<std::mutex> lock(mutex_);
+  EXPECT_EQ(received_["sensor_1"].back().header.stamp, t0 - ros::Duration(60 - 0.02));
+}
+
+TEST_F(CorrectionRos, DiagnosticsWarnWhenASensorArrivesButNothingIsPublished) {
+  std::mutex m;
+  std::vector<diagnostic_msgs::DiagnosticStatus> statuses;
+  ros::Subscriber diag = nh_.subscribe<diagnostic_msgs::DiagnosticArray>("/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArray::ConstPtr& a) {
+    std::lock_guard<std::mutex> lock(m);
+    for (const auto& s : a->status) {
+      if (s.name.find("tf correction") != std::string::npos && s.hardware_id == "emtc:tracker") statuses.push_back(s);
+    }
+  });
+  const ros::Time t0 = ros::Time::now();
+  publish({transform("tracker", "sensor_1", t0, kReading, kRotation)});
+  ASSERT_TRUE(waitFor("sensor_1", 1));
+  // For 5 s only repeats of that stamp: received, none published (the updater reports every
+  // 1-2 s; a window holding the good one above is OK).
+  const std::size_t n = count("sensor_1");
+  for (int i = 0; i < 250; ++i) {
+    publish({transform("tracker", "sensor_1", t0, kReading, kRotation)});
+    ros::WallDuration(0.02).sleep();
+  }
+  EXPECT_EQ(count("sensor_1"), n);
+  std::lock_guard<std::mutex> lock(m);
+  bool warned = false;
+  long stale = 0;
+  for (const auto& s : statuses) {
+    if (s.level == diagnostic_msgs::DiagnosticStatus::WARN && s.message.find("publishing nothing for: sensor_1") != std::string::npos) warned = true;
+    for (const auto& kv : s.values) {
+      if (kv.key == "sensor_1 dropped (stale stamp)") stale = std::max(stale, std::stol(kv.value));
+    }
+  }
+  EXPECT_TRUE(warned) << statuses.size() << " statuses seen";
+  EXPECT_GE(stale, 50);  // the drops are counted where a user looks
 }
 
 TEST_F(CorrectionRos, PoseStampedTopicsAreCorrectedLikeTf) {
@@ -526,6 +585,57 @@ TEST(CorrectionStartup, LoopGuardRefusesReadingItsOwnOutput) {
   emtc::TfCorrectionNode ok(loop_nh, ros::NodeHandle("/loop/private"));
   ASSERT_NE(ok.corrector(), nullptr);
   EXPECT_FALSE(ok.corrector()->config().republish_others);
+}
+
+// Under /use_sim_time (correction_sim_time.test): a restarted /clock re-arms the node, as tf2's
+// listener clears its buffer, even for a jump back smaller than ~time_jump_back; a stamp far
+// ahead of the simulated clock is dropped.
+TEST(CorrectionSimTime, ARestartedClockReArmsTheNode) {
+  if (!ros::Time::isSimTime()) GTEST_SKIP() << "needs /use_sim_time (correction_sim_time.test)";
+  ros::NodeHandle nh;
+  ros::Publisher clock = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  ros::Publisher raw = nh.advertise<tf2_msgs::TFMessage>("tf_raw", 100);
+  std::mutex m;
+  std::vector<geometry_msgs::TransformStamped> got;
+  ros::Subscriber sub = nh.subscribe<tf2_msgs::TFMessage>("tf", 100, [&](const tf2_msgs::TFMessage::ConstPtr& msg) {
+    std::lock_guard<std::mutex> lock(m);
+    for (const auto& t : msg->transforms) {
+      if (t.child_frame_id == "sensor_1") got.push_back(t);
+    }
+  });
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  for (int i = 0; i < 100 && (raw.getNumSubscribers() == 0 || clock.getNumSubscribers() < 2); ++i) ros::WallDuration(0.05).sleep();
+  ASSERT_GT(raw.getNumSubscribers(), 0u);
+  const auto setClock = [&](double s) {
+    rosgraph_msgs::Clock c;
+    c.clock = ros::Time(s);
+    clock.publish(c);
+    ros::WallDuration(0.2).sleep();  // the node has it before the next transform
+  };
+  const auto send = [&](double stamp) {
+    tf2_msgs::TFMessage msg;
+    msg.transforms.push_back(transform("tracker", "sensor_1", ros::Time(stamp), kReading, kRotation));
+    raw.publish(msg);
+  };
+  const auto waitCount = [&](std::size_t k) { return waitUntil(m, [&] { return got.size() >= k; }); };
+  setClock(1000.0);
+  send(1000.0);
+  ASSERT_TRUE(waitCount(1));
+  setClock(1000.4);
+  send(1000.4);
+  ASSERT_TRUE(waitCount(2));
+  setClock(1000.0);  // the simulation restarted: 0.4 s back, which the stamps alone would call out of order
+  send(1000.0);
+  ASSERT_TRUE(waitCount(3));
+  send(4600.0);  // an hour ahead of the simulated clock: dropped
+  send(1000.05);
+  ASSERT_TRUE(waitCount(4));
+  ros::WallDuration(0.2).sleep();
+  std::lock_guard<std::mutex> lock(m);
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_EQ(got[2].header.stamp, ros::Time(1000.0));
+  EXPECT_EQ(got[3].header.stamp, ros::Time(1000.05));
 }
 
 }  // namespace

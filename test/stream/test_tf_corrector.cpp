@@ -1,6 +1,9 @@
 // The tf rewriting rules, without ROS: which frames, names, units, policies, stamps, bad values.
 #include <gtest/gtest.h>
 
+#include <cfloat>
+
+#include "emtc/io/calibration_yaml.hpp"
 #include "emtc/stream/rigid_pairs.hpp"
 #include "emtc/stream/tf_corrector.hpp"
 
@@ -93,6 +96,79 @@ TEST(TfCorrector, DropsNaNNonUnitQuaternionsStaleStampsAndWrongParents) {
   EXPECT_EQ(c.dropped_stale, 2);
   EXPECT_EQ(c.wrong_parent, 1);
   EXPECT_EQ(c.published, 2);
+}
+
+TEST(TfCorrector, TimeGoingBackRestartsTheStampOrderAndFutureStampsAreDropped) {
+  TfCorrector tc(filterConfig());  // defaults: a jump back of more than 1 s, 1 s ahead of the clock
+  FrameTransform out;
+  const auto at = [&](double stamp, double now = 0) {
+    const FrameTransform t = reading("polhemus_station_1", stamp);
+    return tc.process(t.parent, t.child, t.stamp_ns, t.pose, std::int64_t(std::llround(now * 1e9))).outcome;
+  };
+  EXPECT_EQ(at(100.0), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(at(99.5), TfCorrector::Outcome::DroppedStale);   // a step back within a second: out of order
+  EXPECT_EQ(at(40.0), TfCorrector::Outcome::Corrected);      // 60 s back (a looping bag): starts again
+  EXPECT_EQ(at(40.1), TfCorrector::Outcome::Corrected);      // and goes on from there
+  EXPECT_EQ(tc.counters()[0].time_jumps_back, 1);
+  // A stamp an hour ahead of the clock is dropped; the next real ones are not held back by it.
+  EXPECT_EQ(at(3640.1, 40.15), TfCorrector::Outcome::DroppedFuture);
+  EXPECT_EQ(at(40.2, 40.2), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(at(40.9, 40.2), TfCorrector::Outcome::Corrected);  // within the 1 s allowed
+  EXPECT_EQ(tc.counters()[0].dropped_future, 1);
+  // Without a clock the future stamp goes out, and the next real reading starts the order again.
+  EXPECT_EQ(at(3641.0), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(at(41.0), TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(tc.counters()[0].time_jumps_back, 2);
+  // rearm(): the next reading goes out whatever its stamp (a reload, a clock reset).
+  EXPECT_EQ(at(41.0), TfCorrector::Outcome::DroppedStale);
+  tc.rearm();
+  EXPECT_EQ(at(41.0), TfCorrector::Outcome::Corrected);
+  // Extreme stamps do not overflow the comparisons.
+  TfCorrector extreme(filterConfig());
+  for (const std::int64_t s : {std::numeric_limits<std::int64_t>::max(), std::numeric_limits<std::int64_t>::min(), std::int64_t(0)}) {
+    const FrameTransform t = reading("polhemus_station_1", 1.0);
+    const auto o = extreme.process(t.parent, t.child, s, t.pose).outcome;
+    EXPECT_TRUE(o == TfCorrector::Outcome::Corrected || o == TfCorrector::Outcome::DroppedStale);
+  }
+}
+
+// An order-3 calibration (the bundled CAVE one) fed readings at the edge of double range: every
+// configured sensor's output is finite with a unit quaternion, or it is dropped (issue 13: x =
+// DBL_MAX used to come out as inf under clamp and passthrough, 1e300 as NaN under extrapolate).
+TEST(TfCorrector, AbsurdlyFarReadingsGiveAFiniteOutputOrADrop) {
+  const auto cave = std::make_shared<const Calibrationd>(io::readCalibration("../data/cave_order3.yaml"));
+  for (OutOfVolume policy : {OutOfVolume::Clamp, OutOfVolume::Extrapolate, OutOfVolume::Passthrough, OutOfVolume::Drop}) {
+    TfCorrector::Config cfg = filterConfig();
+    cfg.sensors = {{"polhemus_station_1", "", cave}};
+    cfg.out_of_volume = policy;
+    TfCorrector tc(cfg);
+    int n = 0, published = 0;
+    for (const double x : {DBL_MAX, -DBL_MAX, 1e300, -1e300, 1e154, 1e100, 1e20, DBL_MIN, 5e-324, -0.0}) {
+      for (int axis = 0; axis < 3; ++axis) {
+        FrameTransform in = reading("polhemus_station_1", 1.0 + 0.001 * ++n);
+        in.pose.position = Eigen::Vector3d(0.3, 1.6, -0.4);
+        in.pose.position[axis] = x;
+        FrameTransform out;
+        const auto o = tc.process(in, &out);
+        if (o != TfCorrector::Outcome::Corrected) {
+          EXPECT_TRUE(o == TfCorrector::Outcome::DroppedInvalid || o == TfCorrector::Outcome::DroppedOutOfVolume)
+              << toString(policy) << " x = " << x;
+          continue;
+        }
+        ++published;
+        EXPECT_TRUE(out.pose.position.allFinite()) << toString(policy) << " x = " << x << " axis " << axis;
+        EXPECT_NEAR(out.pose.orientation.norm(), 1.0, 1e-12) << toString(policy) << " x = " << x;
+        if (policy == OutOfVolume::Passthrough && std::abs(x) > 100) EXPECT_EQ(out.pose.position, in.pose.position);
+      }
+    }
+    // The tiny values (12 readings) go out under every policy but drop (some are outside the
+    // volume's hull); passthrough keeps all 30 readings, clamp all but the six at +-DBL_MAX m,
+    // which overflow in feet (dropped as invalid, not published as inf).
+    std::printf("%s: %d of 30 published\n", std::string(toString(policy)).c_str(), published);
+    EXPECT_GE(published, policy == OutOfVolume::Drop ? 1 : 12) << toString(policy);
+    if (policy == OutOfVolume::Passthrough) EXPECT_EQ(published, 30);
+    if (policy == OutOfVolume::Clamp) EXPECT_EQ(published, 24);
+  }
 }
 
 TEST(TfCorrector, OutOfVolumePolicies) {

@@ -34,6 +34,12 @@ struct NodeConfig {
   std::vector<PoseTopic> poses;
   std::string calibration_frame;             ///< ~calibration_frame (empty: the tracker frame)
   double calibration_frame_timeout = 5.0;    ///< seconds to wait for its transform in tf
+  /// ~max_future_stamp: a sensor transform stamped more than this (s) after ros::Time::now() is
+  /// dropped (published, it would block tf2 listeners' real data); 0: no check.
+  double max_future_stamp = 1.0;
+  /// ~time_jump_back: a sensor's stamp this much (s) older than its last one means time went
+  /// back (a looping bag, a restarted /clock): the node starts again from it.
+  double time_jump_back = 1.0;
   std::string registration_frame;            ///< ~registration_frame (empty: none)
   std::string urdf;                          ///< ~urdf: a URDF file to check output frames against
   /// ~mappings: tf_remapper_cpp's [{old: a, new: b}] for the frames not corrected (empty new:

@@ -57,6 +57,9 @@ class TfCorrectionNode {
   void onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg);
   bool onReload(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
+  /// ros::Time::now() in ns (0 while sim time has no clock yet); re-arms on a jump back.
+  std::int64_t clockNowNs();
+  std::int64_t last_clock_ns_ = 0;
 
   ros::NodeHandle nh_, pnh_;
   ros::Subscriber sub_;

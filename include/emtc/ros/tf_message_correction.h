@@ -20,16 +20,17 @@ inline std::int64_t stampNs(const ros::Time& t) { return std::int64_t(t.toNSec()
 /// (no copy of its frame names; zero-copy between nodelets), otherwise a new message with the
 /// sensor frames corrected, the other frames mapped (renamed or deleted) and the dropped ones left
 /// out (it may then be empty). `on_result(transform, result)` is called for every transform of a
-/// configured sensor (e.g. for warnings and counts).
+/// configured sensor (e.g. for warnings and counts). `now_ns`: the clock for the future-stamp
+/// check (ros::Time::now(), a bag's record time), 0 for none.
 template <typename OnResult>
 tf2_msgs::TFMessage::ConstPtr correctTfMessage(TfCorrector& corrector, const FrameMappings& mappings,
-                                               const tf2_msgs::TFMessage::ConstPtr& msg, OnResult&& on_result) {
+                                               const tf2_msgs::TFMessage::ConstPtr& msg, OnResult&& on_result, std::int64_t now_ns = 0) {
   tf2_msgs::TFMessage::Ptr out;
   const auto& in = msg->transforms;
   for (std::size_t k = 0; k < in.size(); ++k) {
     const geometry_msgs::TransformStamped& t = in[k];
     const TfCorrector::Result r =
-        corrector.process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); });
+        corrector.process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); }, now_ns);
     if (r.sensor != TfCorrector::npos) on_result(t, r);
     FrameMappings::Mapped mapped;
     if (r.outcome == TfCorrector::Outcome::PassedThrough && !mappings.empty()) mapped = mappings.apply(t.header.frame_id, t.child_frame_id);

@@ -43,6 +43,8 @@ struct SensorCounters {
   long published = 0;       ///< corrected transforms given out
   long dropped_invalid = 0; ///< NaN / infinite values or a quaternion that is not unit
   long dropped_stale = 0;   ///< stamp not newer than the last one published for the output frame
+  long dropped_future = 0;  ///< stamp further ahead of the clock than Config::max_future_ns
+  long time_jumps_back = 0; ///< stamp order restarted: time went back (bag loop, restarted /clock, rearm())
   long wrong_parent = 0;    ///< parent is not the tracker frame
   long out_of_volume = 0;   ///< readings outside the calibrated volume (any policy)
   long dropped_out_of_volume = 0;
@@ -67,10 +69,20 @@ class TfCorrector {
     /// A sensor may start without a calibration (a self-calibration will provide one): until
     /// setCalibration, its transforms go out as measured, under its output frame.
     bool allow_uncalibrated = false;
+    /// A stamp older than the last one published for the frame by more than this (ns) means time
+    /// went back (`rosbag play --loop`, a restarted /clock, a driver restarted with another
+    /// clock): the frame's stamp order restarts there instead of dropping everything until the
+    /// old time comes round again. Steps back by less are dropped as stale (tf2 would reject or
+    /// misorder them). A driver's stamps are in order, so one second is far beyond any jitter.
+    std::int64_t time_jump_back_ns = 1'000'000'000;
+    /// With a clock (process' `now_ns` > 0): a stamp more than this (ns) ahead of it is dropped.
+    /// Published, one bogus future stamp would make every tf2 listener reject the frame's real
+    /// data as too old for as long as the bogus stamp is ahead. 0: no such check.
+    std::int64_t max_future_ns = 1'000'000'000;
   };
 
   /// What process() did with a transform.
-  enum class Outcome { Corrected, PassedThrough, Ignored, DroppedInvalid, DroppedStale, WrongParent, DroppedOutOfVolume };
+  enum class Outcome { Corrected, PassedThrough, Ignored, DroppedInvalid, DroppedStale, DroppedFuture, WrongParent, DroppedOutOfVolume };
 
   /// Checks the configuration; throws InputError naming the parameter that is wrong.
   explicit TfCorrector(Config config) : config_(std::move(config)) {
@@ -116,6 +128,15 @@ class TfCorrector {
   }
 
   const Config& config() const { return config_; }
+
+  /// Forgets every frame's last stamp (the clock went back, a reload): the next reading of each
+  /// sensor is published whatever its stamp. Counted in time_jumps_back for sensors that had one.
+  void rearm() {
+    for (std::size_t i = 0; i < state_.size(); ++i) {
+      if (state_[i].published) ++counters_[i].time_jumps_back;
+      state_[i] = SensorState{};
+    }
+  }
   const std::vector<SensorCounters>& counters() const { return counters_; }
 
   /// Replaces the calibrations (after a reload); sensors keep their frames and counters.
@@ -134,13 +155,15 @@ class TfCorrector {
 
   /// Decides what to publish for one input transform. No heap use: frame names are compared as
   /// views, each sensor's state is found by one search, pass-through frames are not converted.
-  Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, const Posed& pose) {
-    return process(parent, child, stamp_ns, [&] { return pose; });
+  /// `now_ns`: the clock the stamps follow (ROS time), for the future-stamp check; 0 if unknown.
+  /// A configured sensor's output is always finite with a unit quaternion, or it is dropped.
+  Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, const Posed& pose, std::int64_t now_ns = 0) {
+    return process(parent, child, stamp_ns, [&] { return pose; }, now_ns);
   }
 
   /// The same, with the pose read (`pose()`, e.g. from a message) only for a configured sensor.
   template <typename GetPose, typename = decltype(std::declval<GetPose>()())>
-  Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose) {
+  Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose, std::int64_t now_ns = 0) {
     Result r;
     const std::size_t i = sensorIndex(child);
     if (i == npos) {
@@ -165,10 +188,20 @@ class TfCorrector {
       return r;
     }
     measured.orientation.normalize();
-    if (state.published && !(stamp_ns > state.last_stamp_ns)) {
-      ++c.dropped_stale;
-      r.outcome = Outcome::DroppedStale;
+    if (now_ns > 0 && config_.max_future_ns > 0 && stamp_ns > now_ns && stamp_ns - now_ns > config_.max_future_ns) {
+      ++c.dropped_future;
+      r.outcome = Outcome::DroppedFuture;
       return r;
+    }
+    if (state.published && !(stamp_ns > state.last_stamp_ns)) {
+      // (Differences as unsigned: stamps are whole int64 ranges in tests, and must not overflow.)
+      if (std::uint64_t(state.last_stamp_ns) - std::uint64_t(stamp_ns) > std::uint64_t(config_.time_jump_back_ns)) {
+        ++c.time_jumps_back;  // time went back: this reading starts the frame's order again
+      } else {
+        ++c.dropped_stale;
+        r.outcome = Outcome::DroppedStale;
+        return r;
+      }
     }
     // What goes out under the output frame, and the stamp it must beat next time.
     auto publish = [&](const Posed& pose) {
@@ -200,11 +233,20 @@ class TfCorrector {
       r.outcome = Outcome::DroppedOutOfVolume;
       return r;
     }
+    // Passed through as measured: the reading itself, not a round trip through the unit change
+    // (which overflows near DBL_MAX).
+    if (!corr.inside && config_.out_of_volume == OutOfVolume::Passthrough) return publish(measured);
     Posed corrected = corr.pose;
     corrected.position /= to_cal;
     if (config_.calibration_from_tracker) {
       corrected = tracker_from_calibration_ * corrected;
       corrected.orientation.normalize();
+    }
+    // A finite reading absurdly far out (1e300 m) can still overflow a polynomial: never publish it.
+    if (!valid(corrected)) {
+      ++c.dropped_invalid;
+      r.outcome = Outcome::DroppedInvalid;
+      return r;
     }
     c.correction_sum += (corrected.position - measured.position).norm();
     return publish(corrected);
