@@ -9,6 +9,9 @@
 // during the B phases, so that refits run back to back in the background; phases A (no refits)
 // and B alternate 5 times and the medians are compared. With ~cpu_node, that node's CPU time
 // per second (from /proc, over the whole run) is reported too.
+//
+// With ~soak_minutes (bench/soak.sh): the soak, see soak() below; with ~abuse_seconds
+// (bench/soak.sh abuse): the abuse run, see abuse().
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
@@ -16,6 +19,7 @@
 #include <xmlrpcpp/XmlRpcClient.h>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <cstdio>
 #include <fstream>
@@ -121,6 +125,142 @@ double cpuSeconds(int pid) {
   return ticks / double(sysconf(_SC_CLK_TCK));
 }
 
+// Resident memory of process `pid` (kB, VmRSS of /proc/PID/status), or -1.
+long residentKb(int pid) {
+  std::ifstream f("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  }
+  return -1;
+}
+
+// The soak (bench/soak.sh): `sensors` x `rate` Hz into the nodelet for `minutes`, paced (no busy
+// wait), `reload_service` called every 10 s; per minute the latency p50/p99, the transforms that
+// did not arrive and the manager's resident memory.
+int soak(ros::Publisher& pub, Path& corrected, int sensors, double rate, double minutes, const std::string& reload_service,
+         const std::string& rss_node) {
+  const int pid = rss_node.empty() ? -1 : nodePid(rss_node);
+  std::atomic<bool> stop{false};
+  std::atomic<long> reloads{0}, reload_failures{0};
+  std::thread reloader([&] {
+    ros::WallTime next = ros::WallTime::now() + ros::WallDuration(10.0);
+    while (!stop) {
+      if (ros::WallTime::now() >= next) {
+        std_srvs::Trigger t;
+        if (ros::service::call(reload_service, t) && t.response.success) ++reloads; else ++reload_failures;
+        next += ros::WallDuration(10.0);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  });
+  std::printf("emtc soak: %d sensors x %.0f Hz through the CorrectionNodelet for %.0f min, %s every 10 s\n", sensors, rate, minutes,
+              reload_service.c_str());
+  std::printf("%6s %10s %10s %12s %8s %12s\n", "minute", "p50 (us)", "p99 (us)", "transforms", "drops", "RSS (kB)");
+  long total_drops = 0, rss_warm = -1, rss_last = -1;
+  const auto period = std::chrono::duration<double>(1.0 / rate);
+  for (int minute = 1; minute <= int(minutes) && ros::ok(); ++minute) {
+    corrected.reset();
+    long sent = 0;
+    auto next = std::chrono::steady_clock::now();
+    const auto end = next + std::chrono::seconds(60);
+    while (ros::ok() && next < end) {
+      pub.publish(message(sensors, ros::Time::now()));
+      ++sent;
+      next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+      std::this_thread::sleep_until(next);
+    }
+    ros::WallDuration(0.5).sleep();  // the last messages arrive
+    const long want = sent * sensors, got = corrected.transforms.load(), drops = std::max(0L, want - got);
+    total_drops += drops;
+    rss_last = pid > 0 ? residentKb(pid) : -1;
+    if (minute == 1) rss_warm = rss_last;
+    std::printf("%6d %10.1f %10.1f %12ld %8ld %12ld\n", minute, corrected.percentile(0.5), corrected.percentile(0.99), got, drops, rss_last);
+    std::fflush(stdout);
+  }
+  stop = true;
+  reloader.join();
+  std::printf("soak: %ld transforms dropped in all; %ld reloads (%ld failed); resident memory after the first minute %ld kB, at the end %ld kB (%+ld kB)\n",
+              total_drops, reloads.load(), reload_failures.load(), rss_warm, rss_last, rss_last - rss_warm);
+  std::fflush(stdout);
+  // The verdict bench/soak.sh passes on: no drop, every reload served, memory flat after warm-up.
+  const bool flat = rss_warm < 0 || rss_last - rss_warm < 1024;
+  return total_drops == 0 && reload_failures == 0 && flat ? 0 : 1;
+}
+
+// The abuse run (bench/soak.sh abuse): for `seconds`, messages of the 16 sensors that are bad in
+// every way a driver or an attacker can make them (NaN, inf, denormals, 1e300, DBL_MAX, zero and
+// non-unit quaternions, empty and 1 MB frame names, stamps an hour ahead and a minute back,
+// 10,000 transforms in one message, a flood of unique frame names), interleaved with good ones.
+// Every corrected sensor transform that comes out must be finite with a unit quaternion; the
+// good readings must keep coming out; the manager's memory must stay flat.
+int abuse(ros::Publisher& pub, double seconds, const std::string& rss_node) {
+  std::atomic<long> invalid{0}, good_out{0};
+  ros::NodeHandle nh;
+  ros::Subscriber sub = nh.subscribe<tf2_msgs::TFMessage>("/bench/tf", 10000, [&](const tf2_msgs::TFMessage::ConstPtr& m) {
+    for (const auto& t : m->transforms) {
+      if (t.child_frame_id.size() > 3 || t.child_frame_id.rfind("s", 0) != 0) continue;  // the sensors s1..s16
+      const auto& p = t.transform.translation;
+      const auto& q = t.transform.rotation;
+      const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) || !(std::abs(n - 1) < 1e-6)) ++invalid;
+      else ++good_out;
+    }
+  }, ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay());
+  for (int i = 0; i < 100 && sub.getNumPublishers() == 0; ++i) ros::WallDuration(0.05).sleep();
+  const int pid = rss_node.empty() ? -1 : nodePid(rss_node);
+  const double bad[] = {std::nan(""), INFINITY, -INFINITY, 5e-324, 1e300, -1e300, 1.7976931348623157e308, 1e-310};
+  const std::string huge(1 << 20, 'x');
+  long sent = 0, good_in = 0, flood = 0, rss_first = -1, rss_last = -1;
+  const ros::WallTime start = ros::WallTime::now();
+  ros::WallTime next_rss = start + ros::WallDuration(10.0);
+  std::printf("emtc abuse: bad sensor transforms into the CorrectionNodelet for %.0f s\n", seconds);
+  std::printf("%8s %12s %12s %12s\n", "s", "messages", "invalid out", "RSS (kB)");
+  while (ros::ok() && (ros::WallTime::now() - start).toSec() < seconds) {
+    tf2_msgs::TFMessage m = message(16, ros::Time::now());
+    const long k = sent++;
+    for (std::size_t i = 0; i < m.transforms.size(); ++i) {
+      auto& t = m.transforms[i];
+      switch ((k + long(i)) % 12) {
+        case 0: t.transform.translation.x = bad[(k / 12 + long(i)) % 8]; break;
+        case 1: t.transform.translation.y = bad[(k / 7 + long(i)) % 8]; t.transform.translation.z = bad[(k / 5) % 8]; break;
+        case 2: t.transform.rotation.w = 0; break;  // zero quaternion
+        case 3: t.transform.rotation.w = 0.5; break;  // not unit
+        case 4: t.transform.rotation.x = std::nan(""); break;
+        case 5: t.header.stamp += ros::Duration(3600); break;  // an hour ahead
+        case 6: t.header.stamp -= ros::Duration(60); break;   // a minute back
+        case 7: t.child_frame_id = ""; break;
+        case 8: t.child_frame_id = "flood_" + std::to_string(flood++); break;  // a new frame name every time
+        case 9: t.header.frame_id = "not_the_tracker"; break;
+        default: ++good_in; break;  // two in twelve stay good
+      }
+    }
+    if (k % 500 == 0) {  // now and then: a 1 MB frame name, and a message of 10,000 transforms
+      geometry_msgs::TransformStamped t = m.transforms[0];
+      t.child_frame_id = huge;
+      m.transforms.push_back(t);
+      tf2_msgs::TFMessage big = message(16, ros::Time::now());
+      while (big.transforms.size() < 10000) big.transforms.push_back(big.transforms[big.transforms.size() % 16]);
+      pub.publish(big);
+    }
+    pub.publish(m);
+    if (ros::WallTime::now() >= next_rss) {
+      rss_last = pid > 0 ? residentKb(pid) : -1;
+      if (rss_first < 0) rss_first = rss_last;
+      std::printf("%8.0f %12ld %12ld %12ld\n", (ros::WallTime::now() - start).toSec(), sent, invalid.load(), rss_last);
+      std::fflush(stdout);
+      next_rss += ros::WallDuration(10.0);
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(500));  // about 2000 messages/s, 32,000 transforms/s
+  }
+  ros::WallDuration(1.0).sleep();
+  std::printf("abuse: %ld messages (%ld good sensor readings among them), %ld corrected sensor transforms out, %ld of them invalid; "
+              "%ld unique frame names; resident memory after 10 s %ld kB, at the end %ld kB (%+ld kB)\n",
+              sent, good_in, good_out.load(), invalid.load(), flood, rss_first, rss_last, rss_last - rss_first);
+  std::fflush(stdout);
+  return invalid == 0 && good_out > 0 ? 0 : 1;
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -151,6 +291,26 @@ int main(int argc, char** argv) {
   }
   drive(&p1, &p2, sensors, rate, 1.0);  // warm-up
   ros::WallDuration(0.5).sleep();
+
+  double abuse_seconds = 0;
+  pnh.param("abuse_seconds", abuse_seconds, 0.0);
+  if (abuse_seconds > 0) {
+    std::string rss_node;
+    pnh.param<std::string>("rss_node", rss_node, "/bench_manager");
+    const int status = abuse(p1, abuse_seconds, rss_node);
+    ros::shutdown();
+    return status;
+  }
+  double soak_minutes = 0;
+  pnh.param("soak_minutes", soak_minutes, 0.0);
+  if (soak_minutes > 0) {
+    std::string reload_service, rss_node;
+    pnh.param<std::string>("reload_service", reload_service, "/bench_correction/reload");
+    pnh.param<std::string>("rss_node", rss_node, "/bench_manager");
+    const int status = soak(p1, corrected, sensors, rate, soak_minutes, reload_service, rss_node);
+    ros::shutdown();
+    return status;
+  }
 
   std::string refit_service, cpu_node;
   pnh.param<std::string>("refit_service", refit_service, "");

@@ -6,6 +6,10 @@
   <arg name="refit" default="false"/>
   <arg name="table" default=""/>
   <arg name="work" default="/tmp/emtc_ros_bench"/>
+  <!-- soak_minutes:=N (bench/soak.sh): N minutes at 16 x 240 Hz, ~reload every 10 s. -->
+  <arg name="soak_minutes" default="0"/>
+  <!-- abuse_seconds:=N (bench/soak.sh abuse): N s of bad sensor transforms. -->
+  <arg name="abuse_seconds" default="0"/>
   <node pkg="nodelet" type="nodelet" name="bench_manager" args="manager" output="screen"/>
   <node pkg="nodelet" type="nodelet" name="bench_correction" args="load emtc/CorrectionNodelet bench_manager" output="screen">
     <remap from="tf_raw" to="/bench/tf_raw"/>
@@ -43,5 +47,7 @@
   <node pkg="emtc" type="emtc_ros_bench" name="emtc_ros_bench" output="screen" required="true">
     <param if="$(arg refit)" name="refit_service" value="/bench_self_calibration/refit"/>
     <param if="$(arg refit)" name="cpu_node" value="/bench_self_calibration_cpu"/>
+    <param name="soak_minutes" value="$(arg soak_minutes)"/>
+    <param name="abuse_seconds" value="$(arg abuse_seconds)"/>
   </node>
 </launch>

@@ -2,7 +2,7 @@
 # emtc's test command (the README's, and the only thing .ci/run calls): installs what is missing,
 # builds the package once, with catkin (everything: library tests, tools, nodes, benchmarks), runs
 # the library, tool and golden tests with ctest side by side, then the ROS tests (rostests against
-# a real roscore, launch file checks), then checks the plain CMake package a C++ engine installs
+# a real roscore, launch file checks), the fuzzers (briefly) and a 2-minute soak, then checks the plain CMake package a C++ engine installs
 # (find_package and add_subdirectory) and that `rosrun emtc ...` works.
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
@@ -11,11 +11,20 @@ source "$HERE/env.sh"
 
 echo "== catkin: one build of everything (library tests, tools, nodes, benchmarks)"
 emtc_build_catkin tests
+# The fuzzers (clang, ASan + UBSan), 15 s each, in the background at the lowest priority: they
+# take the cores the tests leave idle (the rostests mostly wait), and are waited for below.
+nice -n 19 "$HERE/fuzz.sh" 15 >"$EMTC_BUILD/fuzz.log" 2>&1 &
+FUZZ_PID=$!
 echo "== library, tool and golden tests (ctest, side by side)"
 (cd "$EMTC_WS/build" && ctest --output-on-failure -j "$JOBS" -E '^_ctest_')
 echo "== ROS tests (rostests against a real roscore, one at a time; launch file checks)"
 (cd "$EMTC_WS" && catkin_make run_tests -j"$JOBS" >"$EMTC_WS/run_tests.log" 2>&1) || { tail -50 "$EMTC_WS/run_tests.log"; exit 1; }
 catkin_test_results "$EMTC_WS/build/test_results"
+echo "== fuzzers (ASan + UBSan; invariants, not only crashes)"
+wait "$FUZZ_PID" || { cat "$EMTC_BUILD/fuzz.log"; exit 1; }
+grep "^fuzz_" "$EMTC_BUILD/fuzz.log"
+echo "== soak, 2 minutes (16 sensors x 240 Hz, ~reload every 10 s: no drop, memory flat)"
+EMTC_SOAK_NO_BUILD=1 "$EMTC_ROOT/bench/soak.sh" 2
 echo "== plain CMake: the installed package, consumed by find_package and add_subdirectory"
 emtc_configure_package
 for mode in find_package add_subdirectory; do

@@ -5,4 +5,5 @@
 
 namespace emtc {
 EMTC_FITTING_LOCAL_MODELS()
+template PhysicsField<double> tabulatePhysics<PhysicsForward>(const PhysicsParameters&, const CalibratedVolume<double>&, BoxNormalization<double>*);
 }  // namespace emtc

@@ -451,3 +451,45 @@ TEST(CalibrationYaml, ACandidateWithoutACrossValidatedAngleIsAnInputErrorNamingI
     EXPECT_NE(std::string(e.what()).find("fit.model_selection.candidates[0].cv_mean_angle"), std::string::npos) << e.what();
   }
 }
+
+// Issue 13: a calibration file cannot make a reader (or the node) compute or allocate without
+// bound: a format-1 physics file is tabulated when read (grid_nodes^3 Newton solves), a GP's
+// correlation matrix is factorised (O(n^3)), and centres and facets are capped.
+TEST(CalibrationYaml, SizesThatWouldCostWithoutBoundAreRefusedNamingTheKey) {
+  const auto error = [](const std::string& text) {
+    try {
+      io::calibrationFromYaml(text, "big.yaml");
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string physics = readFile("data/v1/cave_physics.yaml");
+  const std::size_t g = physics.find("grid_nodes: ");
+  ASSERT_NE(g, std::string::npos);
+  physics.replace(g, physics.find('\n', g) - g, "grid_nodes: 1000");
+  EXPECT_NE(error(physics).find("big.yaml:"), std::string::npos);
+  EXPECT_NE(error(physics).find("key 'physics.grid_nodes'"), std::string::npos) << error(physics);
+  physics.replace(physics.find("grid_nodes: 1000"), 16, "grid_nodes: 33");
+  EXPECT_NE(error(physics).find("at most 32 nodes"), std::string::npos) << error(physics);
+
+  std::mt19937 rng(3);
+  const test::Affine dp(0.3, rng), w(0.05, rng);
+  const auto table = test::poseTable(dp, w, 30, rng);
+  std::string gp = io::calibrationToYaml(fitModel(table, GpSpec{}, FitOptions{}).calibration);
+  const std::size_t c = gp.find("centers: [");
+  ASSERT_NE(c, std::string::npos);
+  std::string many = "centers: [";
+  for (int i = 0; i <= 5000; ++i) many += std::string(i ? ", " : "") + "[0.1, 0.2, 0.3]";
+  gp.replace(c, gp.find("]]", c) + 2 - c, many + "]");
+  EXPECT_NE(error(gp).find("key 'gp.centers': 5001 entries, more than the 5000 emtc reads"), std::string::npos) << error(gp).substr(0, 300);
+
+  std::string hull = readFile("../data/cave_order3.yaml");
+  const std::size_t h = hull.find("hull: [");
+  ASSERT_NE(h, std::string::npos);
+  std::string facets = "hull: [";
+  for (int i = 0; i <= 100000; ++i) facets += std::string(i ? ", " : "") + "[1, 0, 0, 9]";
+  hull.replace(h, hull.find("]]", h) + 2 - h, facets + "]");
+  EXPECT_NE(error(hull).find("key 'volume.hull': 100001 facets, more than the 100000 emtc reads"), std::string::npos) << error(hull).substr(0, 300);
+}
+

@@ -1,6 +1,13 @@
 // The command-line tools, run as a user runs them: exit codes, messages, JSON, files left behind.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <fcntl.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
 #include <yaml-cpp/yaml.h>
 
 #include <array>
@@ -396,3 +403,67 @@ TEST_F(Tools, FormatOneCalibrationsEvaluateExactlyAsAtF85cff0) {
     EXPECT_EQ(e.out, want.str()) << name;
   }
 }
+
+namespace {
+
+// Starts `argv` (no shell), its output to /dev/null; the child's pid.
+pid_t spawnQuiet(const std::vector<std::string>& argv) {
+  std::vector<char*> a;
+  for (const std::string& s : argv) a.push_back(const_cast<char*>(s.c_str()));
+  a.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = -1;
+  EXPECT_EQ(posix_spawn(&pid, a[0], &fa, nullptr, a.data(), environ), 0) << argv[0];
+  posix_spawn_file_actions_destroy(&fa);
+  return pid;
+}
+
+}  // namespace
+
+// Issue 13: kill -9 at random moments of an emtc_fit writing over an existing calibration, and
+// two emtc_fit racing for one path: the path always holds one complete, valid calibration.
+TEST_F(Tools, KilledAtRandomMomentsOrRacingWritersNeverLeaveATornCalibration) {
+  ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1").code, 0);
+  const std::string old_text = slurp(path("cal.yaml"));
+  // How long a fit takes here, to spread the kills over all of it (and a little after).
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("timed.yaml") + " --order 2").code, 0);
+  const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> when(0, 1.2 * run_s);
+  int old_kept = 0, new_written = 0;
+  for (int i = 0; i < 40; ++i) {
+    const pid_t pid = spawnQuiet({kFit, path("tiny.csv"), "-o", path("cal.yaml"), "--order", "2"});
+    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    const std::string now = slurp(path("cal.yaml"));
+    ASSERT_FALSE(now.empty()) << "kill " << i;
+    Calibrationd c;
+    ASSERT_NO_THROW(c = io::calibrationFromYaml(now, "cal.yaml")) << "kill " << i << " left a torn file";
+    if (now == old_text) {
+      ++old_kept;
+    } else {
+      ASSERT_EQ(c.order(), 2);
+      ++new_written;
+      ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1").code, 0);  // the old one again
+    }
+  }
+  std::printf("40 kills over %.3f s fits: %d left the old calibration, %d the new one, none a torn or empty file\n", run_s, old_kept, new_written);
+  // Racing writers: each run of the pair leaves one whole file, of one of them.
+  for (int i = 0; i < 5; ++i) {
+    const pid_t a = spawnQuiet({kFit, path("tiny.csv"), "-o", path("race.yaml"), "--order", "1"});
+    const pid_t b = spawnQuiet({kFit, path("tiny.csv"), "-o", path("race.yaml"), "--order", "2"});
+    int sa = 0, sb = 0;
+    ::waitpid(a, &sa, 0);
+    ::waitpid(b, &sb, 0);
+    ASSERT_TRUE(WIFEXITED(sa) && WEXITSTATUS(sa) == 0 && WIFEXITED(sb) && WEXITSTATUS(sb) == 0);
+    const Calibrationd c = io::readCalibration(path("race.yaml"));
+    EXPECT_TRUE(c.order() == 1 || c.order() == 2);
+  }
+}
+

@@ -29,12 +29,16 @@ inline void emitField(YAML::Emitter& out, const EnsembleField<double>& f, Rotati
   out << YAML::EndSeq << YAML::EndMap;
 }
 
+inline constexpr std::size_t kMaxEnsembleMembers = 16;
+
 /// The ensemble of a calibration whose parts (rotation, unit, normalization) are read; errors in
 /// a member name it (ensemble.members[k]).
 inline EnsembleField<double> readEnsemble(const Reader& r, const YAML::Node& root, const CalibrationParts<double>& outer) {
   const YAML::Node e = r.child(root, "", "ensemble");
   const YAML::Node ms = r.child(e, "ensemble", "members");
   if (!ms.IsSequence() || ms.size() == 0) r.fail("ensemble.members", ms, "expected a list of members");
+  // Every correction evaluates every member: a bounded number (emtc's stacking uses a few).
+  if (ms.size() > kMaxEnsembleMembers) r.fail("ensemble.members", ms, std::to_string(ms.size()) + " members, more than the " + std::to_string(kMaxEnsembleMembers) + " emtc reads");
   const auto w = r.numbers(r.child(e, "ensemble", "weights"), "ensemble.weights", ms.size());
   std::vector<Calibrationd> members;
   for (std::size_t k = 0; k < ms.size(); ++k) {

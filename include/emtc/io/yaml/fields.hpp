@@ -10,6 +10,10 @@
 
 namespace emtc::io::yaml {
 
+/// Gaussian-process centres a file may hold: reading one factorises the n x n correlation matrix
+/// (5000: 200 MB and some seconds; emtc_fit stores one centre per station).
+inline constexpr std::size_t kMaxGpCenters = 5000;
+
 // --- grid ---------------------------------------------------------------------------------
 inline void emitLattice(YAML::Emitter& out, const GridField<double>& f, RotationMode mode) {
   out << YAML::Key << "nodes" << YAML::Value << YAML::Flow << YAML::BeginSeq << f.nodes()[0] << f.nodes()[1] << f.nodes()[2] << YAML::EndSeq;
@@ -129,7 +133,8 @@ inline GpField<double> readGp(const Reader& r, const YAML::Node& root, RotationM
     amplitude[c] = r.number(am[c], "gp.amplitude[" + std::to_string(c) + "]");
     if (!(amplitude[c] >= 0)) r.fail("gp.amplitude[" + std::to_string(c) + "]", am[c], "must not be negative");
   }
-  const auto centers = r.rows3(r.child(g, "gp", "centers"), "gp.centers");
+  // Reading a GP factorises its n x n correlation matrix: O(n^3) time and O(n^2) memory.
+  const auto centers = r.rows3(r.child(g, "gp", "centers"), "gp.centers", kMaxGpCenters);
   return GpField<double>(centers, r.outputColumns(r.child(g, "gp", "weights"), "gp.weights", centers.rows(), mode), *kernel, h, amplitude);
 }
 

@@ -8,10 +8,22 @@
 
 namespace emtc::io::yaml {
 
+inline constexpr int kMaxV1GridNodes = 32;             ///< 32^3 solves: about 6 s
+inline constexpr std::size_t kMaxV1Distorters = 64;
+
 inline PhysicsField<double> readPhysicsV1(const Reader& r, const YAML::Node& root, RotationMode mode,
                                           const CalibratedVolume<double>& volume, BoxNormalization<double>* normalization) {
   const YAML::Node ph = r.child(root, "", "physics");
   const PhysicsParameters p = readPhysicsParameters(r, ph);
+  // Reading a format-1 file runs grid_nodes^3 Newton solves, each over every dipole and plane: a
+  // file must not make a reader compute without bound (emtc_fit wrote 24 nodes, a few metal parts).
+  if (p.grid_nodes > kMaxV1GridNodes) {
+    r.fail("physics.grid_nodes", ph["grid_nodes"], "a format-1 file is tabulated when read: at most " + std::to_string(kMaxV1GridNodes) +
+           " nodes (refit it to write format 2, which stores its inverse)");
+  }
+  if (p.dipoles.size() + p.planes.size() > kMaxV1Distorters) {
+    r.fail("physics.dipoles", ph["dipoles"], "a format-1 file is tabulated when read: at most " + std::to_string(kMaxV1Distorters) + " dipoles and planes");
+  }
   if (mode == RotationMode::Euler) r.fail("rotation", root["rotation"], "the physics model corrects orientation the rotvec way (rotvec or none)");
   const PhysicsField<double> f = tabulatePhysics(p, volume, normalization);
   return mode == RotationMode::None ? f.positionOnly() : f;

@@ -33,6 +33,8 @@ class Reader {
     throw InputError(where + ": key '" + key + "': " + what);
   }
 
+  static constexpr std::size_t kMaxRows = 100000;  ///< centres, stations, facets (a table of 100,000 stations)
+
   /// parent[name], which must be there; key paths are "parent_key.name".
   YAML::Node child(const YAML::Node& parent, const std::string& parent_key, const std::string& name) const {
     const std::string key = parent_key.empty() ? name : parent_key + "." + name;
@@ -110,8 +112,11 @@ class Reader {
   }
 
   /// A non-empty list of [x, y, z].
-  Rows3 rows3(const YAML::Node& n, const std::string& key) const {
+  /// A list of [x, y, z] of at most `max_rows` entries: a file must not make the reader, or the
+  /// node correcting with it, allocate or compute without bound.
+  Rows3 rows3(const YAML::Node& n, const std::string& key, std::size_t max_rows = kMaxRows) const {
     if (!n.IsSequence() || n.size() == 0) fail(key, n, "expected a list of [x, y, z]");
+    if (n.size() > max_rows) fail(key, n, std::to_string(n.size()) + " entries, more than the " + std::to_string(max_rows) + " emtc reads");
     Rows3 m(long(n.size()), 3);
     for (std::size_t i = 0; i < n.size(); ++i) {
       const auto v = numbers(n[i], key + "[" + std::to_string(i) + "]", 3);

@@ -47,6 +47,8 @@ inline CalibratedVolume<double> readVolume(const Reader& r, const YAML::Node& ro
   const YAML::Node h = r.optional(vol, "hull");
   if (h.IsDefined()) {
     if (!h.IsSequence()) r.fail("volume.hull", h, "expected a list of facets [nx, ny, nz, d]");
+    // Every reading is tested against every facet: a bounded number (a hull of n stations has at most 2n - 4).
+    if (h.size() > Reader::kMaxRows) r.fail("volume.hull", h, std::to_string(h.size()) + " facets, more than the " + std::to_string(Reader::kMaxRows) + " emtc reads");
     for (std::size_t i = 0; i < h.size(); ++i) {
       const auto f = r.numbers(h[i], "volume.hull[" + std::to_string(i) + "]", 4);
       v.hull.emplace_back(f[0], f[1], f[2], f[3]);

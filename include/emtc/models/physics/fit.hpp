@@ -106,8 +106,9 @@ inline PhysicsParameters unpackPhysics(const PhysicsParameters& shape, const Eig
 
 /// Weighted residuals of the table under parameters p: reported minus predicted position, and
 /// the rotation vector between them times `rotation_weight` (length per radian).
-inline Eigen::VectorXd physicsResiduals(const CalibrationTabled& table, const PhysicsParameters& p, double rotation_weight) {
-  const PhysicsForward f(p);
+template <typename Forward = PhysicsForward>
+Eigen::VectorXd physicsResiduals(const CalibrationTabled& table, const PhysicsParameters& p, double rotation_weight) {
+  const Forward f(p);
   const bool o = table.hasOrientation();
   Eigen::VectorXd r((o ? 6 : 3) * long(table.size()));
   long i = 0;
@@ -127,11 +128,12 @@ inline Eigen::VectorXd physicsResiduals(const CalibrationTabled& table, const Ph
 
 /// Levenberg-Marquardt: each step minimises |J d + r|^2 + mu |D d|^2 by QR of [J; sqrt(mu) D]
 /// (Marquardt's scaling D = column norms of J), never the normal equations.
-inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, double rotation_weight, int iterations,
+template <typename Forward = PhysicsForward>
+double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, double rotation_weight, int iterations,
                                  const PhysicsBounds& bounds) {
   Eigen::VectorXd x = packPhysics(*p, bounds);
   const PhysicsParameters shape = *p;
-  Eigen::VectorXd r = physicsResiduals(table, unpackPhysics(shape, x, bounds), rotation_weight);
+  Eigen::VectorXd r = physicsResiduals<Forward>(table, unpackPhysics(shape, x, bounds), rotation_weight);
   double cost = r.squaredNorm(), mu = 1e-3;
   const long n = x.size();
   for (int it = 0; it < iterations && n > 0; ++it) {
@@ -141,8 +143,8 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
       Eigen::VectorXd xp = x, xm = x;
       xp[k] += h;
       xm[k] -= h;
-      j.col(k) = (physicsResiduals(table, unpackPhysics(shape, xp, bounds), rotation_weight) -
-                  physicsResiduals(table, unpackPhysics(shape, xm, bounds), rotation_weight)) / (2 * h);
+      j.col(k) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) -
+                  physicsResiduals<Forward>(table, unpackPhysics(shape, xm, bounds), rotation_weight)) / (2 * h);
     }
     Eigen::VectorXd d = j.colwise().norm().transpose().cwiseMax(1e-12);
     bool improved = false;
@@ -154,7 +156,7 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
       rhs.head(r.size()) = -r;
       const Eigen::VectorXd step = a.householderQr().solve(rhs);
       const Eigen::VectorXd xn = x + step;
-      const Eigen::VectorXd rn = physicsResiduals(table, unpackPhysics(shape, xn, bounds), rotation_weight);
+      const Eigen::VectorXd rn = physicsResiduals<Forward>(table, unpackPhysics(shape, xn, bounds), rotation_weight);
       if (rn.squaredNorm() < cost) {
         const double gain = (cost - rn.squaredNorm()) / cost;
         x = xn;
@@ -174,10 +176,11 @@ inline double levenbergMarquardt(const CalibrationTabled& table, PhysicsParamete
 }
 
 /// Fits every start (on all cores) and keeps the best in *p if it lowers *cost by at least 1%.
-inline bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
+template <typename Forward = PhysicsForward>
+bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
                           int iterations, const PhysicsBounds& bounds, PhysicsParameters* p, double* cost) {
   std::vector<double> costs(tries.size());
-  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt(table, &tries[i], rotation_weight, iterations, bounds); });
+  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, iterations, bounds); });
   const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
   if (!(costs[best] < 0.99 * *cost)) return false;
   *p = tries[best];
@@ -188,7 +191,8 @@ inline bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsPar
 }  // namespace physics_detail
 
 /// Fits the physics model to the table (rotvec; position only without orientation columns).
-inline FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& po, const FitOptions& options) {
+template <typename Forward = PhysicsForward>  // a template only to be compiled where it is used (forward.hpp)
+FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& po, const FitOptions& options) {
   checkTable(table, options.rotation);
   if (options.rotation == RotationMode::Euler) throw FitError("the physics model corrects orientation the rotvec way; use --rotation rotvec");
   const long per = table.hasOrientation() ? 6 : 3;
@@ -246,7 +250,7 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
 
   double cost = 0;
   if (po.start) {
-    cost = physics_detail::levenbergMarquardt(fitted_on, &p, rotation_weight, po.iterations, bounds);
+    cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, po.iterations, bounds);
   } else {
     // Planes normal to the hemisphere axis: each new plane starts at several offsets (beyond the
     // stations, behind the transmitter), the best fit kept.
@@ -257,7 +261,7 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
       near = std::min(near, up.dot(s.measured.position));
     }
     const double tx_at = up.dot(p.transmitter_position);
-    cost = physics_detail::physicsResiduals(fitted_on, p, rotation_weight).squaredNorm();
+    cost = physics_detail::physicsResiduals<Forward>(fitted_on, p, rotation_weight).squaredNorm();
     std::vector<double> offsets;
     for (double f : {0.05, 0.15, 0.3, 0.5}) {
       offsets.push_back(far + f * extent);
@@ -272,7 +276,7 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
         pl.strength = 0.1;
         tries[i].planes.push_back(pl);
       }
-      if (!physics_detail::keepBestStart(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another plane explains nothing more
+      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another plane explains nothing more
     }
     // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
     // calibrated volume), the best fit kept.
@@ -291,10 +295,10 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
         d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
         t.dipoles.push_back(d);
       }
-      if (!physics_detail::keepBestStart(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another dipole explains nothing more
+      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another dipole explains nothing more
     }
     // A last joint refinement of everything.
-    cost = physics_detail::levenbergMarquardt(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds);
+    cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds);
   }
   p.rms_residual = std::sqrt(cost / double(per * long(fitted_on.size())));
   // Position only (rotation none): the tabulated rotations are zero, the volume's cap too.
@@ -303,7 +307,7 @@ inline FitResult<double> fitPhysics(const CalibrationTabled& table, const Physic
   parts.rotation = options.rotation;
   parts.length_unit = table.length_unit;
   parts.volume = calibratedVolume(table, RotationMode::RotVec, options);
-  PhysicsField<double> field = tabulatePhysics(p, parts.volume, &parts.normalization);
+  PhysicsField<double> field = tabulatePhysics<Forward>(p, parts.volume, &parts.normalization);
   if (options.rotation == RotationMode::None) {
     field = field.positionOnly();
     parts.volume = calibratedVolume(table, RotationMode::None, options);

@@ -21,10 +21,14 @@
 
 namespace emtc {
 
-/// The forward model of PhysicsParameters: what the tracker reports for a true pose.
-class PhysicsForward {
+/// The forward model of PhysicsParameters: what the tracker reports for a true pose. A template
+/// (on the dipole tracker simulator) only so that a file including this header compiles the
+/// simulator's solvers when it uses them: every file of the library includes it through the
+/// calibration reader, and few tabulate or fit. Use PhysicsForward.
+template <typename Tracker = sim::DipoleTrackerd>
+class BasicPhysicsForward {
  public:
-  explicit PhysicsForward(const PhysicsParameters& p) : p_(p) {
+  explicit BasicPhysicsForward(const PhysicsParameters& p) : p_(p) {
     tracker_.k = 1;  // the source constant cancels: metal terms scale with it
     tracker_.hemisphere = p.hemisphere;
     const Eigen::Matrix3d rt = p.transmitter_orientation.conjugate().toRotationMatrix();
@@ -85,13 +89,17 @@ class PhysicsForward {
 
  private:
   PhysicsParameters p_;
-  sim::DipoleTrackerd tracker_;
+  Tracker tracker_;
 };
+
+using PhysicsForward = BasicPhysicsForward<>;
 
 /// The physics model's tabulated inverse over `volume`'s box (grown by p.grid_extension): per
 /// node (a measured position), the position error and the rotation vector of E^-1 at the true
-/// position found by Newton; `normalization` is set to the grown box.
-inline PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const CalibratedVolume<double>& volume,
+/// position found by Newton; `normalization` is set to the grown box. (A template for the same
+/// reason as BasicPhysicsForward.)
+template <typename Forward = PhysicsForward>
+PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const CalibratedVolume<double>& volume,
                                             BoxNormalization<double>* normalization) {
   const Eigen::Vector3d lo = volume.box.min(), hi = volume.box.max();
   const Eigen::Vector3d grow = (hi - lo) * p.grid_extension;
@@ -101,7 +109,7 @@ inline PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const Ca
   GridField<double>::Values values = GridField<double>::Values::Zero(long(GridField<double>::nodeCount(nodes)), 6);
   GridField<double> shape(nodes, values);
   std::vector<char> ok(std::size_t(values.rows()), 0);
-  const PhysicsForward forward(p);
+  const Forward forward(p);
   const double tol = 1e-10 * std::max(1.0, (hi - lo).norm());
   parallelFor(std::size_t(n), [&](std::size_t k) {
     for (int j = 0; j < n; ++j)
@@ -133,5 +141,13 @@ inline PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const Ca
   *normalization = norm;
   return PhysicsField<double>(GridField<double>(nodes, values), p);
 }
+
+#ifdef EMTC_FITTING_COMPILED
+// Compiled once, in emtc::fitting (src/fitting/local_models.cpp; see
+// emtc/detail/fitting_instantiations.hpp): every file that reads calibrations would otherwise
+// compile the simulator's Newton solves for format-1 physics files (about 10 s each).
+extern template PhysicsField<double> tabulatePhysics<PhysicsForward>(const PhysicsParameters&, const CalibratedVolume<double>&,
+                                                                     BoxNormalization<double>*);
+#endif
 
 }  // namespace emtc

@@ -1,0 +1,19 @@
+// Fuzzes the robot model check (urdfdom underneath): any text either checks (frames returned)
+// or throws InputError naming the source; it never crashes or throws anything else.
+#include "emtc/ros/robot_model_check.h"
+#include "fuzz_support.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const unsigned char* data, std::size_t size) {
+  const std::string xml(reinterpret_cast<const char*>(data), size);
+  try {
+    (void)emtc::checkOutputFramesAgainstUrdf(xml, "fuzz.urdf", {"sensor_1", "hand", "base_link"}, "tracker");
+  } catch (const emtc::InputError& e) {
+    emtc::fuzz::checkNamesWhere(e, "fuzz.urdf", "");
+  }
+  try {
+    (void)emtc::fixedTransformFromUrdf(xml, "fuzz.urdf", "world", "tracker");
+  } catch (const emtc::InputError& e) {
+    emtc::fuzz::checkNamesWhere(e, "fuzz.urdf", "");
+  }
+  return 0;
+}
