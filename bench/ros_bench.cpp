@@ -254,7 +254,7 @@ int abuse(ros::Publisher& pub, double seconds, const std::string& rss_node) {
     std::this_thread::sleep_for(std::chrono::microseconds(500));  // about 2000 messages/s, 32,000 transforms/s
   }
   ros::WallDuration(1.0).sleep();
-  std::printf("abuse: %ld messages (%ld good sensor readings among them), %ld corrected sensor transforms out, %ld of them invalid; "
+  std::printf("abuse: %ld messages (%ld sensor readings left unmodified among them), %ld corrected sensor transforms out, %ld of them invalid; "
               "%ld unique frame names; resident memory after 10 s %ld kB, at the end %ld kB (%+ld kB)\n",
               sent, good_in, good_out.load(), invalid.load(), flood, rss_first, rss_last, rss_last - rss_first);
   std::fflush(stdout);

@@ -16,6 +16,8 @@ OUT=$EMTC_BUILD/fuzz
 cmake -S "$EMTC_ROOT/test/fuzz" -B "$OUT" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE= >/dev/null
 cmake --build "$OUT" -j "$JOBS" -- $(printf 'fuzz_%s ' "${HARNESSES[@]}") >"$OUT/build.log" 2>&1 || { tail -30 "$OUT/build.log"; exit 1; }
 mkdir -p "$OUT/artifacts" "$OUT/logs"
+# Leaks are reported (libFuzzer's default), except urdfdom's own (test/fuzz/lsan.supp says why).
+export LSAN_OPTIONS="suppressions=$EMTC_ROOT/test/fuzz/lsan.supp:print_suppressions=0"
 run_one() {
   local name=$1 seconds=$2 out=$3 root=$4
   mkdir -p "$out/corpus/$name"
@@ -31,7 +33,7 @@ for name in "${HARNESSES[@]}"; do
   log=$OUT/logs/$name.log
   execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || echo "?")
   cov=$(grep -oE '(cov|ft): [0-9]+' "$log" | tail -2 | tr '\n' ' ')
-  if grep -qE 'ERROR: (libFuzzer|AddressSanitizer|UndefinedBehaviorSanitizer)|runtime error|emtc fuzz invariant broken' "$log"; then
+  if grep -qE 'ERROR: (libFuzzer|AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer)|runtime error|emtc fuzz invariant broken' "$log"; then
     echo "fuzz_$name: FAILED after $execs executions (see $log and $OUT/artifacts/$name-*)"
     grep -E 'invariant broken|runtime error|ERROR:' "$log" | head -5
     status=1

@@ -427,7 +427,7 @@ pid_t spawnQuiet(const std::vector<std::string>& argv) {
 // two emtc_fit racing for one path: the path always holds one complete, valid calibration.
 TEST_F(Tools, KilledAtRandomMomentsOrRacingWritersNeverLeaveATornCalibration) {
   ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1").code, 0);
-  const std::string old_text = slurp(path("cal.yaml"));
+  std::string old_text = slurp(path("cal.yaml"));
   // How long a fit takes here, to spread the kills over all of it (and a little after).
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("timed.yaml") + " --order 2").code, 0);
@@ -451,6 +451,7 @@ TEST_F(Tools, KilledAtRandomMomentsOrRacingWritersNeverLeaveATornCalibration) {
       ASSERT_EQ(c.order(), 2);
       ++new_written;
       ASSERT_EQ(runTool(kFit + " " + path("tiny.csv") + " -o " + path("cal.yaml") + " --order 1").code, 0);  // the old one again
+      old_text = slurp(path("cal.yaml"));  // (its provenance carries the time of writing)
     }
   }
   std::printf("40 kills over %.3f s fits: %d left the old calibration, %d the new one, none a torn or empty file\n", run_s, old_kept, new_written);

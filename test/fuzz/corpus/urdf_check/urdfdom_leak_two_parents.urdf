@@ -1,0 +1,1 @@
+<robot name='arm'><link name='world'/><link name='link1'/><link name='sensor_1'/><joint name='j1' type='revolute'><parent link='link1'/><child link='link1'/><axis xyz='0 0 1'/><limit lower='-1' upr='1' effort='1' velocity='1'/></joint><joint name='j4' type='fixed'><parent link='link1'/><child link='sensor_1'/></joint></robot>
