@@ -12,10 +12,13 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(urdfdom REQUIRED)
 set(EMTC_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../../include)
-# -O1 and no recovery: any sanitizer report is a crash libFuzzer keeps.
-set(EMTC_FUZZ_FLAGS -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+# -O2 (Eigen at -O1 under ASan runs a format-1 physics read 400 times slower than natively, which
+# libFuzzer reports as a timeout) and no recovery: any sanitizer report is a crash libFuzzer keeps.
+set(EMTC_FUZZ_FLAGS -O2 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+    -fsanitize-coverage-ignorelist=${CMAKE_CURRENT_SOURCE_DIR}/coverage_ignore.txt)
 function(emtc_add_fuzzer name)
   add_executable(${name} ${ARGN})
+  set_source_files_properties(${ARGN} PROPERTIES OBJECT_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/coverage_ignore.txt)
   target_include_directories(${name} PRIVATE ${EMTC_INCLUDE})
   target_compile_options(${name} PRIVATE ${EMTC_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
