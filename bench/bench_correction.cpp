@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <map>
 #include <random>
@@ -74,6 +75,41 @@ struct SeedBaseline {
   }
 };
 
+// --- the honest baseline: the seed's equations as a competent user writes them -------------
+// Each monomial evaluated once (still std::pow) and used for all six sums; the rotation applied
+// the seed's way (measured angles, M, M*, M~ = M M*, corrected angles), as SeedBaseline does.
+struct SeedLiteral {
+  SeedBaseline base;
+  explicit SeedLiteral(const Calibrationd& cal) : base(cal) {}
+
+  Posed correct(const Posed& in) const {
+    const auto& b = base;
+    const double x = (in.position.x() - b.center.x()) / b.half_extent.x();
+    const double y = (in.position.y() - b.center.y()) / b.half_extent.y();
+    const double z = (in.position.z() - b.center.z()) / b.half_extent.z();
+    double e[6] = {0, 0, 0, 0, 0, 0};
+    for (std::size_t j = 0; j < b.powers.size(); ++j) {
+      const double m = std::pow(x, b.powers[j][0]) * std::pow(y, b.powers[j][1]) * std::pow(z, b.powers[j][2]);
+      for (int k = 0; k < 6; ++k) e[k] += b.c[k][j] * m;
+    }
+    Posed out;
+    out.position = in.position + Eigen::Vector3d(e[0], e[1], e[2]);
+    const Eigen::Matrix3d mm = in.orientation.toRotationMatrix().transpose();
+    const double a = std::atan2(mm(0, 1), mm(0, 0)), be = -std::asin(mm(0, 2)), g = std::atan2(mm(1, 2), mm(2, 2));
+    Eigen::Matrix3d m_star;
+    if (b.mode == RotationMode::Euler) {
+      m_star = SeedBaseline::matrix(e[3], e[4], e[5]);
+    } else {
+      const Eigen::Vector3d w(e[3], e[4], e[5]);
+      m_star = Eigen::AngleAxisd(-w.norm(), w.normalized()).toRotationMatrix();
+    }
+    const Eigen::Matrix3d mt = SeedBaseline::matrix(a, be, g) * m_star;
+    const double ca = std::atan2(mt(0, 1), mt(0, 0)), cb = -std::asin(mt(0, 2)), cg = std::atan2(mt(1, 2), mt(2, 2));
+    out.orientation = Eigen::Quaterniond(SeedBaseline::matrix(ca, cb, cg).transpose());
+    return out;
+  }
+};
+
 // --- shared fixtures ----------------------------------------------------------------------
 CalibrationTabled makeTable(long stations, std::uint32_t seed) {
   std::mt19937 rng(seed);
@@ -134,6 +170,16 @@ void BM_CorrectSeedBaseline(benchmark::State& state) {
   }
 }
 
+void BM_CorrectSeedLiteral(benchmark::State& state) {
+  const SeedLiteral base(calibration(int(state.range(0)), RotationMode(state.range(1))));
+  const auto q = queries(1024);
+  std::size_t i = 0;
+  for (auto _ : state) {
+    Posed c = base.correct(q[i++ & 1023]);
+    benchmark::DoNotOptimize(c);
+  }
+}
+
 void poseArgs(benchmark::internal::Benchmark* b) {
   for (int order : {3, 5})
     for (RotationMode m : {RotationMode::RotVec, RotationMode::Euler}) b->Args({order, int(m)});
@@ -143,6 +189,7 @@ void poseArgs(benchmark::internal::Benchmark* b) {
 BENCHMARK_TEMPLATE(BM_Correct, double)->Apply(poseArgs);
 BENCHMARK_TEMPLATE(BM_Correct, float)->Apply(poseArgs);
 BENCHMARK(BM_CorrectSeedBaseline)->Apply(poseArgs);
+BENCHMARK(BM_CorrectSeedLiteral)->Apply(poseArgs);
 
 // --- the other models (one pose, double, rotvec; fitted to the same 500-station table) -----------
 const char* const kModelNames[] = {"grid 6^3", "rbf r3, 500 centres", "lookup bump", "ridge order 5"};
@@ -175,30 +222,52 @@ void BM_CorrectModel(benchmark::State& state) {
 BENCHMARK(BM_CorrectModel)->ArgName("model")->DenseRange(0, 3);
 
 // --- a batch ---------------------------------------------------------------------------------
+template <typename Scalar>
 void BM_CorrectBatch(benchmark::State& state) {
-  const Calibrationd& cal = calibration(int(state.range(0)), RotationMode(state.range(1)));
-  const auto q = queries(4096);
-  std::vector<Posed> out(q.size());
+  const Calibration<Scalar> cal = calibration(int(state.range(0)), RotationMode(state.range(1))).template cast<Scalar>();
+  std::vector<Pose<Scalar>> q;
+  for (const auto& p : queries(4096)) q.push_back(p.template cast<Scalar>());
+  std::vector<Pose<Scalar>> out(q.size());
   for (auto _ : state) {
     cal.correct(q.data(), out.data(), q.size());
     benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * long(q.size()));
 }
 
-void BM_CorrectBatchSeedBaseline(benchmark::State& state) {
-  const SeedBaseline base(calibration(int(state.range(0)), RotationMode(state.range(1))));
+template <typename Baseline>
+void BM_CorrectBatchBaseline(benchmark::State& state) {
+  const Baseline base(calibration(int(state.range(0)), RotationMode(state.range(1))));
   const auto q = queries(4096);
   std::vector<Posed> out(q.size());
   for (auto _ : state) {
     for (std::size_t i = 0; i < q.size(); ++i) out[i] = base.correct(q[i]);
     benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * long(q.size()));
 }
 
-BENCHMARK(BM_CorrectBatch)->Apply(poseArgs);
-BENCHMARK(BM_CorrectBatchSeedBaseline)->Apply(poseArgs);
+BENCHMARK_TEMPLATE(BM_CorrectBatch, double)->Apply(poseArgs);
+BENCHMARK_TEMPLATE(BM_CorrectBatch, float)->Apply(poseArgs);
+BENCHMARK_TEMPLATE(BM_CorrectBatchBaseline, SeedBaseline)->Apply(poseArgs);
+BENCHMARK_TEMPLATE(BM_CorrectBatchBaseline, SeedLiteral)->Apply(poseArgs);
+
+// --- the machine's clock, for the fraction of the arithmetic limit -------------------------
+// A chain of dependent integer additions runs at one a cycle on every x86 core.
+void BM_ClockCycle(benchmark::State& state) {
+  for (auto _ : state) {
+    std::uint64_t x = 0;
+    for (int i = 0; i < 1000; ++i) {
+      x += std::uint64_t(i);
+      asm volatile("" : "+r"(x));
+    }
+    benchmark::DoNotOptimize(x);
+  }
+  state.SetItemsProcessed(state.iterations() * 1000);
+}
+BENCHMARK(BM_ClockCycle);
 
 // --- fitting ---------------------------------------------------------------------------------
 void BM_Fit(benchmark::State& state) {
@@ -228,21 +297,41 @@ class RatioReporter : public benchmark::ConsoleReporter {
   }
   void Finalize() override {
     ConsoleReporter::Finalize();
-    std::printf("\nemtc against the seed-style baseline (same process, same calibration, same poses)\n");
-    std::printf("%-34s %12s %12s %12s %9s\n", "case", "emtc double", "emtc float", "baseline", "speed-up");
+    // The order-r rotvec correction's arithmetic, per pose: normalisation 6, axis powers 3(r-1),
+    // basis 2n, six sums 12n, exp series and quaternion product, normalisation ~70. The limit:
+    // AVX2 + FMA (the batch kernel's choice where the CPU has it): 2 FMAs a cycle on 4 doubles =
+    // 16 flops (32 in float); SSE2 without FMA: 2 multiplications and 2 additions on 2 = 8 (16).
+    const double cycle_ns = ns_["BM_ClockCycle"] / 1000;
+#if EMTC_AVX2_DISPATCH
+    const bool avx2 = detail::cpuHasAvx2Fma();
+#else
+    const bool avx2 = false;
+#endif
+    const double peak_double = avx2 ? 16 : 8;
+    auto flops = [](int order) { return 6 + 3 * (order - 1) + 14 * termCount(order) + 70; };
+    std::printf("\nemtc against the plain seed-literal baseline (each monomial once, std::pow, the seed's M, M* and\n"
+                "angle extraction) and the term-by-term one (three std::pow a term, each output its own sum);\n"
+                "same process, same calibration, same poses. Clock: %.2f GHz (dependent additions); batch kernel: %s.\n",
+                cycle_ns > 0 ? 1 / cycle_ns : 0.0, avx2 ? "AVX2 + FMA" : "SSE2");
+    std::printf("%-31s %11s %11s %11s %11s %9s %9s %8s\n", "case", "emtc double", "emtc float", "literal", "term-wise", "x literal",
+                "x termwise", "of limit");
     for (const char* kind : {"one pose", "batch of 4096 (per pose)"}) {
       for (int order : {3, 5}) {
         for (int mode : {int(RotationMode::RotVec), int(RotationMode::Euler)}) {
           const std::string args = "/order:" + std::to_string(order) + "/mode:" + std::to_string(mode);
           const bool batch = kind[0] == 'b';
-          const double d = ns_[(batch ? "BM_CorrectBatch" : "BM_Correct<double>") + args] / (batch ? 4096 : 1);
-          const double f = batch ? 0 : ns_["BM_Correct<float>" + args];
-          const double b = ns_[(batch ? "BM_CorrectBatchSeedBaseline" : "BM_CorrectSeedBaseline") + args] / (batch ? 4096 : 1);
-          const std::string name = std::string(kind) + ", order " + std::to_string(order) + ", " +
+          const double per = batch ? 4096 : 1;
+          const double d = ns_[(batch ? "BM_CorrectBatch<double>" : "BM_Correct<double>") + args] / per;
+          const double f = ns_[(batch ? "BM_CorrectBatch<float>" : "BM_Correct<float>") + args] / per;
+          const double lit = ns_[(batch ? "BM_CorrectBatchBaseline<SeedLiteral>" : "BM_CorrectSeedLiteral") + args] / per;
+          const double b = ns_[(batch ? "BM_CorrectBatchBaseline<SeedBaseline>" : "BM_CorrectSeedBaseline") + args] / per;
+          const std::string name = std::string(batch ? "batch, per pose" : "one pose") + ", order " + std::to_string(order) + ", " +
                                    std::string(toString(RotationMode(mode)));
-          char fs[32] = "-";
-          if (f > 0) std::snprintf(fs, sizeof fs, "%.1f ns", f);
-          std::printf("%-34s %9.1f ns %12s %9.1f ns %8.1fx\n", name.c_str(), d, fs, b, b / d);
+          char limit[32] = "-";
+          if (batch && mode == int(RotationMode::RotVec) && cycle_ns > 0) {
+            std::snprintf(limit, sizeof limit, "%.0f%%", 100 * (flops(order) / peak_double * cycle_ns) / d);
+          }
+          std::printf("%-31s %8.1f ns %8.1f ns %8.1f ns %8.1f ns %8.1fx %8.1fx %8s\n", name.c_str(), d, f, lit, b, lit / d, b / d, limit);
         }
       }
     }

@@ -32,7 +32,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh)
     : TfCorrectionNode(nh, pnh, readNodeConfig(pnh)) {}
 
 TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, const NodeConfig& node)
-    : nh_(nh), pnh_(pnh), updater_(nh, pnh), node_(node) {
+    : nh_(nh), pnh_(pnh), node_(node) {
   TfCorrector::Config config;
   config.tracker_frame = node.tracker_frame;
   config.out_of_volume = node.out_of_volume;
@@ -80,19 +80,17 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     pc.sensors.push_back({nh_.resolveName(t.input), nh_.resolveName(t.output), calibrationFor(t.calibration, where)});
     auto topic = std::make_unique<PoseTopic>();
     topic->corrector = std::make_unique<TfCorrector>(std::move(pc));
-    topic->pub = nh_.advertise<geometry_msgs::PoseStamped>(t.output, 100);
-    if (!t.covariance_output.empty()) topic->covariance_pub = nh_.advertise<geometry_msgs::PoseWithCovarianceStamped>(t.covariance_output, 100);
-    PoseTopic* raw = topic.get();
-    topic->sub = nh_.subscribe<geometry_msgs::PoseStamped>(
-        t.input, 100, [this, raw](const geometry_msgs::PoseStamped::ConstPtr& m) { onPose(*raw, m); }, ros::VoidConstPtr(),
-        ros::TransportHints().tcpNoDelay());
+    topic->input = t.input;
+    topic->output = t.output;
+    topic->covariance_output = t.covariance_output;
     pose_topics_.push_back(std::move(topic));
     pose_locations_.push_back(t.calibration);
   }
   if (config.sensors.empty()) {
     ROS_INFO("emtc: correcting %zu pose topic(s), no tf frames", pose_topics_.size());
-    reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
+    connect();
     subscribeExchange();
+    master_watch_ = std::thread([this] { watchMaster(); });
     return;
   }
   config.calibration_from_tracker = calibrationFrameTransform(config.tracker_frame);
@@ -120,9 +118,8 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   last_counters_ = corrector_->counters();
   last_diag_ = ros::WallTime::now();
 
+  registration_tf_ = registration_tf;
   if (registration_tf) {
-    registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
-    registration_broadcaster_->sendTransform(*registration_tf);
     ROS_INFO("emtc: tracker frame '%s' registered in '%s' (static tf from the calibration's registration)",
              registration_tf->child_frame_id.c_str(), registration_tf->header.frame_id.c_str());
   }
@@ -131,17 +128,15 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   if (node.static_tf || !mappings_.empty()) {
     // Latched: a late subscriber gets the last message, so each one holds every static transform.
     static_ = std::make_unique<StaticTransforms>(mappings_);
-    static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf_static", 10, true);
-    static_sub_ = nh_.subscribe("tf_static_raw", 10, &TfCorrectionNode::onStaticTf, this);
   }
-  pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
-  sub_ = nh_.subscribe("tf_raw", 100, &TfCorrectionNode::onTf, this, ros::TransportHints().tcpNoDelay());
-  reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
-  updater_.setHardwareID("emtc:" + corrector_->config().tracker_frame);
-  updater_.add("tf correction", this, &TfCorrectionNode::diagnose);
-  diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
+  connect();
+  diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) {
+    std::shared_lock<std::shared_mutex> handles(handles_mutex_);
+    if (updater_) updater_->update();
+  });
 
   subscribeExchange();
+  master_watch_ = std::thread([this] { watchMaster(); });
   std::string frames;
   for (const SensorFrame& s : corrector_->config().sensors) frames += " " + s.frame + "->" + s.output_frame;
   ROS_INFO("emtc: correcting%s in '%s' (%s -> %s, %s, out_of_volume %s)", frames.c_str(),
@@ -151,7 +146,95 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
 }
 
 TfCorrectionNode::~TfCorrectionNode() {
+  {
+    std::lock_guard<std::mutex> lock(master_watch_mutex_);
+    stopping_ = true;
+  }
+  master_watch_stop_.notify_all();
+  if (master_watch_.joinable()) master_watch_.join();
   for (long id : exchange_ids_) CalibrationExchange::instance().unsubscribe(id);
+}
+
+void TfCorrectionNode::connect() {
+  // Subscribers and the service first, outside handles_mutex_: dropping one waits for its
+  // callbacks that are running, and those take handles_mutex_ to publish.
+  sub_ = ros::Subscriber();
+  static_sub_ = ros::Subscriber();
+  reload_srv_ = ros::ServiceServer();
+  for (auto& t : pose_topics_) t->sub = ros::Subscriber();
+  {
+    std::unique_lock<std::shared_mutex> handles(handles_mutex_);
+    // A topic is registered with the master only when it is advertised with no handle left.
+    pub_ = ros::Publisher();
+    static_pub_ = ros::Publisher();
+    registration_broadcaster_.reset();
+    updater_.reset();
+    for (auto& t : pose_topics_) {
+      t->pub = ros::Publisher();
+      t->covariance_pub = ros::Publisher();
+      t->pub = nh_.advertise<geometry_msgs::PoseStamped>(t->output, 100);
+      if (!t->covariance_output.empty()) t->covariance_pub = nh_.advertise<geometry_msgs::PoseWithCovarianceStamped>(t->covariance_output, 100);
+    }
+    if (corrector_) {
+      if (registration_tf_) {
+        registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
+        registration_broadcaster_->sendTransform(*registration_tf_);
+      }
+      if (static_) {
+        // Latched: a late subscriber gets the last message, so each one holds every static transform.
+        static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf_static", 10, true);
+        tf2_msgs::TFMessage out;
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          for (const FrameTransform& t : static_->all()) {
+            out.transforms.push_back(transformToMsg(t.pose, t.parent, t.child, ros::Time().fromNSec(std::uint64_t(t.stamp_ns))));
+          }
+        }
+        if (!out.transforms.empty()) static_pub_.publish(out);  // what a new master's nodes would have missed
+      }
+      pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
+      updater_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
+      updater_->setHardwareID("emtc:" + corrector_->config().tracker_frame);
+      updater_->add("tf correction", this, &TfCorrectionNode::diagnose);
+    }
+  }
+  for (auto& t : pose_topics_) {
+    PoseTopic* raw = t.get();
+    t->sub = nh_.subscribe<geometry_msgs::PoseStamped>(
+        t->input, 100, [this, raw](const geometry_msgs::PoseStamped::ConstPtr& m) { onPose(*raw, m); }, ros::VoidConstPtr(),
+        ros::TransportHints().tcpNoDelay());
+  }
+  if (corrector_) {
+    if (static_) static_sub_ = nh_.subscribe("tf_static_raw", 10, &TfCorrectionNode::onStaticTf, this);
+    sub_ = nh_.subscribe("tf_raw", 100, &TfCorrectionNode::onTf, this, ros::TransportHints().tcpNoDelay());
+  }
+  reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
+}
+
+void TfCorrectionNode::watchMaster() {
+  std::unique_lock<std::mutex> lock(master_watch_mutex_);
+  while (!master_watch_stop_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; })) {
+    lock.unlock();
+    if (!ros::master::check()) {
+      if (!master_lost_) {
+        ROS_WARN("emtc: the ROS master at %s does not answer; correcting on over the connections already made", ros::master::getURI().c_str());
+      }
+      master_lost_ = true;
+    } else {
+      // A new master has a new /run_id; one restarted within a second is seen by that alone.
+      std::string run_id;
+      ros::param::get("/run_id", run_id);
+      const bool restarted = master_lost_ || (!run_id.empty() && !master_run_id_.empty() && run_id != master_run_id_);
+      if (!run_id.empty()) master_run_id_ = run_id;
+      if (restarted && ros::ok()) {
+        master_lost_ = false;
+        ROS_WARN("emtc: the ROS master answers again; registering this node's topics and services with it");
+        connect();
+        ++reconnects_;
+      }
+    }
+    lock.lock();
+  }
 }
 
 void TfCorrectionNode::subscribeExchange() {
@@ -223,6 +306,12 @@ void TfCorrectionNode::checkRobotModel() {
   }
 }
 
+void TfCorrectionNode::rearmAll() {
+  // Under mutex_. The tf corrector and every pose topic's forget their frames' stamp order.
+  if (corrector_) corrector_->rearm();
+  for (auto& t : pose_topics_) t->corrector->rearm();
+}
+
 std::int64_t TfCorrectionNode::clockNowNs() {
   // Under mutex_. ROS time (sim time from /clock when /use_sim_time); 0 before the first /clock.
   const std::int64_t now = ros::Time::isValid() ? stampNs(ros::Time::now()) : 0;
@@ -230,8 +319,7 @@ std::int64_t TfCorrectionNode::clockNowNs() {
   // clears its buffer, every frame's stamp order starts again.
   if (now > 0 && now < last_clock_ns_) {
     ROS_WARN("emtc: time went back by %.3f s; every frame's stamps start again", 1e-9 * double(last_clock_ns_ - now));
-    if (corrector_) corrector_->rearm();
-    for (auto& t : pose_topics_) t->corrector->rearm();
+    rearmAll();
   }
   if (now > 0) last_clock_ns_ = now;
   return now;
@@ -265,6 +353,7 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   geometry_msgs::PoseStamped c;
   c.header = msg->header;
   poseToMsg(r.pose, &c.pose.position, &c.pose.orientation);
+  std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   topic.pub.publish(c);
   if (covariance) {
     geometry_msgs::PoseWithCovarianceStamped w;
@@ -305,6 +394,7 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
       }
     }, now);
   }
+  std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   if (!out->transforms.empty()) pub_.publish(out);
 }
 
@@ -318,9 +408,13 @@ void TfCorrectionNode::onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   }
   if (!changed) return;
   tf2_msgs::TFMessage out;
-  for (const FrameTransform& t : static_->all()) {
-    out.transforms.push_back(transformToMsg(t.pose, t.parent, t.child, ros::Time().fromNSec(std::uint64_t(t.stamp_ns))));
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const FrameTransform& t : static_->all()) {
+      out.transforms.push_back(transformToMsg(t.pose, t.parent, t.child, ros::Time().fromNSec(std::uint64_t(t.stamp_ns))));
+    }
   }
+  std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   static_pub_.publish(out);
 }
 
@@ -341,8 +435,7 @@ bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::
   }
   std::lock_guard<std::mutex> lock(mutex_);
   // A reload also re-arms the stamp order: whatever time the frames are at now goes out.
-  if (corrector_) corrector_->rearm();
-  for (auto& t : pose_topics_) t->corrector->rearm();
+  rearmAll();
   for (std::size_t i = 0; i < calibration_locations_.size(); ++i) corrector_->setCalibration(i, loaded[calibration_locations_[i]]);
   for (std::size_t i = 0; i < pose_topics_.size(); ++i) pose_topics_[i]->corrector->setCalibration(0, loaded[pose_locations_[i]]);
   res.success = true;
@@ -383,6 +476,7 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
   long uncalibrated = 0;
   for (std::size_t i = 0; i < counters.size(); ++i) uncalibrated += counters[i].uncalibrated - last_counters_[i].uncalibrated;
   stat.add("calibrations swapped in", swaps_);
+  stat.add("registered again with a restarted master", reconnects_.load());
   std::string disagreeing;
   if (rigid_pairs_) {
     for (const RigidPairStatus& st : rigid_pairs_->status()) {

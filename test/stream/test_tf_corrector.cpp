@@ -123,13 +123,21 @@ TEST(TfCorrector, TimeGoingBackRestartsTheStampOrderAndFutureStampsAreDropped) {
   EXPECT_EQ(at(41.0), TfCorrector::Outcome::DroppedStale);
   tc.rearm();
   EXPECT_EQ(at(41.0), TfCorrector::Outcome::Corrected);
-  // Extreme stamps do not overflow the comparisons.
+  // Extreme stamps do not overflow the comparisons: from the largest stamp to the smallest is a
+  // jump back (the difference taken without overflow), from the smallest to 0 a step forward.
   TfCorrector extreme(filterConfig());
-  for (const std::int64_t s : {std::numeric_limits<std::int64_t>::max(), std::numeric_limits<std::int64_t>::min(), std::int64_t(0)}) {
-    const FrameTransform t = reading("polhemus_station_1", 1.0);
-    const auto o = extreme.process(t.parent, t.child, s, t.pose).outcome;
-    EXPECT_TRUE(o == TfCorrector::Outcome::Corrected || o == TfCorrector::Outcome::DroppedStale);
-  }
+  const FrameTransform t = reading("polhemus_station_1", 1.0);
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max(), kMin = std::numeric_limits<std::int64_t>::min();
+  EXPECT_EQ(extreme.process(t.parent, t.child, kMax, t.pose).outcome, TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(extreme.process(t.parent, t.child, kMin, t.pose).outcome, TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(extreme.counters()[0].time_jumps_back, 1);
+  EXPECT_EQ(extreme.process(t.parent, t.child, 0, t.pose).outcome, TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(extreme.process(t.parent, t.child, kMin + 1, t.pose).outcome, TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(extreme.counters()[0].time_jumps_back, 2);
+  // The largest stamp against a clock at 1 ns is far in the future; against the largest clock it is not.
+  EXPECT_EQ(extreme.process(t.parent, t.child, kMax, t.pose, 1).outcome, TfCorrector::Outcome::DroppedFuture);
+  EXPECT_EQ(extreme.process(t.parent, t.child, kMax, t.pose, kMax).outcome, TfCorrector::Outcome::Corrected);
+  EXPECT_EQ(extreme.process(t.parent, t.child, kMax, t.pose, kMax).outcome, TfCorrector::Outcome::DroppedStale);
 }
 
 // An order-3 calibration (the bundled CAVE one) fed readings at the edge of double range: every

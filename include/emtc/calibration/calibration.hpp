@@ -20,6 +20,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -28,6 +29,7 @@
 #include <variant>
 #include <vector>
 
+#include "emtc/calibration/batch.hpp"
 #include "emtc/calibration/error_model.hpp"
 #include "emtc/calibration/policies.hpp"
 #include "emtc/calibration/registration.hpp"
@@ -322,9 +324,42 @@ class Calibration {
     return measured_position + errorAt(measured_position).template head<3>();
   }
 
-  /// Batch correction of n poses, as fitted (in and out may alias).
+  /// Batch correction of n poses, as fitted (in and out may alias). A polynomial calibration
+  /// runs block by block in structure-of-arrays form (batch.hpp);
+  /// the same numbers as correct() one by one, to rounding. No heap use.
   void correct(const Pose<Scalar>* measured, Pose<Scalar>* corrected, std::size_t n) const {
-    for (std::size_t i = 0; i < n; ++i) corrected[i] = correct(measured[i]);
+    if (!batchable()) {
+      for (std::size_t i = 0; i < n; ++i) corrected[i] = correct(measured[i]);
+      return;
+    }
+    const detail::PolynomialBatchView<Scalar> v = batchView();
+    for (std::size_t i = 0; i < n; i += detail::kBatchBlock) {
+      detail::correctPolynomialBlock(v, measured + i, corrected + i, int(std::min<std::size_t>(detail::kBatchBlock, n - i)));
+    }
+  }
+
+  /// Batch correction under an out-of-volume policy: out[i] as correct(measured[i], policy) gives.
+  /// Blocks whose readings are all inside (or any, under Extrapolate) take the batch path.
+  void correct(const Pose<Scalar>* measured, Correction<Scalar>* out, std::size_t n, OutOfVolume policy) const {
+    constexpr int B = detail::kBatchBlock;
+    const bool batch = batchable();
+    const detail::PolynomialBatchView<Scalar> v = batchView();
+    Pose<Scalar> block[B];
+    for (std::size_t i0 = 0; i0 < n; i0 += B) {
+      const int m = int(std::min<std::size_t>(B, n - i0));
+      bool all_inside = true;
+      for (int i = 0; i < m; ++i) {
+        out[i0 + i].inside = p_.volume.contains(measured[i0 + i].position);
+        out[i0 + i].kept = true;
+        all_inside &= out[i0 + i].inside;
+      }
+      if (batch && (all_inside || policy == OutOfVolume::Extrapolate)) {
+        detail::correctPolynomialBlock(v, measured + i0, block, m);
+        for (int i = 0; i < m; ++i) out[i0 + i].pose = block[i];
+      } else {
+        for (int i = 0; i < m; ++i) out[i0 + i] = correct(measured[i0 + i], policy);
+      }
+    }
   }
 
   /// The paper's orientation correction on angles (radians): measured (alpha, beta, gamma) at a
@@ -353,6 +388,13 @@ class Calibration {
   }
 
  private:
+  /// The batch path covers the polynomial part alone (other models: their own correction per reading).
+  bool batchable() const { return p_.field.index() == 0; }
+  detail::PolynomialBatchView<Scalar> batchView() const {
+    return {p_.coefficients.data(), basis_.exponents().data(), basis_.size(), p_.order, p_.basis, p_.rotation,
+            p_.normalization.center, p_.normalization.half_extent.cwiseInverse()};
+  }
+
   /// The reading with the six error values e applied.
   Pose<Scalar> applyError(const Pose<Scalar>& measured, const Eigen::Matrix<Scalar, 6, 1>& e) const {
     Pose<Scalar> out;

@@ -60,6 +60,19 @@ Eigen::Matrix<Scalar, 3, 1> paperAnglesFromRotation(const Eigen::Quaternion<Scal
   return anglesFromPaperMatrix(q.toRotationMatrix().transpose());
 }
 
+/// The scalars of exp(w) = (real, k w) for theta^2 = |w|^2 < 1 (an angle under 57 degrees, every
+/// correction a tracker needs), without trigonometry: cos(theta/2) and sin(theta/2)/theta as
+/// Horner polynomials in y = theta^2/4, to y^7; the first term left out is below 1e-18.
+template <typename Scalar>
+inline void expRotationSeries(Scalar theta2, Scalar& real, Scalar& k) {
+  const Scalar y = theta2 * Scalar(0.25);
+  real = Scalar(1) + y * (Scalar(-1.0 / 2) + y * (Scalar(1.0 / 24) + y * (Scalar(-1.0 / 720) + y * (Scalar(1.0 / 40320) +
+         y * (Scalar(-1.0 / 3628800) + y * (Scalar(1.0 / 479001600) + y * Scalar(-1.0 / 87178291200.0)))))));
+  const Scalar sinc = Scalar(1) + y * (Scalar(-1.0 / 6) + y * (Scalar(1.0 / 120) + y * (Scalar(-1.0 / 5040) + y * (Scalar(1.0 / 362880) +
+         y * (Scalar(-1.0 / 39916800) + y * (Scalar(1.0 / 6227020800.0) + y * Scalar(-1.0 / 1307674368000.0)))))));
+  k = Scalar(0.5) * sinc;  // sin(theta/2)/theta = (1/2) sin(x)/x, x = theta/2
+}
+
 /// exp: rotation vector w (axis times angle, radians) to unit quaternion.
 template <typename Scalar>
 Eigen::Quaternion<Scalar> expRotation(const Eigen::Matrix<Scalar, 3, 1>& w) {
@@ -68,10 +81,8 @@ Eigen::Quaternion<Scalar> expRotation(const Eigen::Matrix<Scalar, 3, 1>& w) {
   using std::sqrt;
   const Scalar theta2 = w.squaredNorm();
   Scalar real, k;  // q = (real, k w)
-  if (theta2 < Scalar(1e-8)) {
-    // Taylor series: exact to rounding for theta < 1e-4.
-    real = Scalar(1) - theta2 / Scalar(8);
-    k = Scalar(0.5) - theta2 / Scalar(48);
+  if (theta2 < Scalar(1)) {
+    expRotationSeries(theta2, real, k);
   } else {
     const Scalar theta = sqrt(theta2);
     real = cos(theta / 2);

@@ -17,7 +17,11 @@
 
 #include <memory>
 #include <optional>
+#include <atomic>
+#include <condition_variable>
 #include <mutex>
+#include <shared_mutex>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -59,14 +63,31 @@ class TfCorrectionNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& stat);
   /// ros::Time::now() in ns (0 while sim time has no clock yet); re-arms on a jump back.
   std::int64_t clockNowNs();
+  void rearmAll();
   std::int64_t last_clock_ns_ = 0;
+  /// Makes every handle the master knows of anew (tf and pose topics, tf_static, ~reload,
+  /// /diagnostics, the registration's static tf): at start, and after a master restart.
+  void connect();
+  /// Once a second, on its own thread (a dead master must not stall the tf callbacks): roscpp
+  /// registers topics and services once, so a restarted master knows none of ours until they
+  /// are made anew, and nodes started after the restart would not find this one.
+  void watchMaster();
+  std::thread master_watch_;
+  std::mutex master_watch_mutex_;
+  std::condition_variable master_watch_stop_;
+  bool stopping_ = false;
+  bool master_lost_ = false;
+  std::string master_run_id_;
+  std::atomic<long> reconnects_{0};  ///< times registered again with a restarted master
+  /// Publishers are used shared (while publishing) and remade exclusive (in connect()).
+  std::shared_mutex handles_mutex_;
 
   ros::NodeHandle nh_, pnh_;
   ros::Subscriber sub_;
   ros::Publisher pub_;
   ros::ServiceServer reload_srv_;
   ros::Timer diag_timer_;
-  diagnostic_updater::Updater updater_;
+  std::unique_ptr<diagnostic_updater::Updater> updater_;  ///< made in connect() (it advertises /diagnostics)
   NodeConfig node_;
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
@@ -77,10 +98,12 @@ class TfCorrectionNode {
   ros::Publisher static_pub_;
   /// ~registration_frame: the calibration's registration as a static tf, reference -> tracker.
   std::unique_ptr<tf2_ros::StaticTransformBroadcaster> registration_broadcaster_;
+  std::optional<geometry_msgs::TransformStamped> registration_tf_;
   /// geometry_msgs/PoseStamped topics (vrpn-style drivers): one single-sensor corrector each,
   /// keyed by the input topic, so the same rules apply as for tf.
   struct PoseTopic {
     std::unique_ptr<TfCorrector> corrector;
+    std::string input, output, covariance_output;  ///< topic names, as configured
     ros::Subscriber sub;
     ros::Publisher pub;
     ros::Publisher covariance_pub;  ///< PoseWithCovarianceStamped, when covariance_output is set

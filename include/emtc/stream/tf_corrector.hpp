@@ -181,12 +181,13 @@ class TfCorrector {
       r.outcome = Outcome::WrongParent;
       return r;
     }
-    Posed measured = get_pose();
-    if (!valid(measured)) {
+    auto drop_invalid = [&] {
       ++c.dropped_invalid;
       r.outcome = Outcome::DroppedInvalid;
       return r;
-    }
+    };
+    Posed measured = get_pose();
+    if (!valid(measured)) return drop_invalid();
     measured.orientation.normalize();
     if (now_ns > 0 && config_.max_future_ns > 0 && stamp_ns > now_ns && stamp_ns - now_ns > config_.max_future_ns) {
       ++c.dropped_future;
@@ -243,11 +244,7 @@ class TfCorrector {
       corrected.orientation.normalize();
     }
     // A finite reading absurdly far out (1e300 m) can still overflow a polynomial: never publish it.
-    if (!valid(corrected)) {
-      ++c.dropped_invalid;
-      r.outcome = Outcome::DroppedInvalid;
-      return r;
-    }
+    if (!valid(corrected)) return drop_invalid();
     c.correction_sum += (corrected.position - measured.position).norm();
     return publish(corrected);
   }
