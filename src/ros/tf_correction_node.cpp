@@ -370,10 +370,12 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
 
 void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   tf2_msgs::TFMessage::ConstPtr out;
+  bool any_corrected = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const std::int64_t now = clockNowNs();
     out = correctTfMessage(*corrector_, mappings_, msg, [&](const geometry_msgs::TransformStamped& t, const TfCorrector::Result& r) {
+      any_corrected |= r.outcome == TfCorrector::Outcome::Corrected;
       if (r.outcome == TfCorrector::Outcome::WrongParent) {
         ROS_WARN_THROTTLE(5.0, "emtc: sensor frame '%s' arrives with parent '%s', not the tracker frame '%s'; dropped",
                           t.child_frame_id.c_str(), t.header.frame_id.c_str(), corrector_->config().tracker_frame.c_str());
@@ -396,6 +398,10 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
   }
   std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   if (!out->transforms.empty()) pub_.publish(out);
+  // Once: when correcting began (the start-up time bench/startup.sh reports is read off this line).
+  if (any_corrected && !first_corrected_.exchange(true)) {
+    ROS_INFO("emtc: first corrected transform published at wall time %.6f s", ros::WallTime::now().toSec());
+  }
 }
 
 void TfCorrectionNode::onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg) {

@@ -300,6 +300,40 @@ TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
   EXPECT_LT(rotationAngle(r.registration()->rotation, q.conjugate()), 0.1);  // tracker_from_robot, up to the distortion
 }
 
+// Issue 13: kill -9 at random moments of an emtc_pair writing over an existing table: the path
+// holds the old table or the whole new one (byte for byte what an uninterrupted run writes).
+TEST_F(Tools, KilledPairNeverLeavesATornTable) {
+  ASSERT_EQ(runTool(kSimulate + " aurora --reference optical --places 30 -o " + path("")).code, 0);
+  const std::string pair = kPair + " " + path("aurora_em.csv") + " " + path("aurora_ref.csv") + " --length-unit mm -o ";
+  ASSERT_EQ(runTool(pair + path("full.csv")).code, 0);
+  const std::string full = slurp(path("full.csv"));
+  ASSERT_GT(io::readCalibrationTable<double>(path("full.csv")).size(), 10u);
+  const std::string old_text = slurp(std::string(EMTC_DATA_DIR) + "/cave_calibration.csv");
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(runTool(pair + path("timed.csv")).code, 0);
+  const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::mt19937 rng(14);
+  std::uniform_real_distribution<double> when(0, 1.2 * run_s);
+  int old_kept = 0, new_written = 0;
+  for (int i = 0; i < 30; ++i) {
+    { std::ofstream(path("table.csv")) << old_text; }
+    const pid_t pid = spawnQuiet({kPair, path("aurora_em.csv"), path("aurora_ref.csv"), "--length-unit", "mm", "-o", path("table.csv")});
+    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    const std::string now = slurp(path("table.csv"));
+    if (now == old_text) {
+      ++old_kept;
+    } else {
+      ASSERT_EQ(now, full) << "kill " << i << " left a torn table";
+      ++new_written;
+    }
+  }
+  std::printf("30 kills over %.3f s runs of emtc_pair: %d left the old table, %d the new one, none a torn or empty file\n", run_s, old_kept,
+              new_written);
+}
+
 TEST_F(Tools, PairThenFitHandEyeFromTwoStreamsAndRefuseBadStreamsWritingNothing) {
   // A short simulated recording against an optical tracker: emtc_pair finds the clock offset,
   // emtc_fit --register hand-eye stores X and Y, emtc_eval applies them.

@@ -61,7 +61,7 @@ struct Lanes {  // one lane: the same code, scalar
 #endif
 
 /// The block kernel's body; instantiated once per instruction set (always inlined into each).
-template <typename Scalar>
+template <typename Scalar, int U>
 #if EMTC_VECTOR_EXTENSIONS
 __attribute__((always_inline))
 #endif
@@ -103,28 +103,57 @@ inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose
   // Every row below starts on a 32-byte boundary and i0 is a multiple of L: aligned vectors.
   const auto lanes = [](Scalar* p) -> V& { return *reinterpret_cast<V*>(p); };
   const auto clanes = [](const Scalar* p) -> const V& { return *reinterpret_cast<const V*>(p); };
-  // The six error values: one pass over the terms per vector of readings, each term's value
-  // used for all six outputs, the six accumulators in registers.
+  // The six error values: one pass over the terms per U vectors of readings, each term's value
+  // used for all six outputs, the 6 U accumulators in registers (U = 2 fits AVX's 16 registers,
+  // U = 1 SSE2's).
   alignas(64) Scalar e[6][B];
-  for (int i0 = 0; i0 < B; i0 += L) {
-    V a0{}, a1{}, a2{}, a3{}, a4{}, a5{};
+  static_assert(U == 1 || U == 2, "one or two vectors at a time");
+  // (Written out: the compilers keep named vectors in registers, not arrays of them.)
+  for (int i0 = 0; i0 < B; i0 += U * L) {
+    V a0{}, a1{}, a2{}, a3{}, a4{}, a5{}, b0{}, b1{}, b2{}, b3{}, b4{}, b5{};
     const Scalar* c = v.coefficients;
     for (int j = 0; j < v.terms; ++j, c += 6) {
       const Exponents& x = v.exponents[j];
-      const V f = clanes(pw[0][x[0]] + i0) * clanes(pw[1][x[1]] + i0) * clanes(pw[2][x[2]] + i0);
-      a0 += c[0] * f;
-      a1 += c[1] * f;
-      a2 += c[2] * f;
-      a3 += c[3] * f;
-      a4 += c[4] * f;
-      a5 += c[5] * f;
+      const Scalar *px = pw[0][x[0]] + i0, *py = pw[1][x[1]] + i0, *pz = pw[2][x[2]] + i0;
+      const V f = clanes(px) * clanes(py) * clanes(pz);
+      if constexpr (U == 2) {
+        const V g = clanes(px + L) * clanes(py + L) * clanes(pz + L);
+        a0 += c[0] * f;
+        b0 += c[0] * g;
+        a1 += c[1] * f;
+        b1 += c[1] * g;
+        a2 += c[2] * f;
+        b2 += c[2] * g;
+        a3 += c[3] * f;
+        b3 += c[3] * g;
+        a4 += c[4] * f;
+        b4 += c[4] * g;
+        a5 += c[5] * f;
+        b5 += c[5] * g;
+      } else {
+        a0 += c[0] * f;
+        a1 += c[1] * f;
+        a2 += c[2] * f;
+        a3 += c[3] * f;
+        a4 += c[4] * f;
+        a5 += c[5] * f;
+      }
     }
-    lanes(e[0] + i0) = a0;
-    lanes(e[1] + i0) = a1;
-    lanes(e[2] + i0) = a2;
-    lanes(e[3] + i0) = a3;
-    lanes(e[4] + i0) = a4;
-    lanes(e[5] + i0) = a5;
+    Scalar* o = e[0] + i0;
+    lanes(o) = a0;
+    lanes(o + B) = a1;
+    lanes(o + 2 * B) = a2;
+    lanes(o + 3 * B) = a3;
+    lanes(o + 4 * B) = a4;
+    lanes(o + 5 * B) = a5;
+    if constexpr (U == 2) {
+      lanes(o + L) = b0;
+      lanes(o + B + L) = b1;
+      lanes(o + 2 * B + L) = b2;
+      lanes(o + 3 * B + L) = b3;
+      lanes(o + 4 * B + L) = b4;
+      lanes(o + 5 * B + L) = b5;
+    }
   }
   bool redo = false;  // lanes the vector path does not cover: taken one by one below
   if (v.rotation == RotationMode::RotVec) {
@@ -184,13 +213,13 @@ inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose
 
 template <typename Scalar>
 void polynomialBlockDefault(const PolynomialBatchView<Scalar>& v, const Pose<Scalar>* in, Pose<Scalar>* out, int m) {
-  polynomialBlockBody(v, in, out, m);
+  polynomialBlockBody<Scalar, 1>(v, in, out, m);
 }
 
 #if EMTC_AVX2_DISPATCH
 template <typename Scalar>
 __attribute__((target("avx2,fma"))) void polynomialBlockAvx2(const PolynomialBatchView<Scalar>& v, const Pose<Scalar>* in, Pose<Scalar>* out, int m) {
-  polynomialBlockBody(v, in, out, m);
+  polynomialBlockBody<Scalar, 2>(v, in, out, m);
 }
 
 inline bool cpuHasAvx2Fma() {

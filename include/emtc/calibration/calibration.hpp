@@ -192,6 +192,7 @@ class Calibration {
     }
     if (!p_.provenance.empty() && p_.provenance.back() != '\n') p_.provenance += '\n';  // round-trips through YAML
     p_.volume.finish();
+    inverse_half_extent_ = p_.normalization.half_extent.cwiseInverse();
   }
 
   /// A polynomial calibration from its coefficients (rows in PolynomialBasis order), with the
@@ -245,30 +246,31 @@ class Calibration {
 
   /// The six fitted error values (dx, dy, dz, r0, r1, r2) at a measured position. No heap use.
   Eigen::Matrix<Scalar, 6, 1> errorAt(const Vector3& measured_position) const {
-    Scalar phi[kMaxTerms];
-    const Vector3 u = p_.normalization.normalise(measured_position);
-    basis_.evaluate(u, phi);
+    using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
+    // (A product by the inverse, not three divisions: the batch path normalises the same way.)
+    const Vector3 u = (measured_position - p_.normalization.center).cwiseProduct(inverse_half_extent_);
+    Scalar px[kMaxOrder + 1], py[kMaxOrder + 1], pz[kMaxOrder + 1];
+    basis_.axisValues(u, px, py, pz);
     const int n = basis_.size();
+    const Exponents* x = basis_.exponents().data();
     const Scalar* c = p_.coefficients.data();
-    Scalar a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0;
-    for (int j = 0; j < n; ++j, c += 6) {
-      const Scalar f = phi[j];
-      a0 += f * c[0];
-      a1 += f * c[1];
-      a2 += f * c[2];
-      a3 += f * c[3];
-      a4 += f * c[4];
-      a5 += f * c[5];
+    // Each term's value times its six coefficients (vectors of the outputs); even and odd terms
+    // summed apart, two short chains of additions instead of one long.
+    Vector6 a = Vector6::Zero(), b = Vector6::Zero();
+    int j = 0;
+    for (; j + 1 < n; j += 2) {
+      a += (px[x[j][0]] * py[x[j][1]] * pz[x[j][2]]) * Eigen::Map<const Vector6>(c + 6 * j);
+      b += (px[x[j + 1][0]] * py[x[j + 1][1]] * pz[x[j + 1][2]]) * Eigen::Map<const Vector6>(c + 6 * j + 6);
     }
-    Scalar e[6] = {a0, a1, a2, a3, a4, a5};
+    if (j < n) a += (px[x[j][0]] * py[x[j][1]] * pz[x[j][2]]) * Eigen::Map<const Vector6>(c + 6 * j);
+    a += b;
+    Scalar* e = a.data();
     if (p_.field.index() != 0) {
       std::visit([&](const auto& f) {
         if constexpr (!std::is_same_v<std::decay_t<decltype(f)>, NoField<Scalar>>) f.addTo(u, e);
       }, p_.field);
     }
-    Eigen::Matrix<Scalar, 6, 1> out;
-    out << e[0], e[1], e[2], e[3], e[4], e[5];
-    return out;
+    return a;
   }
 
   /// The six error values applied to a reading under an out-of-volume policy: inside (or
@@ -392,7 +394,7 @@ class Calibration {
   bool batchable() const { return p_.field.index() == 0; }
   detail::PolynomialBatchView<Scalar> batchView() const {
     return {p_.coefficients.data(), basis_.exponents().data(), basis_.size(), p_.order, p_.basis, p_.rotation,
-            p_.normalization.center, p_.normalization.half_extent.cwiseInverse()};
+            p_.normalization.center, inverse_half_extent_};
   }
 
   /// The reading with the six error values e applied.
@@ -405,7 +407,15 @@ class Calibration {
 
   Quaternion correctOrientation(const Quaternion& measured, const Vector3& r) const {
     switch (p_.rotation) {
-      case RotationMode::RotVec: return (expRotation(r) * measured).normalized();
+      case RotationMode::RotVec: {
+        Quaternion q = expRotation(r) * measured;
+        // A unit reading stays unit to rounding: one Newton step for 1/|q| from 1 is exact then
+        // (error (3/8) d^2 for |q|^2 = 1 + d); any other reading is normalised exactly.
+        const Scalar n2 = q.squaredNorm(), d = n2 - Scalar(1);
+        if (d * d < Scalar(2) * Eigen::NumTraits<Scalar>::epsilon()) q.coeffs() *= Scalar(1.5) - Scalar(0.5) * n2;
+        else q.normalize();
+        return q;
+      }
       case RotationMode::Euler: {
         // M~ = M M* with M = R^T, so R~ = M*^T R: the error rotation acts on the tracker side.
         const Eigen::Matrix<Scalar, 3, 3> r_corr = paperMatrix(r[0], r[1], r[2]).transpose() * measured.toRotationMatrix();
@@ -418,6 +428,7 @@ class Calibration {
 
   Parts p_;
   PolynomialBasis basis_;
+  Vector3 inverse_half_extent_;  ///< of the normalisation, so that errorAt multiplies
 };
 
 using Calibrationd = Calibration<double>;

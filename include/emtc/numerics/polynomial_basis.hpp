@@ -67,6 +67,16 @@ class PolynomialBasis {
   void evaluate(const Eigen::Matrix<Scalar, 3, 1>& u, Scalar* out) const {
     // Powers per axis, then one product per term: 2 multiplications a term, no std::pow.
     Scalar px[kMaxOrder + 1], py[kMaxOrder + 1], pz[kMaxOrder + 1];
+    axisValues(u, px, py, pz);
+    const Exponents* e = exponents_.data();
+    const int n = size();
+    for (int j = 0; j < n; ++j) out[j] = px[e[j][0]] * py[e[j][1]] * pz[e[j][2]];
+  }
+
+  /// The per-axis factors P_k(u_a), k = 0..order (u_a^k, or Legendre P_k): term j is
+  /// px[e_j0] py[e_j1] pz[e_j2]. No heap use.
+  template <typename Scalar>
+  void axisValues(const Eigen::Matrix<Scalar, 3, 1>& u, Scalar* px, Scalar* py, Scalar* pz) const {
     px[0] = py[0] = pz[0] = Scalar(1);
     if (order_ >= 1) {
       px[1] = u.x();
@@ -86,9 +96,6 @@ class PolynomialBasis {
         pz[k + 1] = pz[k] * u.z();
       }
     }
-    const Exponents* e = exponents_.data();
-    const int n = size();
-    for (int j = 0; j < n; ++j) out[j] = px[e[j][0]] * py[e[j][1]] * pz[e[j][2]];
   }
 
   template <typename Scalar>

@@ -78,7 +78,8 @@ class TfCorrectionNode {
   bool stopping_ = false;
   bool master_lost_ = false;
   std::string master_run_id_;
-  std::atomic<long> reconnects_{0};  ///< times registered again with a restarted master
+  std::atomic<long> reconnects_{0};
+  std::atomic<bool> first_corrected_{false};  ///< the first corrected transform has gone out  ///< times registered again with a restarted master
   /// Publishers are used shared (while publishing) and remade exclusive (in connect()).
   std::shared_mutex handles_mutex_;
 
