@@ -86,7 +86,7 @@ endif()
 # --- ROS 1 (catkin only): the correction nodelet and node, the simulated tracker, the monitor ---
 if(EMTC_CATKIN)
   find_package(urdfdom REQUIRED)
-  add_library(emtc_ros src/ros/tf_correction_node.cpp src/ros/node_config.cpp src/ros/robot_model_check.cpp
+  add_library(emtc_ros src/ros/tf_correction_node.cpp src/ros/master_reconnect.cpp src/ros/node_config.cpp src/ros/robot_model_check.cpp
     src/ros/calibration_exchange.cpp src/ros/self_calibration_node.cpp)
   target_include_directories(emtc_ros SYSTEM PUBLIC ${catkin_INCLUDE_DIRS} ${urdfdom_INCLUDE_DIRS})
   target_link_libraries(emtc_ros PUBLIC emtc::io emtc::fitting ${catkin_LIBRARIES} ${urdfdom_LIBRARIES})

@@ -13,6 +13,8 @@ PACKAGES=(
   libtf2-ros-dev libtf2-msgs-dev libgeometry-msgs-dev libstd-srvs-dev libdiagnostic-updater-dev
   librosbag-storage-dev libtf2-dev libvisualization-msgs-dev libstd-msgs-dev
   python3-rostest python3-rosmaster python3-roslaunch tf2-tools liburdfdom-dev topic-tools
+  # rosservice call of ~reload, ~refit, ~reset (std_srvs/Trigger) from the shell
+  python3-std-srvs
   # the fuzzers (scripts/fuzz.sh): clang with libFuzzer and the sanitizers' runtimes
   clang libclang-rt-14-dev
 )

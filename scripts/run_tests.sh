@@ -2,7 +2,7 @@
 # emtc's test command (the README's, and the only thing .ci/run calls): installs what is missing,
 # builds the package once, with catkin (everything: library tests, tools, nodes, benchmarks), runs
 # the library, tool and golden tests with ctest side by side, then the ROS tests (rostests against
-# a real roscore, launch file checks), the fuzzers (briefly) and a 2-minute soak, then checks the plain CMake package a C++ engine installs
+# a real roscore, launch file checks, a master restart), the fuzzers (briefly) and a 2-minute soak, then checks the plain CMake package a C++ engine installs
 # (find_package and add_subdirectory) and that `rosrun emtc ...` works.
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
@@ -20,6 +20,8 @@ echo "== library, tool and golden tests (ctest, side by side)"
 echo "== ROS tests (rostests against a real roscore, one at a time; launch file checks)"
 (cd "$EMTC_WS" && catkin_make run_tests -j"$JOBS" >"$EMTC_WS/run_tests.log" 2>&1) || { tail -50 "$EMTC_WS/run_tests.log"; exit 1; }
 catkin_test_results "$EMTC_WS/build/test_results"
+echo "== roscore restart (the master killed -9 and restarted under a running correction node)"
+"$EMTC_ROOT/test/ros/roscore_restart.sh"
 echo "== fuzzers (ASan + UBSan; invariants, not only crashes)"
 wait "$FUZZ_PID" || { cat "$EMTC_BUILD/fuzz.log"; exit 1; }
 grep "^fuzz_" "$EMTC_BUILD/fuzz.log"

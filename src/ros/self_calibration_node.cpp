@@ -1,4 +1,5 @@
 #include "emtc/ros/self_calibration_node.h"
+#include "emtc/ros/master_reconnect.h"
 
 #include <std_msgs/String.h>
 #include <visualization_msgs/MarkerArray.h>
@@ -131,6 +132,7 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
   events_pub_ = pnh_.advertise<std_msgs::String>("events", 10, true);
   refit_srv_ = pnh_.advertiseService("refit", &SelfCalibrationNode::onRefit, this);
   reset_srv_ = pnh_.advertiseService("reset", &SelfCalibrationNode::onReset, this);
+  for (const char* srv : {"refit", "reset"}) MasterReconnect::instance().addService(pnh_.resolveName(srv));  // after a master restart
   updater_.setHardwareID("emtc:" + tracker_frame_ + "/" + sensor_frame_);
   updater_.add("self-calibration", this, &SelfCalibrationNode::diagnose);
   diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });

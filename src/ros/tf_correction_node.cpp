@@ -1,4 +1,5 @@
 #include "emtc/ros/tf_correction_node.h"
+#include "emtc/ros/master_reconnect.h"
 
 #include <ros/package.h>
 #include <tf2_ros/buffer.h>
@@ -90,7 +91,6 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     ROS_INFO("emtc: correcting %zu pose topic(s), no tf frames", pose_topics_.size());
     connect();
     subscribeExchange();
-    master_watch_ = std::thread([this] { watchMaster(); });
     return;
   }
   config.calibration_from_tracker = calibrationFrameTransform(config.tracker_frame);
@@ -130,13 +130,10 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     static_ = std::make_unique<StaticTransforms>(mappings_);
   }
   connect();
-  diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) {
-    std::shared_lock<std::shared_mutex> handles(handles_mutex_);
-    if (updater_) updater_->update();
-  });
+  diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_->update(); });
 
   subscribeExchange();
-  master_watch_ = std::thread([this] { watchMaster(); });
+
   std::string frames;
   for (const SensorFrame& s : corrector_->config().sensors) frames += " " + s.frame + "->" + s.output_frame;
   ROS_INFO("emtc: correcting%s in '%s' (%s -> %s, %s, out_of_volume %s)", frames.c_str(),
@@ -146,57 +143,30 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
 }
 
 TfCorrectionNode::~TfCorrectionNode() {
-  {
-    std::lock_guard<std::mutex> lock(master_watch_mutex_);
-    stopping_ = true;
-  }
-  master_watch_stop_.notify_all();
-  if (master_watch_.joinable()) master_watch_.join();
+  MasterReconnect::instance().removeService(pnh_.resolveName("reload"));
   for (long id : exchange_ids_) CalibrationExchange::instance().unsubscribe(id);
 }
 
 void TfCorrectionNode::connect() {
-  // Subscribers and the service first, outside handles_mutex_: dropping one waits for its
-  // callbacks that are running, and those take handles_mutex_ to publish.
-  sub_ = ros::Subscriber();
-  static_sub_ = ros::Subscriber();
-  reload_srv_ = ros::ServiceServer();
-  for (auto& t : pose_topics_) t->sub = ros::Subscriber();
-  {
-    std::unique_lock<std::shared_mutex> handles(handles_mutex_);
-    // A topic is registered with the master only when it is advertised with no handle left.
-    pub_ = ros::Publisher();
-    static_pub_ = ros::Publisher();
-    registration_broadcaster_.reset();
-    updater_.reset();
-    for (auto& t : pose_topics_) {
-      t->pub = ros::Publisher();
-      t->covariance_pub = ros::Publisher();
-      t->pub = nh_.advertise<geometry_msgs::PoseStamped>(t->output, 100);
-      if (!t->covariance_output.empty()) t->covariance_pub = nh_.advertise<geometry_msgs::PoseWithCovarianceStamped>(t->covariance_output, 100);
+  // Everything the master knows of this node; MasterReconnect registers it again with a master
+  // that restarts (the handles themselves, and their connections, stay).
+  for (auto& t : pose_topics_) {
+    t->pub = nh_.advertise<geometry_msgs::PoseStamped>(t->output, 100);
+    if (!t->covariance_output.empty()) t->covariance_pub = nh_.advertise<geometry_msgs::PoseWithCovarianceStamped>(t->covariance_output, 100);
+  }
+  if (corrector_) {
+    if (registration_tf_) {
+      registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
+      registration_broadcaster_->sendTransform(*registration_tf_);
     }
-    if (corrector_) {
-      if (registration_tf_) {
-        registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
-        registration_broadcaster_->sendTransform(*registration_tf_);
-      }
-      if (static_) {
-        // Latched: a late subscriber gets the last message, so each one holds every static transform.
-        static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf_static", 10, true);
-        tf2_msgs::TFMessage out;
-        {
-          std::lock_guard<std::mutex> lock(mutex_);
-          for (const FrameTransform& t : static_->all()) {
-            out.transforms.push_back(transformToMsg(t.pose, t.parent, t.child, ros::Time().fromNSec(std::uint64_t(t.stamp_ns))));
-          }
-        }
-        if (!out.transforms.empty()) static_pub_.publish(out);  // what a new master's nodes would have missed
-      }
-      pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
-      updater_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
-      updater_->setHardwareID("emtc:" + corrector_->config().tracker_frame);
-      updater_->add("tf correction", this, &TfCorrectionNode::diagnose);
+    if (static_) {
+      // Latched: a late subscriber gets the last message, so each one holds every static transform.
+      static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf_static", 10, true);
     }
+    pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 100);
+    updater_ = std::make_unique<diagnostic_updater::Updater>(nh_, pnh_);
+    updater_->setHardwareID("emtc:" + corrector_->config().tracker_frame);
+    updater_->add("tf correction", this, &TfCorrectionNode::diagnose);
   }
   for (auto& t : pose_topics_) {
     PoseTopic* raw = t.get();
@@ -209,32 +179,7 @@ void TfCorrectionNode::connect() {
     sub_ = nh_.subscribe("tf_raw", 100, &TfCorrectionNode::onTf, this, ros::TransportHints().tcpNoDelay());
   }
   reload_srv_ = pnh_.advertiseService("reload", &TfCorrectionNode::onReload, this);
-}
-
-void TfCorrectionNode::watchMaster() {
-  std::unique_lock<std::mutex> lock(master_watch_mutex_);
-  while (!master_watch_stop_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; })) {
-    lock.unlock();
-    if (!ros::master::check()) {
-      if (!master_lost_) {
-        ROS_WARN("emtc: the ROS master at %s does not answer; correcting on over the connections already made", ros::master::getURI().c_str());
-      }
-      master_lost_ = true;
-    } else {
-      // A new master has a new /run_id; one restarted within a second is seen by that alone.
-      std::string run_id;
-      ros::param::get("/run_id", run_id);
-      const bool restarted = master_lost_ || (!run_id.empty() && !master_run_id_.empty() && run_id != master_run_id_);
-      if (!run_id.empty()) master_run_id_ = run_id;
-      if (restarted && ros::ok()) {
-        master_lost_ = false;
-        ROS_WARN("emtc: the ROS master answers again; registering this node's topics and services with it");
-        connect();
-        ++reconnects_;
-      }
-    }
-    lock.lock();
-  }
+  MasterReconnect::instance().addService(pnh_.resolveName("reload"));
 }
 
 void TfCorrectionNode::subscribeExchange() {
@@ -353,7 +298,6 @@ void TfCorrectionNode::onPose(PoseTopic& topic, const geometry_msgs::PoseStamped
   geometry_msgs::PoseStamped c;
   c.header = msg->header;
   poseToMsg(r.pose, &c.pose.position, &c.pose.orientation);
-  std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   topic.pub.publish(c);
   if (covariance) {
     geometry_msgs::PoseWithCovarianceStamped w;
@@ -396,7 +340,6 @@ void TfCorrectionNode::onTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
       }
     }, now);
   }
-  std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   if (!out->transforms.empty()) pub_.publish(out);
   // Once: when correcting began (the start-up time bench/startup.sh reports is read off this line).
   if (any_corrected && !first_corrected_.exchange(true)) {
@@ -420,7 +363,6 @@ void TfCorrectionNode::onStaticTf(const tf2_msgs::TFMessage::ConstPtr& msg) {
       out.transforms.push_back(transformToMsg(t.pose, t.parent, t.child, ros::Time().fromNSec(std::uint64_t(t.stamp_ns))));
     }
   }
-  std::shared_lock<std::shared_mutex> handles(handles_mutex_);
   static_pub_.publish(out);
 }
 
@@ -482,7 +424,7 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
   long uncalibrated = 0;
   for (std::size_t i = 0; i < counters.size(); ++i) uncalibrated += counters[i].uncalibrated - last_counters_[i].uncalibrated;
   stat.add("calibrations swapped in", swaps_);
-  stat.add("registered again with a restarted master", reconnects_.load());
+  stat.add("registered again with a restarted master", MasterReconnect::instance().reregistrations());
   std::string disagreeing;
   if (rigid_pairs_) {
     for (const RigidPairStatus& st : rigid_pairs_->status()) {

@@ -11,13 +11,23 @@ as candidates); everything else was checked unchanged against the f85cff0 files 
 were regenerated again when the physics model became a candidate of `--model auto` (a new row in
 its table), its parameters bounded and fitted on spread stations (the physics outputs), and
 selection gained the robust refit without suspect stations (the outputs of `--model M` with
-settings chosen where it applies): exactly the 65 files that differed changed, nothing else. By
+settings chosen where it applies): exactly the 65 files that differed changed, nothing else. And
+once more when the correction's rounding changed (issue 14: the rotation-vector exponential by its
+series, the normalisation by a product with the inverse half extent, the terms summed in two
+chains, the quaternion normalised by a Newton step): `compare` below ran the tools of 0b81487 and
+of the change side by side, and every output was the same text but for numbers, the largest
+change 1.1e-8 relative (on residual minima of 1e-7, so 1e-15 absolute) and 6e-9 on an
+evaluation; 86 files changed. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 
 and every later build must reproduce them:
 
     /usr/bin/python3 test/golden/golden.py check build/plain test/golden/expected [GROUP]
+
+A change meant to move only rounding is checked against the tools of an earlier build first:
+
+    /usr/bin/python3 test/golden/golden.py compare OLD_TOOLS_DIR NEW_TOOLS_DIR [GROUP]
 
 Text outputs are compared byte for byte. Calibration files are compared as YAML trees with every
 scalar as its text (so numbers must match digit for digit), without `provenance` (it holds the
@@ -108,8 +118,9 @@ def blank_timings(text):
     return "\n".join(out)
 
 
-def outputs(tools, group):
-    """{name: text} of every output of the group, computed in a fresh directory."""
+def outputs(tools, group, keep_trees=False):
+    """{name: text} of every output of the group, computed in a fresh directory. keep_trees: large
+    calibration trees as they are, not hashed (for `compare`)."""
     fit, evaluate, simulate, compare = (os.path.join(tools, t) for t in ("emtc_fit", "emtc_eval", "emtc_simulate", "emtc_compare"))
     res = {}
     work = tempfile.mkdtemp(prefix="emtc_golden_")
@@ -134,7 +145,7 @@ def outputs(tools, group):
                     continue
                 tree = canonical_yaml(os.path.join(work, "c.yaml"))
                 # Large calibrations (RBF centres, grids) are kept as the hash of their tree.
-                if len(tree) > 16000:
+                if len(tree) > 16000 and not keep_trees:
                     res[key + ".calibration.sha256"] = hashlib.sha256(tree.encode()).hexdigest() + "\n"
                 else:
                     res[key + ".calibration.json"] = tree
@@ -153,7 +164,51 @@ def groups():
     return [g for g, _, _ in TABLES]
 
 
+NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?|inf|nan)")
+
+
+def compare_texts(a, b, rel):
+    """(ok, largest relative difference): the texts equal but for numbers within rel of each other."""
+    pa, pb = NUMBER.split(a), NUMBER.split(b)
+    na, nb = NUMBER.findall(a), NUMBER.findall(b)
+    if pa != pb or len(na) != len(nb):
+        return False, float("inf")
+    worst = 0.0
+    for x, y in zip(na, nb):
+        if x == y:
+            continue
+        fx, fy = float(x), float(y)
+        d = abs(fx - fy) / max(abs(fx), abs(fy), 1e-300)
+        worst = max(worst, d)
+    return worst <= rel, worst
+
+
+def compare(old_tools, new_tools, todo, rel=1e-9):
+    """Every output of two builds: equal but for numbers within rel (relative) of each other. For
+    a change that moves only rounding (the golden files are regenerated after it passes)."""
+    failed = 0
+    for group in todo:
+        a, b = outputs(old_tools, group, True), outputs(new_tools, group, True)
+        if sorted(a) != sorted(b):
+            print("compare %s: outputs differ in name" % group)
+            failed += 1
+        changed, worst = 0, 0.0
+        for name in sorted(set(a) & set(b)):
+            if a[name] == b[name]:
+                continue
+            changed += 1
+            ok, d = compare_texts(a[name], b[name], rel)
+            worst = max(worst, d)
+            if not ok:
+                failed += 1
+                print("compare %s: %s differs beyond %g relative (largest %g)" % (group, name, rel, d))
+        print("compare %s: %d outputs, %d changed, largest relative change of a number %.3g" % (group, len(a), changed, worst))
+    return 1 if failed else 0
+
+
 def main():
+    if len(sys.argv) >= 4 and sys.argv[1] == "compare":
+        return compare(os.path.abspath(sys.argv[2]), os.path.abspath(sys.argv[3]), sys.argv[4:] or groups())
     if len(sys.argv) < 4 or sys.argv[1] not in ("generate", "check"):
         print(__doc__)
         return 2

@@ -74,7 +74,7 @@ start_master
 echo "roscore restart: master restarted"
 sleep 3  # the node looks once a second
 kill -0 "$NODE" 2>/dev/null || fail "the correction node exited after the restart"
-grep -q "registering this node's topics and services" "$WORK/node.out" || fail "the node did not see the restart"
+grep -q "registering this process's topics and services" "$WORK/node.out" || fail "the node did not see the restart"
 # (b): a subscriber that only the new master knows of.
 corrected_arrives || fail "a subscriber started after the restart receives no corrected tf"
 echo "roscore restart: a new subscriber receives corrected tf"
@@ -91,6 +91,7 @@ start_tracker 2
 corrected_arrives || fail "no corrected tf from a tracker driver started after the restart"
 echo "roscore restart: a tracker driver started after the restart is corrected"
 # (d): the services are registered again.
-timeout 20 rosservice call /emtc_correction/reload | grep -q "success: True" || fail "~reload does not answer after the restart"
+reload=$(timeout 20 rosservice call /emtc_correction/reload 2>&1 || true)
+grep -q "success: True" <<<"$reload" || fail "~reload does not answer after the restart: $reload"
 echo "roscore restart: ~reload answers"
 echo "roscore restart: passed"

@@ -16,6 +16,8 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <regex>
+#include <tuple>
 #include <sstream>
 
 #include "emtc/fitting.hpp"
@@ -300,40 +302,6 @@ TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
   EXPECT_LT(rotationAngle(r.registration()->rotation, q.conjugate()), 0.1);  // tracker_from_robot, up to the distortion
 }
 
-// Issue 13: kill -9 at random moments of an emtc_pair writing over an existing table: the path
-// holds the old table or the whole new one (byte for byte what an uninterrupted run writes).
-TEST_F(Tools, KilledPairNeverLeavesATornTable) {
-  ASSERT_EQ(runTool(kSimulate + " aurora --reference optical --places 30 -o " + path("")).code, 0);
-  const std::string pair = kPair + " " + path("aurora_em.csv") + " " + path("aurora_ref.csv") + " --length-unit mm -o ";
-  ASSERT_EQ(runTool(pair + path("full.csv")).code, 0);
-  const std::string full = slurp(path("full.csv"));
-  ASSERT_GT(io::readCalibrationTable<double>(path("full.csv")).size(), 10u);
-  const std::string old_text = slurp(std::string(EMTC_DATA_DIR) + "/cave_calibration.csv");
-  const auto t0 = std::chrono::steady_clock::now();
-  ASSERT_EQ(runTool(pair + path("timed.csv")).code, 0);
-  const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::mt19937 rng(14);
-  std::uniform_real_distribution<double> when(0, 1.2 * run_s);
-  int old_kept = 0, new_written = 0;
-  for (int i = 0; i < 30; ++i) {
-    { std::ofstream(path("table.csv")) << old_text; }
-    const pid_t pid = spawnQuiet({kPair, path("aurora_em.csv"), path("aurora_ref.csv"), "--length-unit", "mm", "-o", path("table.csv")});
-    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
-    ::kill(pid, SIGKILL);
-    int status = 0;
-    ::waitpid(pid, &status, 0);
-    const std::string now = slurp(path("table.csv"));
-    if (now == old_text) {
-      ++old_kept;
-    } else {
-      ASSERT_EQ(now, full) << "kill " << i << " left a torn table";
-      ++new_written;
-    }
-  }
-  std::printf("30 kills over %.3f s runs of emtc_pair: %d left the old table, %d the new one, none a torn or empty file\n", run_s, old_kept,
-              new_written);
-}
-
 TEST_F(Tools, PairThenFitHandEyeFromTwoStreamsAndRefuseBadStreamsWritingNothing) {
   // A short simulated recording against an optical tracker: emtc_pair finds the clock offset,
   // emtc_fit --register hand-eye stores X and Y, emtc_eval applies them.
@@ -424,8 +392,31 @@ TEST_F(Tools, CompareAndLearningCurvePrintEveryModel) {
   EXPECT_NE(lc.out.find(" 88 "), std::string::npos) << lc.out;  // the whole table is the last point
 }
 
-TEST_F(Tools, FormatOneCalibrationsEvaluateExactlyAsAtF85cff0) {
-  // test/data/v1: files written by the last format-1 emtc and emtc_eval --json of each there.
+namespace {
+// a and b the same text but for numbers, each within rel of the other (relative to the larger, or
+// to 1 for numbers under 1): a rounding change of the correction moves the last digits only.
+void expectSameButRounding(const std::string& a, const std::string& b, double rel, const std::string& what) {
+  static const std::regex number(R"([-+]?(?:\d+\.?\d*(?:[eE][-+]?\d+)?|\.\d+(?:[eE][-+]?\d+)?))");
+  std::vector<std::string> ta, tb;
+  std::vector<double> na, nb;
+  for (auto [text, words, numbers] : {std::tuple{&a, &ta, &na}, std::tuple{&b, &tb, &nb}}) {
+    std::sregex_token_iterator it(text->begin(), text->end(), number, {-1, 0}), end;
+    for (int k = 0; it != end; ++it, ++k) {
+      if (k % 2) numbers->push_back(std::stod(*it));
+      else words->push_back(*it);
+    }
+  }
+  ASSERT_EQ(ta, tb) << what << ": the text around the numbers differs";
+  ASSERT_EQ(na.size(), nb.size()) << what;
+  for (std::size_t i = 0; i < na.size(); ++i) {
+    EXPECT_LE(std::abs(na[i] - nb[i]), rel * std::max({1.0, std::abs(na[i]), std::abs(nb[i])})) << what << ": number " << i;
+  }
+}
+}  // namespace
+
+TEST_F(Tools, FormatOneCalibrationsEvaluateAsAtF85cff0) {
+  // test/data/v1: files written by the last format-1 emtc and emtc_eval --json of each there;
+  // the same to rounding (byte for byte until issue 14 changed the correction's rounding).
   const std::string data = std::string(EMTC_DATA_DIR) + "/";
   for (const char* name : {"cave_order3", "cave_auto", "cave_grid", "cave_lookup", "cave_order_auto_euler", "cave_physics"}) {
     const std::string v1 = std::string("data/v1/") + name;
@@ -434,7 +425,7 @@ TEST_F(Tools, FormatOneCalibrationsEvaluateExactlyAsAtF85cff0) {
     std::ifstream in(v1 + ".eval.json");
     std::stringstream want;
     want << in.rdbuf();
-    EXPECT_EQ(e.out, want.str()) << name;
+    expectSameButRounding(e.out, want.str(), 1e-9, name);
   }
 }
 
@@ -500,5 +491,39 @@ TEST_F(Tools, KilledAtRandomMomentsOrRacingWritersNeverLeaveATornCalibration) {
     const Calibrationd c = io::readCalibration(path("race.yaml"));
     EXPECT_TRUE(c.order() == 1 || c.order() == 2);
   }
+}
+
+// Issue 13: kill -9 at random moments of an emtc_pair writing over an existing table: the path
+// holds the old table or the whole new one (byte for byte what an uninterrupted run writes).
+TEST_F(Tools, KilledPairNeverLeavesATornTable) {
+  ASSERT_EQ(runTool(kSimulate + " aurora --reference optical --places 30 -o " + path("")).code, 0);
+  const std::string pair = kPair + " " + path("aurora_em.csv") + " " + path("aurora_ref.csv") + " --length-unit mm -o ";
+  ASSERT_EQ(runTool(pair + path("full.csv")).code, 0);
+  const std::string full = slurp(path("full.csv"));
+  ASSERT_GT(io::readCalibrationTable<double>(path("full.csv")).size(), 10u);
+  const std::string old_text = slurp(std::string(EMTC_DATA_DIR) + "/cave_calibration.csv");
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(runTool(pair + path("timed.csv")).code, 0);
+  const double run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::mt19937 rng(14);
+  std::uniform_real_distribution<double> when(0, 1.2 * run_s);
+  int old_kept = 0, new_written = 0;
+  for (int i = 0; i < 30; ++i) {
+    { std::ofstream(path("table.csv")) << old_text; }
+    const pid_t pid = spawnQuiet({kPair, path("aurora_em.csv"), path("aurora_ref.csv"), "--length-unit", "mm", "-o", path("table.csv")});
+    std::this_thread::sleep_for(std::chrono::duration<double>(when(rng)));
+    ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    const std::string now = slurp(path("table.csv"));
+    if (now == old_text) {
+      ++old_kept;
+    } else {
+      ASSERT_EQ(now, full) << "kill " << i << " left a torn table";
+      ++new_written;
+    }
+  }
+  std::printf("30 kills over %.3f s runs of emtc_pair: %d left the old table, %d the new one, none a torn or empty file\n", run_s, old_kept,
+              new_written);
 }
 

@@ -18,10 +18,7 @@
 #include <memory>
 #include <optional>
 #include <atomic>
-#include <condition_variable>
 #include <mutex>
-#include <shared_mutex>
-#include <thread>
 #include <string>
 #include <vector>
 
@@ -65,23 +62,10 @@ class TfCorrectionNode {
   std::int64_t clockNowNs();
   void rearmAll();
   std::int64_t last_clock_ns_ = 0;
-  /// Makes every handle the master knows of anew (tf and pose topics, tf_static, ~reload,
-  /// /diagnostics, the registration's static tf): at start, and after a master restart.
+  /// Makes every handle the master knows of (tf and pose topics, tf_static, ~reload,
+  /// /diagnostics, the registration's static tf).
   void connect();
-  /// Once a second, on its own thread (a dead master must not stall the tf callbacks): roscpp
-  /// registers topics and services once, so a restarted master knows none of ours until they
-  /// are made anew, and nodes started after the restart would not find this one.
-  void watchMaster();
-  std::thread master_watch_;
-  std::mutex master_watch_mutex_;
-  std::condition_variable master_watch_stop_;
-  bool stopping_ = false;
-  bool master_lost_ = false;
-  std::string master_run_id_;
-  std::atomic<long> reconnects_{0};
-  std::atomic<bool> first_corrected_{false};  ///< the first corrected transform has gone out  ///< times registered again with a restarted master
-  /// Publishers are used shared (while publishing) and remade exclusive (in connect()).
-  std::shared_mutex handles_mutex_;
+  std::atomic<bool> first_corrected_{false};  ///< the first corrected transform has gone out
 
   ros::NodeHandle nh_, pnh_;
   ros::Subscriber sub_;
