@@ -43,7 +43,8 @@ for cal in "$EMTC_ROOT"/data/*.yaml; do
     rosparam set /emtc_correction/sensors '[sensor_1, sensor_2]'
     log=$WORK/node_$run.out
     t0=$(date +%s.%N)
-    rosrun emtc correction_node __name:=emtc_correction >"$log" 2>&1 &
+    # The executable itself (rosrun adds its own package look-up, about 0.3 s here), line-buffered.
+    stdbuf -oL "$EMTC_WS/devel/lib/emtc/correction_node" __name:=emtc_correction >"$log" 2>&1 &
     node=$!
     for _ in $(seq 300); do grep -q "first corrected transform published" "$log" && break; sleep 0.02; done
     t1=$(sed -n 's/.*first corrected transform published at wall time \([0-9.]*\) s.*/\1/p' "$log" | head -1)
