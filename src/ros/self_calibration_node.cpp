@@ -144,6 +144,7 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
 }
 
 SelfCalibrationNode::~SelfCalibrationNode() {
+  for (const char* srv : {"refit", "reset"}) MasterReconnect::instance().removeService(pnh_.resolveName(srv));
   {
     std::lock_guard<std::mutex> lock(work_mutex_);
     stop_ = true;
