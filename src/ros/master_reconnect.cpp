@@ -72,8 +72,14 @@ void MasterReconnect::watch() {
         if (restarted) {
           lost = false;
           ROS_WARN("emtc: the ROS master answers again; registering this process's topics and services with it");
-          reregister();
-          ++reregistrations_;
+          try {
+            reregister();
+            ++reregistrations_;
+          } catch (const XmlRpc::XmlRpcException& e) {
+            // An answer of an unexpected shape (another master implementation) must not end the
+            // process: what was registered stays, and the next restart tries again.
+            ROS_ERROR("emtc: registering with the restarted master failed: %s", e.getMessage().c_str());
+          }
         }
       }
     }
