@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
 
 namespace {
@@ -192,26 +193,45 @@ BENCHMARK(BM_CorrectSeedBaseline)->Apply(poseArgs);
 BENCHMARK(BM_CorrectSeedLiteral)->Apply(poseArgs);
 
 // --- the other models (one pose, double, rotvec; fitted to the same 500-station table) -----------
-const char* const kModelNames[] = {"grid 6^3", "rbf r3, 500 centres", "lookup bump", "ridge order 5"};
+// Each exact and compiled (compile.hpp: a tricubic lattice within 1% of the largest correction;
+// these calibrations have no held-out error model, so only that bound applies).
+const char* const kModelNames[] = {"grid 6^3",         "rbf r3, 500 centres",     "lookup bump",         "ridge order 5",
+                                   "gp, 500 stations", "ensemble poly3+grid+rbf", "rbf r3, 1331 centres"};
+constexpr int kModels = 7;
 
-const Calibrationd& modelCalibration(int which) {
-  static std::map<int, Calibrationd> cache;
+struct ModelCase {
+  Calibrationd exact, compiled;
+  CompiledDeviation deviation;
+  double largest = 0;  ///< largest position correction over the check set
+};
+
+const ModelCase& modelCalibration(int which) {
+  static std::map<int, ModelCase> cache;
   auto it = cache.find(which);
   if (it == cache.end()) {
     PolynomialSpec ridge{5};
     ridge.basis = BasisType::Legendre;
     ridge.ridge = 1e-4;
-    const ModelSpec spec = which == 0   ? ModelSpec(GridSpec{6})
-                           : which == 1 ? ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3})
-                           : which == 2 ? ModelSpec(LookupSpec{LookupWeight::Bump, 0.4})
+    const ModelSpec spec = which == 0                 ? ModelSpec(GridSpec{6})
+                           : which == 1 || which == 6 ? ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3})
+                           : which == 2               ? ModelSpec(LookupSpec{LookupWeight::Bump, 0.4})
+                           : which == 4               ? ModelSpec(GpSpec{})
+                           : which == 5 ? ModelSpec(EnsembleSpec{{PolynomialSpec{3}, GridSpec{6}, RbfSpec{RbfKernel::Cubic, 1e-3}}, {0.4, 0.3, 0.3}})
                                         : ModelSpec(ridge);
-    it = cache.emplace(which, fitModel(makeTable(500, 1), spec, FitOptions{}).calibration).first;
+    ModelCase c;
+    c.exact = fitModel(makeTable(which == 6 ? 1331 : 500, 1), spec, FitOptions{}).calibration;
+    const CompileResult<double> r = compileCalibration(c.exact);
+    c.compiled = r.calibration;
+    c.deviation = r.deviation;
+    c.largest = r.deviation.position_tolerance / CompileOptions{}.of_largest;
+    it = cache.emplace(which, std::move(c)).first;
   }
   return it->second;
 }
 
 void BM_CorrectModel(benchmark::State& state) {
-  const Calibrationd& cal = modelCalibration(int(state.range(0)));
+  const ModelCase& m = modelCalibration(int(state.range(0)));
+  const Calibrationd& cal = state.range(1) ? m.compiled : m.exact;
   const auto q = queries(1024);
   std::size_t i = 0;
   for (auto _ : state) {
@@ -219,7 +239,7 @@ void BM_CorrectModel(benchmark::State& state) {
     benchmark::DoNotOptimize(c);
   }
 }
-BENCHMARK(BM_CorrectModel)->ArgName("model")->DenseRange(0, 3);
+BENCHMARK(BM_CorrectModel)->ArgsProduct({benchmark::CreateDenseRange(0, kModels - 1, 1), {0, 1}})->ArgNames({"model", "compiled"});
 
 // --- a batch ---------------------------------------------------------------------------------
 template <typename Scalar>
@@ -336,12 +356,19 @@ class RatioReporter : public benchmark::ConsoleReporter {
       }
     }
     const double poly3 = ns_["BM_Correct<double>/order:3/mode:" + std::to_string(int(RotationMode::RotVec))];
-    const double seed3 = ns_["BM_CorrectSeedBaseline/order:3/mode:" + std::to_string(int(RotationMode::RotVec))];
-    for (int m = 0; m < 4; ++m) {
-      const std::string key = "BM_CorrectModel/model:" + std::to_string(m);
-      if (!ns_.count(key) || poly3 <= 0) continue;
-      std::printf("one pose, %-24s %9.1f ns: %5.2fx the order-3 polynomial, %6.1fx faster than the baseline\n",
-                  kModelNames[m], ns_[key], ns_[key] / poly3, seed3 / ns_[key]);
+    for (int m = 0; m < kModels; ++m) {
+      const std::string key = "BM_CorrectModel/model:" + std::to_string(m) + "/compiled:";
+      if (!ns_.count(key + "0") || poly3 <= 0) continue;
+      const ModelCase& c = modelCalibration(m);
+      std::printf("one pose, %-24s exact %8.1f ns (%6.2fx the order-3 polynomial)", kModelNames[m], ns_[key + "0"], ns_[key + "0"] / poly3);
+      if (c.compiled.compiled() && ns_.count(key + "1")) {
+        const auto& cells = c.compiled.compiled()->cells();
+        std::printf("; compiled %6.1f ns (%4.2fx), %dx%dx%d cells, deviation %.2g%% of the largest correction, %.3g deg\n", ns_[key + "1"],
+                    ns_[key + "1"] / poly3, cells[0], cells[1], cells[2], 100 * c.deviation.max_position / c.largest,
+                    c.deviation.max_rotation * 180 / M_PI);
+      } else {
+        std::printf("; not compiled (O(1) already, or the tolerance not met)\n");
+      }
     }
     for (int order : {3, 5}) {
       for (long n : {100L, 10000L, 1000000L}) {

@@ -8,6 +8,8 @@
 #pragma once
 
 #include "emtc/calibration/calibration.hpp"
+#include "emtc/calibration/compile.hpp"
+#include "emtc/calibration/lattice.hpp"
 #include "emtc/calibration/policies.hpp"
 #include "emtc/calibration/hand_eye.hpp"
 #include "emtc/calibration/registration.hpp"

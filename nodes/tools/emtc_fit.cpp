@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "cli.hpp"
+#include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/report.hpp"
@@ -17,7 +18,7 @@ const char* const kUsage =
     "usage: emtc_fit TABLE.csv -o CAL.yaml [--model M] [--order N|auto] [--max-order N]\n"
     "                [--rotation rotvec|euler|none] [--basis monomial|legendre] [--length-unit m|mm|cm|ft|in]\n"
     "                [model settings] [--register rigid] [--margin LEN] [--folds K] [--learning-curve]\n"
-    "                [--max-correction-ns N] [--repeats R] [--provenance TEXT]\n"
+    "                [--max-correction-ns N] [--repeats R] [--exact] [--provenance TEXT]\n"
     "  --model M        auto (default when neither --model nor --order is given): every model and\n"
     "                   setting below, chosen by cross-validation on this table (spatial blocks\n"
     "                   when the stations cluster, repeated, the worst 10% of stations left out of\n"
@@ -56,6 +57,11 @@ const char* const kUsage =
     "  --max-correction-ns N  do not choose models estimated to cost more per correction\n"
     "                   (default 5000 ns, about the node's own work per transform; 0: no limit)\n"
     "  --learning-curve print the cross-validated error against the number of stations per model\n"
+    "  --exact          store the model only. By default an RBF, look-up, Gaussian process or ensemble\n"
+    "                   is also compiled: tabulated on a tricubic lattice over the volume, so that it\n"
+    "                   corrects in O(1), with its measured deviation from the exact model stored (at\n"
+    "                   most 1% of the largest correction and 10% of the held-out error; else the\n"
+    "                   model stays exact and emtc_fit says why)\n"
     "  --provenance T   free text kept in the calibration file (rig, date, who)\n";
 
 std::string utcNow() {
@@ -74,6 +80,7 @@ int fitMain(int argc, char** argv) {
     args.option(o);
   }
   args.flag("--learning-curve");
+  args.flag("--exact");
   if (!args.parse(argc, argv)) return 0;
   std::string table_path, out_path, provenance;
   FitOptions options;
@@ -207,7 +214,10 @@ int fitMain(int argc, char** argv) {
   if (!provenance.empty()) prov += provenance + "\n";
   // The error model (per-place uncertainty for PoseWithCovarianceStamped) from held-out errors.
   const Calibrationd with_errors = withHeldOutErrorModel(fitted.calibration, table, chosenSpec(candidates, fitted.report), options, sel, &fitted.report);
-  const Calibrationd cal = with_errors.withRegistration(registration).withProvenance(prov);
+  const Calibrationd exact_cal = with_errors.withRegistration(registration).withProvenance(prov);
+  std::optional<CompileResult<double>> compiled;
+  if (!given("--exact") && worthCompiling(exact_cal.modelType())) compiled = compileCalibration(exact_cal);
+  const Calibrationd& cal = compiled ? compiled->calibration : exact_cal;
   io::writeCalibration(out_path, cal, &fitted.report);
 
   const FitReport& f = fitted.report;
@@ -328,6 +338,7 @@ int fitMain(int argc, char** argv) {
             << io::formatFixed(cal.volume().max_rotation_correction * 180 / EIGEN_PI, 2) << " deg under clamp\n";
   std::cout << "training residuals on the calibration table:\n";
   io::printBeforeAfter(std::cout, f.residuals_before, f.residuals_after, unit, "fitted");
+  if (compiled) std::cout << compiled->note << "\n";
   std::cout << "wrote " << out_path << "\n";
   return 0;
 }

@@ -132,6 +132,10 @@ NodeConfig readNodeConfig(const XmlRpc::XmlRpcValue& params, const std::string& 
     }
     c.wait_for_calibration = static_cast<bool>(p.at("wait_for_calibration"));
   }
+  if (p.has("exact")) {
+    if (p.at("exact").getType() != XmlRpc::XmlRpcValue::TypeBoolean) throw InputError("parameter '" + p.name("exact") + "' must be true or false");
+    c.exact = static_cast<bool>(p.at("exact"));
+  }
   if (p.has("rigid_pairs")) {
     XmlRpc::XmlRpcValue& r = p.at("rigid_pairs");
     if (r.getType() != XmlRpc::XmlRpcValue::TypeArray) {

@@ -5,12 +5,14 @@
 #include <tf2_ros/buffer.h>
 #include <tf2_ros/transform_listener.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 
+#include "emtc/calibration/compile.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/ros/calibration_exchange.h"
 #include "emtc/ros/msg_conversions.h"
@@ -19,8 +21,31 @@
 
 namespace emtc {
 
-std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location) {
-  return std::make_shared<const Calibrationd>(io::readCalibration(resolveCalibrationLocation(location)));
+std::shared_ptr<const Calibrationd> asCorrected(std::shared_ptr<const Calibrationd> c, bool exact, const std::string& what) {
+  if (!c) return c;
+  if (exact) {
+    if (!c->compiled()) return c;
+    ROS_INFO("emtc: %s: correcting with the exact model (~exact), not its compiled form", what.c_str());
+    return std::make_shared<const Calibrationd>(c->exact());
+  }
+  if (const TricubicLattice<double>* l = c->compiled()) {
+    ROS_INFO("emtc: %s: correcting with its compiled form (%dx%dx%d cells, deviation from the exact model at most %g %s and %g deg)",
+             what.c_str(), l->cells()[0], l->cells()[1], l->cells()[2], l->deviation().max_position,
+             std::string(toString(c->lengthUnit())).c_str(), l->deviation().max_rotation * 180 / M_PI);
+    return c;
+  }
+  const auto start = std::chrono::steady_clock::now();
+  std::string note;
+  auto compiled = std::make_shared<const Calibrationd>(forCorrection(*c, false, &note));
+  if (!note.empty()) {
+    ROS_INFO("emtc: %s: %s (%.0f ms)", what.c_str(), note.c_str(),
+             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count());
+  }
+  return note.empty() ? c : compiled;
+}
+
+std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location, bool exact) {
+  return asCorrected(std::make_shared<const Calibrationd>(io::readCalibration(resolveCalibrationLocation(location))), exact, location);
 }
 
 NodeConfig readNodeConfig(const ros::NodeHandle& pnh) {
@@ -53,7 +78,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
         loaded[location] = nullptr;
       } else {
         try {
-          loaded[location] = loadCalibration(location);
+          loaded[location] = loadCalibration(location, node.exact);
         } catch (const InputError& e) {
           throw InputError(where + ": " + e.what());
         }
@@ -188,7 +213,9 @@ void TfCorrectionNode::subscribeExchange() {
   std::set<std::string> locations(calibration_locations_.begin(), calibration_locations_.end());
   locations.insert(pose_locations_.begin(), pose_locations_.end());
   for (const std::string& location : locations) {
-    exchange_ids_.push_back(CalibrationExchange::instance().subscribe(location, [this, location](const std::shared_ptr<const Calibrationd>& c) {
+    exchange_ids_.push_back(CalibrationExchange::instance().subscribe(location, [this, location](const std::shared_ptr<const Calibrationd>& given) {
+      // (Compiled before the lock: the stream is not held up while a lattice is built.)
+      const std::shared_ptr<const Calibrationd> c = asCorrected(given, node_.exact, location);
       std::lock_guard<std::mutex> lock(mutex_);
       for (std::size_t i = 0; i < calibration_locations_.size(); ++i) {
         if (corrector_ && calibration_locations_[i] == location) corrector_->setCalibration(i, c);
@@ -372,7 +399,7 @@ bool TfCorrectionNode::onReload(std_srvs::Trigger::Request&, std_srvs::Trigger::
   try {
     for (const auto* list : {&calibration_locations_, &pose_locations_}) {
       for (const std::string& loc : *list) {
-        if (!loaded.count(loc)) loaded[loc] = loadCalibration(loc);
+        if (!loaded.count(loc)) loaded[loc] = loadCalibration(loc, node_.exact);
       }
     }
   } catch (const std::exception& e) {

@@ -76,6 +76,12 @@ BUNDLED_FITS = [
     ("learning-curve", ["--model", "rbf", "--learning-curve"]),
 ]
 COMPARE = {"bundled", "aurora"}
+# The golden files pin the exact models: emtc_fit runs with --exact, which stores the model
+# without its compiled form (issue 14's tricubic lattice, on by default since). The compiled form
+# is held to its tolerance of the exact model by test_model_contract and test_compile instead,
+# and emtc_fit's default by Tools.FitCompilesAModelWorthCompiling. Set EMTC_GOLDEN_OLD_TOOLS=1
+# for `compare` against tools older than --exact.
+EXACT = [] if os.environ.get("EMTC_GOLDEN_OLD_TOOLS") else ["--exact"]
 
 
 def as_format_1(tree):
@@ -140,7 +146,7 @@ def outputs(tools, group, keep_trees=False):
             fits = FITS + (BUNDLED_FITS if g == "bundled" else [])
             for fname, args in fits:
                 key = "%s.%s" % (name, fname)
-                res[key + ".fit.txt"] = run([fit, "cal.csv", "-o", "c.yaml", "--length-unit", unit] + args, work)
+                res[key + ".fit.txt"] = run([fit, "cal.csv", "-o", "c.yaml", "--length-unit", unit] + EXACT + args, work)
                 if not os.path.exists(os.path.join(work, "c.yaml")):
                     continue
                 tree = canonical_yaml(os.path.join(work, "c.yaml"))

@@ -1,12 +1,14 @@
 // The contract every model keeps, run over one spec of each (and the polynomial's variants):
 // it fits, its report's training residuals are its own corrections, no correction outside the
 // volume under clamp exceeds the table's largest, the file round-trips it bit for bit under
-// every out-of-volume policy, the float cast agrees, and correcting touches no heap.
+// every out-of-volume policy, the float cast agrees, correcting touches no heap, and its compiled
+// form (when it is worth one) stays within its tolerance of the exact model.
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "alloc_counter.hpp"
+#include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "test_support.hpp"
@@ -157,6 +159,68 @@ TEST_P(ModelContract, CorrectingAllocatesNothingUnderAnyPolicy) {
   }
   for (const Posed& p : in) sink += cal.correct(p).position.y() + cal.errorAt(p.position)[3];
   EXPECT_EQ(g_allocations.load() - before, 0) << GetParam().name;
+  EXPECT_TRUE(std::isfinite(sink));
+}
+
+TEST_P(ModelContract, TheCompiledFormStaysWithinItsToleranceOfTheExactModel) {
+  const Calibrationd exact = fitModel(table_, GetParam().spec, FitOptions{}).calibration;
+  const CompileResult<double> r = compileCalibration(exact);
+  if (!worthCompiling(exact.modelType())) {
+    EXPECT_FALSE(r.compiled);
+    EXPECT_EQ(r.calibration.compiled(), nullptr);
+    return;
+  }
+  if (!r.compiled) {
+    // Only the linear look-up may fail: its field has a kink at every station and a jump where
+    // the nearest station takes over, which no lattice interpolates to 1%. It stays exact.
+    EXPECT_EQ(exact.modelType(), ModelType::Lookup) << r.note;
+    EXPECT_EQ(r.calibration.compiled(), nullptr);
+    EXPECT_NE(r.note.find("not compiled"), std::string::npos) << r.note;
+    EXPECT_GT(std::max(r.deviation.max_position / r.deviation.position_tolerance, r.deviation.max_rotation / r.deviation.rotation_tolerance), 1);
+    return;
+  }
+  const Calibrationd& cal = r.calibration;
+  const TricubicLattice<double>& lattice = *cal.compiled();
+  EXPECT_EQ(lattice.deviation().max_position, r.deviation.max_position);
+  EXPECT_LE(r.deviation.max_position, r.deviation.position_tolerance);
+  EXPECT_LE(r.deviation.max_rotation, r.deviation.rotation_tolerance);
+  // Fresh points, none of the check set: inside the lattice the tolerance holds; beyond it (only
+  // under extrapolate) the exact model is used, bit for bit.
+  const BoxNormalization<double>& nz = cal.normalization();
+  const Eigen::Vector3d lo = nz.denormalise(lattice.lower()), hi = nz.denormalise(lattice.upper());
+  std::mt19937 rng(25);
+  double dp = 0, dr = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Eigen::Vector3d p = test::randomPoint(rng, lo, hi);
+    const Eigen::Matrix<double, 6, 1> d = cal.errorAt(p) - exact.errorAt(p);
+    dp = std::max(dp, d.head<3>().norm());
+    dr = std::max(dr, d.tail<3>().norm());
+  }
+  EXPECT_LE(dp, r.deviation.position_tolerance) << r.note;
+  EXPECT_LE(dr, r.deviation.rotation_tolerance) << r.note;
+  EXPECT_GT(dp, 0);  // it is the lattice that answered
+  const Eigen::Vector3d far = hi + (hi - lo);
+  EXPECT_EQ(cal.errorAt(far), exact.errorAt(far));
+  EXPECT_EQ(cal.exact().compiled(), nullptr);
+  EXPECT_EQ(cal.exactErrorAt(lo + 0.3 * (hi - lo)), exact.errorAt(lo + 0.3 * (hi - lo)));
+  // The file keeps it bit for bit, and correcting with it touches no heap.
+  const std::string text = io::calibrationToYaml(cal);
+  const Calibrationd back = io::calibrationFromYaml(text, "compiled.yaml");
+  ASSERT_NE(back.compiled(), nullptr);
+  EXPECT_EQ(back.compiled()->values(), lattice.values());
+  EXPECT_EQ(io::calibrationToYaml(back), text);
+  const std::vector<Posed> in = probes(rng, 200);
+  double sink = 0;
+  const long before = g_allocations.load();
+  for (OutOfVolume policy : kPolicies) {
+    for (const Posed& m : in) {
+      const Correction<double> a = cal.correct(m, policy), b = back.correct(m, policy);
+      ASSERT_EQ(a.pose.position, b.pose.position);
+      ASSERT_EQ(a.pose.orientation.coeffs(), b.pose.orientation.coeffs());
+      sink += a.pose.position.x();
+    }
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_TRUE(std::isfinite(sink));
 }
 

@@ -54,6 +54,9 @@ TEST(NodeConfig, ReadsSensorsWithTheirCalibrationsAndDefaults) {
   EXPECT_EQ(c.calibration_frame, "");
   EXPECT_EQ(c.max_future_stamp, 1.0);
   EXPECT_EQ(c.time_jump_back, 1.0);
+  EXPECT_FALSE(c.exact);  // a compiled form is used by default
+  p["exact"] = true;
+  EXPECT_TRUE(readNodeConfig(p, "/correction").exact);
 }
 
 TEST(NodeConfig, EveryBadValueIsRefusedNamingTheParameter) {
@@ -83,6 +86,9 @@ TEST(NodeConfig, EveryBadValueIsRefusedNamingTheParameter) {
   p = base();
   p["time_jump_back"] = 0;
   EXPECT_EQ(error(p), "parameter '/correction/time_jump_back': must be seconds > 0");
+  p = base();
+  p["exact"] = std::string("yes");
+  EXPECT_EQ(error(p), "parameter '/correction/exact' must be true or false");
   p = base();
   XmlRpc::XmlRpcValue poses;
   poses[0]["output"] = std::string("/x");

@@ -17,6 +17,7 @@
 #include <map>
 #include <mutex>
 
+#include "emtc/calibration/compile.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/ros/msg_conversions.h"
 #include "emtc/ros/tf_correction_node.h"
@@ -60,7 +61,8 @@ class CorrectionRos : public ::testing::Test {
       std::lock_guard<std::mutex> lock(mutex_);
       for (const auto& t : m->transforms) received_[t.child_frame_id].push_back(t);
     });
-    calibration_ = emtc::io::readCalibration(bundledCalibration());
+    // What the node corrects with: the file's model compiled when it is worth it (compile.hpp).
+    calibration_ = emtc::forCorrection(emtc::io::readCalibration(bundledCalibration()), false);
     spinner_.start();
     // Wait for the node on both topics.
     for (int i = 0; i < 100 && (raw_.getNumSubscribers() == 0 || out_.getNumPublishers() == 0); ++i) ros::WallDuration(0.05).sleep();
@@ -400,7 +402,7 @@ TEST_F(CorrectionRos, RegistrationIsPublishedAsAStaticTransform) {
   emtc::Registrationd reg;
   reg.rotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
   reg.translation = {3.0, -1.0, 2.0};  // ft
-  const emtc::Calibrationd cal = emtc::io::readCalibration(bundledCalibration()).withRegistration(reg);
+  const emtc::Calibrationd cal = emtc::forCorrection(emtc::io::readCalibration(bundledCalibration()), false).withRegistration(reg);
   const std::string path = "/tmp/emtc_rostest_registered_" + std::to_string(::getpid()) + ".yaml";
   emtc::io::writeCalibration(path, cal);
   nh_.setParam("/registered/private/tracker_frame", "tracker_r");

@@ -273,6 +273,44 @@ TEST_F(Tools, FitWithoutModelOrOrderChoosesByCrossValidationAndSaysSo) {
   EXPECT_EQ(bad.err, "emtc_fit: error: --kernel: unknown kernel 'r5' (r, r3) (see emtc_fit --help)\n");
 }
 
+TEST_F(Tools, FitCompilesAModelWorthCompilingAndExactKeepsTheModelOnly) {
+  const std::string data = std::string(EMTC_DATA_DIR) + "/";
+  const std::string rbf = " --model rbf --kernel r3 --smoothing 0.001 --length-unit ft";
+  const ToolResult c = runTool(kFit + " " + data + "cave_calibration.csv -o " + path("compiled.yaml") + rbf);
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(c.out.find("compiled to a tricubic lattice of "), std::string::npos) << c.out;
+  const ToolResult e = runTool(kFit + " " + data + "cave_calibration.csv -o " + path("exact.yaml") + rbf + " --exact");
+  ASSERT_EQ(e.code, 0) << e.err;
+  EXPECT_EQ(e.out.find("compiled"), std::string::npos) << e.out;
+  const Calibrationd compiled = io::readCalibration(path("compiled.yaml")), exact = io::readCalibration(path("exact.yaml"));
+  ASSERT_NE(compiled.compiled(), nullptr);
+  EXPECT_EQ(exact.compiled(), nullptr);
+  // Both bounds: 10% of the held-out error the file records, 1% of the largest correction.
+  const CompiledDeviation& d = compiled.compiled()->deviation();
+  ASSERT_TRUE(compiled.errorModel().has_value());
+  EXPECT_LE(d.position_tolerance, 0.1 * compiled.errorModel()->position_rms * (1 + 1e-12));
+  EXPECT_LE(d.rotation_tolerance, 0.1 * compiled.errorModel()->rotation_rms * (1 + 1e-12));
+  EXPECT_LE(d.max_position, d.position_tolerance);
+  EXPECT_LE(d.max_rotation, d.rotation_tolerance);
+  // The same model underneath, and on the validation stations the two files' corrections
+  // differ by no more than the tolerance.
+  const CalibrationTabled val = io::readCalibrationTable<double>(data + "cave_validation.csv", LengthUnit::Foot);
+  double worst_p = 0, worst_r = 0;
+  for (const Stationd& s : val.stations) {
+    EXPECT_EQ(compiled.exactErrorAt(s.measured.position), exact.errorAt(s.measured.position));
+    const Posed a = compiled.correct(s.measured, OutOfVolume::Clamp).pose, b = exact.correct(s.measured, OutOfVolume::Clamp).pose;
+    worst_p = std::max(worst_p, (a.position - b.position).norm());
+    worst_r = std::max(worst_r, a.orientation.angularDistance(b.orientation));
+  }
+  EXPECT_LE(worst_p, d.position_tolerance * (1 + 1e-9));
+  EXPECT_LE(worst_r, d.rotation_tolerance * (1 + 1e-9));  // (exp is 1-Lipschitz: angle <= |w_a - w_b|)
+  EXPECT_GT(worst_p, 0);
+  // A polynomial has nothing to compile.
+  const ToolResult o3 = runTool(kFit + " " + data + "cave_calibration.csv -o " + path("o3.yaml") + " --order 3 --length-unit ft");
+  ASSERT_EQ(o3.code, 0);
+  EXPECT_EQ(io::readCalibration(path("o3.yaml")).compiled(), nullptr);
+}
+
 TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
   // The CAVE tables with their true positions in a robot's base frame (rotated, shifted). With
   // --register rigid, the fitted order-3 correction gives the same validation errors as the

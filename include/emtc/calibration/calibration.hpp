@@ -22,6 +22,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -31,6 +32,7 @@
 
 #include "emtc/calibration/batch.hpp"
 #include "emtc/calibration/error_model.hpp"
+#include "emtc/calibration/lattice.hpp"
 #include "emtc/calibration/policies.hpp"
 #include "emtc/calibration/registration.hpp"
 #include "emtc/calibration/volume.hpp"
@@ -151,6 +153,9 @@ struct CalibrationParts {
   std::string provenance;                        ///< free text: rig, table, who, when
   /// How wrong a corrected pose may be, by place (error_model.hpp): from the fit's held-out errors.
   std::optional<ErrorModel> error_model;
+  /// The compiled form (lattice.hpp, built by compile.hpp): where it covers a reading, errorAt
+  /// interpolates it instead of evaluating the model. Shared: copies of a calibration share it.
+  std::shared_ptr<const TricubicLattice<Scalar>> compiled;
 };
 
 /// The result of correcting one reading under an out-of-volume policy.
@@ -244,11 +249,39 @@ class Calibration {
   }
   const std::optional<ErrorModel>& errorModel() const { return p_.error_model; }
 
-  /// The six fitted error values (dx, dy, dz, r0, r1, r2) at a measured position. No heap use.
+  /// The compiled form, or null: the model is evaluated exactly everywhere.
+  const TricubicLattice<Scalar>* compiled() const { return p_.compiled.get(); }
+  /// The same calibration with a compiled form (null: none).
+  Calibration withCompiled(std::shared_ptr<const TricubicLattice<Scalar>> lattice) const {
+    Parts q = p_;
+    q.compiled = std::move(lattice);
+    return Calibration(std::move(q));
+  }
+  /// The exact model: the same calibration without its compiled form.
+  Calibration exact() const { return withCompiled(nullptr); }
+
+  /// The six fitted error values (dx, dy, dz, r0, r1, r2) at a measured position: from the
+  /// compiled form where it covers the reading, else the model itself. No heap use.
   Eigen::Matrix<Scalar, 6, 1> errorAt(const Vector3& measured_position) const {
-    using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
     // (A product by the inverse, not three divisions: the batch path normalises the same way.)
     const Vector3 u = (measured_position - p_.normalization.center).cwiseProduct(inverse_half_extent_);
+    if (p_.compiled && p_.compiled->covers(u)) {
+      Eigen::Matrix<Scalar, 6, 1> e;
+      p_.compiled->evaluate(u, e.data());
+      return e;
+    }
+    return modelErrorAt(u);
+  }
+
+  /// The six error values of the model itself (never the compiled form). No heap use.
+  Eigen::Matrix<Scalar, 6, 1> exactErrorAt(const Vector3& measured_position) const {
+    return modelErrorAt(Vector3((measured_position - p_.normalization.center).cwiseProduct(inverse_half_extent_)));
+  }
+
+ private:
+  /// The model at normalised point u.
+  Eigen::Matrix<Scalar, 6, 1> modelErrorAt(const Vector3& u) const {
+    using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
     Scalar px[kMaxOrder + 1], py[kMaxOrder + 1], pz[kMaxOrder + 1];
     basis_.axisValues(u, px, py, pz);
     const int n = basis_.size();
@@ -273,6 +306,7 @@ class Calibration {
     return a;
   }
 
+ public:
   /// The six error values applied to a reading under an out-of-volume policy: inside (or
   /// Extrapolate), the fitted errors there; outside under Clamp, those of a near point of the
   /// volume, capped at the table's largest; under Passthrough zero; under Drop none (kept false).
@@ -386,6 +420,7 @@ class Calibration {
     if (p_.registration) q.registration = p_.registration->template cast<Other>();
     q.provenance = p_.provenance;
     q.error_model = p_.error_model;
+    if (p_.compiled) q.compiled = std::make_shared<const TricubicLattice<Other>>(p_.compiled->template cast<Other>());
     return Calibration<Other>(std::move(q));
   }
 

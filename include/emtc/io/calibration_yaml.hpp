@@ -7,6 +7,8 @@
 // Format 2 (written): format 1 with the physics model's tabulated inverse stored
 // (physics.inverse), so that reading a file never fits or solves. Format 1 still reads; a
 // format-1 physics file has its inverse recomputed from the parameters (about a second).
+// A calibration may carry its compiled form (key `compiled`, yaml/compiled.hpp); a reader that
+// does not know the key ignores it and corrects with the exact model.
 #pragma once
 
 #include <yaml-cpp/yaml.h>
@@ -19,6 +21,7 @@
 #include "emtc/calibration/calibration.hpp"
 #include "emtc/core/error.hpp"
 #include "emtc/io/atomic_file.hpp"
+#include "emtc/io/yaml/compiled.hpp"
 #include "emtc/io/yaml/ensemble.hpp"
 #include "emtc/io/yaml/fields.hpp"
 #include "emtc/io/yaml/fit_report.hpp"
@@ -53,6 +56,7 @@ inline std::string calibrationToYaml(const Calibrationd& cal, const FitReport* r
   emitVolume(out, cal.volume());
   if (cal.registration()) emitRegistration(out, *cal.registration());
   if (cal.errorModel()) emitErrorModel(out, *cal.errorModel());
+  if (cal.compiled()) emitCompiled(out, *cal.compiled());
   emitFitReport(out, report ? *report : FitReport{}, mode);
   out << YAML::Key << "provenance" << YAML::Value << YAML::Literal << cal.provenance();
   out << YAML::EndMap;
@@ -112,6 +116,7 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
   }
   parts.registration = readRegistration(r, root);
   parts.error_model = readErrorModel(r, root);
+  parts.compiled = readCompiled(r, root);
   const YAML::Node prov = r.optional(root, "provenance");
   if (prov.IsDefined() && !prov.IsNull()) parts.provenance = r.text(prov, "provenance");
   FitReport report = readFitReport(r, root, *mode, parts.order, parts.coefficients);

@@ -21,6 +21,7 @@
 #include <tuple>
 #include <vector>
 
+#include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/reference/pairing.hpp"
 
@@ -216,6 +217,11 @@ class SelfCalibrator {
         c.deployed = std::make_shared<const Calibrationd>(em.valid() ? full.withErrorModel(em) : full);
       } catch (const FitError&) {
       }
+    }
+    // What is deployed is compiled (O(1) per correction, its deviation measured and stored), so
+    // that the node corrects with exactly what the file holds; the yardstick stays exact.
+    if (worthCompiling(c.deployed->modelType())) {
+      c.deployed = std::make_shared<const Calibrationd>(compileCalibration(*c.deployed).calibration);
     }
     if (active) c.active_holdout_error = holdoutError(*active, held);
     c.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -49,6 +49,9 @@ struct NodeConfig {
   /// ~wait_for_calibration: a calibration file that does not exist yet (a self-calibration in the
   /// same manager will write it) is waited for: the sensors pass as measured until it arrives.
   bool wait_for_calibration = false;
+  /// ~exact: correct with the exact model even where the calibration has a compiled form (by
+  /// default a compiled form is used, and a model worth compiling that has none is compiled at load).
+  bool exact = false;
   /// ~rigid_pairs: [{a, b, distance, tolerance}] (sensor frames of ~sensors, metres): sensors on one rigid
   /// body whose corrected distance must stay `distance`; a pair that disagrees turns the
   /// diagnostics WARN, naming it and where (a check that needs no reference tracker).

@@ -29,8 +29,14 @@
 
 namespace emtc {
 
-/// Reads a calibration file; `location` is a path or a package:// URL.
-std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location);
+/// Reads a calibration file; `location` is a path or a package:// URL. Without `exact`, a model
+/// worth compiling (compile.hpp) that the file has no compiled form of is compiled here, once;
+/// with it, any compiled form is set aside and the model is evaluated exactly.
+std::shared_ptr<const Calibrationd> loadCalibration(const std::string& location, bool exact = false);
+
+/// The calibration as the node corrects with it: without `exact` compiled (when worth it and not
+/// already), with `exact` the model itself. `what` names it in the log.
+std::shared_ptr<const Calibrationd> asCorrected(std::shared_ptr<const Calibrationd> c, bool exact, const std::string& what);
 
 /// The node's configuration from the parameter server: pnh's whole namespace, read by
 /// readNodeConfig (node_config.h).

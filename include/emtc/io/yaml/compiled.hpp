@@ -1,0 +1,101 @@
+// emtc calibration files: the compiled form (key `compiled`, lattice.hpp): its box in normalised
+// coordinates, cells, the deviation it was measured to have, and its node values as base64 of
+// little-endian IEEE doubles (node-major, six per node), which read back bit for bit and ten
+// times faster than decimal text: a lattice of 140,000 nodes is 6.7 MB of doubles.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+
+#include "emtc/calibration/lattice.hpp"
+#include "emtc/io/yaml/reader.hpp"
+
+namespace emtc::io::yaml {
+
+/// At most this many nodes are read (a 64^3 lattice; compile.hpp makes at most about 140,000).
+inline constexpr std::size_t kMaxCompiledNodes = 300000;
+
+inline bool littleEndianHost() {
+  const std::uint16_t one = 1;
+  unsigned char b;
+  std::memcpy(&b, &one, 1);
+  return b == 1;
+}
+
+inline void emitCompiled(YAML::Emitter& out, const TricubicLattice<double>& l) {
+  out << YAML::Key << "compiled" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "form" << YAML::Value << "tricubic";
+  out << YAML::Key << "lower" << YAML::Value;
+  emitNumbers(out, l.lower().data(), 3);
+  out << YAML::Key << "upper" << YAML::Value;
+  emitNumbers(out, l.upper().data(), 3);
+  out << YAML::Key << "cells" << YAML::Value << YAML::Flow << YAML::BeginSeq << l.cells()[0] << l.cells()[1] << l.cells()[2] << YAML::EndSeq;
+  const CompiledDeviation& d = l.deviation();
+  out << YAML::Key << "max_position_deviation" << YAML::Value << formatExact(d.max_position);
+  out << YAML::Key << "max_rotation_deviation" << YAML::Value << formatExact(d.max_rotation);
+  // (A tolerance is left out when infinite: no rotation, or nothing to hold it to.)
+  if (std::isfinite(d.position_tolerance)) out << YAML::Key << "position_tolerance" << YAML::Value << formatExact(d.position_tolerance);
+  if (std::isfinite(d.rotation_tolerance)) out << YAML::Key << "rotation_tolerance" << YAML::Value << formatExact(d.rotation_tolerance);
+  out << YAML::Key << "check_points" << YAML::Value << d.check_points;
+  std::vector<unsigned char> bytes(std::size_t(l.values().size()) * 8);
+  std::memcpy(bytes.data(), l.values().data(), bytes.size());
+  if (!littleEndianHost()) {
+    for (std::size_t i = 0; i < bytes.size(); i += 8) std::reverse(bytes.begin() + long(i), bytes.begin() + long(i) + 8);
+  }
+  out << YAML::Key << "values" << YAML::Value << YAML::Binary(bytes.data(), bytes.size());
+  out << YAML::EndMap;
+}
+
+/// The compiled form when the file has one (null when not); refuses a malformed one by key.
+inline std::shared_ptr<const TricubicLattice<double>> readCompiled(const Reader& r, const YAML::Node& root) {
+  const YAML::Node c = r.optional(root, "compiled");
+  if (!c.IsDefined() || c.IsNull()) return nullptr;
+  const std::string form = r.text(r.child(c, "compiled", "form"), "compiled.form");
+  if (form != "tricubic") r.fail("compiled.form", c["form"], "unknown form '" + form + "' (tricubic)");
+  const Eigen::Vector3d lower = r.vector3(c, "compiled", "lower"), upper = r.vector3(c, "compiled", "upper");
+  const auto cells_v = r.numbers(r.child(c, "compiled", "cells"), "compiled.cells", 3);
+  std::array<int, 3> cells{};
+  for (int a = 0; a < 3; ++a) {
+    const double n = cells_v[std::size_t(a)];
+    if (!(n >= 1 && n <= 4096) || n != double(int(n))) r.fail("compiled.cells", c["cells"], "every entry must be an integer 1..4096");
+    cells[std::size_t(a)] = int(n);
+  }
+  const std::size_t nodes = TricubicLattice<double>::nodeCount(cells);
+  if (nodes > kMaxCompiledNodes) {
+    r.fail("compiled.cells", c["cells"], std::to_string(nodes) + " nodes, more than the " + std::to_string(kMaxCompiledNodes) + " emtc reads");
+  }
+  CompiledDeviation d;
+  d.max_position = r.number(r.child(c, "compiled", "max_position_deviation"), "compiled.max_position_deviation");
+  d.max_rotation = r.number(r.child(c, "compiled", "max_rotation_deviation"), "compiled.max_rotation_deviation");
+  const YAML::Node pt = r.optional(c, "position_tolerance"), rt = r.optional(c, "rotation_tolerance");
+  auto tolerance = [&](const YAML::Node& n, const std::string& key) {
+    return n.IsDefined() ? r.number(n, key) : std::numeric_limits<double>::infinity();
+  };
+  d.position_tolerance = tolerance(pt, "compiled.position_tolerance");
+  d.rotation_tolerance = tolerance(rt, "compiled.rotation_tolerance");
+  const YAML::Node cp = r.optional(c, "check_points");
+  if (cp.IsDefined()) d.check_points = r.integer(cp, "compiled.check_points");
+  const YAML::Node v = r.child(c, "compiled", "values");
+  if (!v.IsScalar()) r.fail("compiled.values", v, "expected base64 of the node values");
+  const std::vector<unsigned char> bytes = YAML::DecodeBase64(v.Scalar());
+  if (bytes.size() != nodes * 6 * 8) {
+    r.fail("compiled.values", v, std::to_string(bytes.size()) + " bytes of base64 doubles, " + std::to_string(nodes * 6 * 8) + " expected for " +
+                                     std::to_string(nodes) + " nodes");
+  }
+  TricubicLattice<double>::Values values(long(nodes), 6);
+  std::vector<unsigned char> b = bytes;
+  if (!littleEndianHost()) {
+    for (std::size_t i = 0; i < b.size(); i += 8) std::reverse(b.begin() + long(i), b.begin() + long(i) + 8);
+  }
+  std::memcpy(values.data(), b.data(), b.size());
+  try {
+    return std::make_shared<const TricubicLattice<double>>(lower, upper, cells, std::move(values), d);
+  } catch (const InputError& e) {
+    r.fail("compiled", c, e.what());
+  }
+}
+
+}  // namespace emtc::io::yaml
