@@ -16,19 +16,10 @@ fi
 EMTC_WS=$EMTC_BUILD/catkin_ws
 emtc_source_ros
 PORT=${EMTC_STARTUP_PORT:-11498}
-export ROS_MASTER_URI=http://127.0.0.1:$PORT ROS_IP=127.0.0.1
-WORK=$(mktemp -d)
-export ROS_LOG_DIR=$WORK/log ROS_HOME=$WORK
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
-  pkill -9 -f "rosmaster --core -p $PORT" 2>/dev/null || true
-  rm -rf "$WORK"
-}
-trap cleanup EXIT
+emtc_private_master "$PORT"
 roscore -p "$PORT" >"$WORK/roscore.out" 2>&1 &
 PIDS+=($!)
-for _ in $(seq 100); do rosparam get /run_id >/dev/null 2>&1 && break; sleep 0.2; done
+emtc_wait_master || { echo "startup: roscore did not start on port $PORT"; exit 1; }
 rosrun emtc simulated_tracker __name:=simulated_tracker tf:=tf_raw >"$WORK/tracker.out" 2>&1 &
 PIDS+=($!)
 sleep 2

@@ -50,3 +50,25 @@ emtc_source_ros() {
   set -u
   export ROS_PACKAGE_PATH=$ROS_PACKAGE_PATH:/usr/share
 }
+
+# For a script that runs its own ROS master (not a rostest): ROS_MASTER_URI on 127.0.0.1:PORT,
+# logs and ROS_HOME in a fresh $WORK, and at exit every pid in $PIDS killed, the master too, and
+# $WORK removed. emtc_wait_master waits (up to 20 s) until that master answers.
+emtc_private_master() {
+  EMTC_MASTER_PORT=$1
+  export ROS_MASTER_URI=http://127.0.0.1:$EMTC_MASTER_PORT ROS_IP=127.0.0.1
+  WORK=$(mktemp -d)
+  export ROS_LOG_DIR=$WORK/log ROS_HOME=$WORK
+  PIDS=()
+  trap emtc_private_master_cleanup EXIT
+}
+emtc_private_master_cleanup() {
+  disown -a 2>/dev/null || true  # (no "Killed" notices for the jobs ended here)
+  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
+  pkill -9 -f "rosmaster --core -p $EMTC_MASTER_PORT" 2>/dev/null || true
+  rm -rf "$WORK"
+}
+emtc_wait_master() {
+  for _ in $(seq 100); do rosparam get /run_id >/dev/null 2>&1 && return 0; sleep 0.2; done
+  return 1
+}

@@ -114,7 +114,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   }
   if (config.sensors.empty()) {
     ROS_INFO("emtc: correcting %zu pose topic(s), no tf frames", pose_topics_.size());
-    connect();
+    advertiseAndSubscribe();
     subscribeExchange();
     return;
   }
@@ -143,8 +143,9 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
   last_counters_ = corrector_->counters();
   last_diag_ = ros::WallTime::now();
 
-  registration_tf_ = registration_tf;
   if (registration_tf) {
+    registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
+    registration_broadcaster_->sendTransform(*registration_tf);
     ROS_INFO("emtc: tracker frame '%s' registered in '%s' (static tf from the calibration's registration)",
              registration_tf->child_frame_id.c_str(), registration_tf->header.frame_id.c_str());
   }
@@ -154,7 +155,7 @@ TfCorrectionNode::TfCorrectionNode(ros::NodeHandle nh, ros::NodeHandle pnh, cons
     // Latched: a late subscriber gets the last message, so each one holds every static transform.
     static_ = std::make_unique<StaticTransforms>(mappings_);
   }
-  connect();
+  advertiseAndSubscribe();
   diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_->update(); });
 
   subscribeExchange();
@@ -172,18 +173,14 @@ TfCorrectionNode::~TfCorrectionNode() {
   for (long id : exchange_ids_) CalibrationExchange::instance().unsubscribe(id);
 }
 
-void TfCorrectionNode::connect() {
-  // Everything the master knows of this node; MasterReconnect registers it again with a master
-  // that restarts (the handles themselves, and their connections, stay).
+void TfCorrectionNode::advertiseAndSubscribe() {
+  // Once, last: publishers before the subscriptions whose callbacks use them. MasterReconnect
+  // registers all of it again with a master that restarts (the handles, and their connections, stay).
   for (auto& t : pose_topics_) {
     t->pub = nh_.advertise<geometry_msgs::PoseStamped>(t->output, 100);
     if (!t->covariance_output.empty()) t->covariance_pub = nh_.advertise<geometry_msgs::PoseWithCovarianceStamped>(t->covariance_output, 100);
   }
   if (corrector_) {
-    if (registration_tf_) {
-      registration_broadcaster_ = std::make_unique<tf2_ros::StaticTransformBroadcaster>();
-      registration_broadcaster_->sendTransform(*registration_tf_);
-    }
     if (static_) {
       // Latched: a late subscriber gets the last message, so each one holds every static transform.
       static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf_static", 10, true);

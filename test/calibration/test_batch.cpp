@@ -54,7 +54,7 @@ void expectSame(const Pose<Scalar>& a, const Pose<Scalar>& b, double tol, const 
 TEST(ExpRotation, TheSeriesIsTheTrigonometryToRoundingBelowOneRadian) {
   for (double theta = 0; theta < 1; theta += 1e-3) {
     double re = 0, k = 0;
-    expRotationSeries(theta * theta, re, k);
+    expRotationSeries<double>(theta * theta, re, k);
     EXPECT_NEAR(re, std::cos(theta / 2), 2e-16) << theta;
     EXPECT_NEAR(k, theta > 0 ? std::sin(theta / 2) / theta : 0.5, 2e-16) << theta;
   }

@@ -143,4 +143,10 @@ TEST(CompiledSection, AMalformedOneIsRefusedNamingTheKey) {
   const std::string msg = refused(replaced(good_values, std::string("values: ") + e.c_str()));
   EXPECT_NE(msg.find("key 'compiled'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("finite"), std::string::npos) << msg;
+  // A finite value so large that an interpolated correction could overflow: refused too.
+  v(7, 2) = 1e200;
+  std::memcpy(bytes.data(), v.data(), bytes.size());
+  YAML::Emitter huge;
+  huge << YAML::Binary(bytes.data(), bytes.size());
+  EXPECT_NE(refused(replaced(good_values, std::string("values: ") + huge.c_str())).find("at most 1e100"), std::string::npos);
 }

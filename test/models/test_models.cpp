@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "emtc/fitting.hpp"
@@ -125,6 +126,54 @@ TEST(LookupModel, WeightedMeanOfTheStationsAround) {
   const Calibrationd& cal = cal_fit.calibration;
   EXPECT_LT((cal.errorAt(Eigen::Vector3d(0, 1, 1)).head<3>() - Eigen::Vector3d(0.5, 0.5, 0)).norm(), 1e-12);
   EXPECT_LT((cal.errorAt(Eigen::Vector3d(-0.9, 0.1, 0.1)).head<3>() - Eigen::Vector3d(1, 0, 0)).norm(), 1e-12);
+}
+
+// The cell grid finds the stations within the radius; the sum is the full scan's, bit for bit:
+// inside and far outside the stations, clustered stations, a radius smaller than the spacing
+// (the nearest station's values), and a cell crowded past the candidate buffer.
+TEST(LookupModel, TheCellGridGivesTheFullScanBitForBit) {
+  std::mt19937 rng(50);
+  std::uniform_real_distribution<double> u(-1, 1), v(-0.3, 0.3);
+  auto full_scan = [](const LookupField<double>& f, const Eigen::Vector3d& x) {  // the field before the grid
+    Eigen::Matrix<double, 6, 1> acc = Eigen::Matrix<double, 6, 1>::Zero();
+    double wsum = 0, best = std::numeric_limits<double>::infinity();
+    long nearest = 0;
+    for (long i = 0; i < f.centers().rows(); ++i) {
+      const double d2 = (f.centers().row(i).transpose() - x).squaredNorm();
+      if (d2 < best) {
+        best = d2;
+        nearest = i;
+      }
+      const double w = LookupField<double>::weightAt(f.weight(), std::sqrt(d2), f.radius());
+      if (w <= 0) continue;
+      wsum += w;
+      for (int o = 0; o < 6; ++o) acc[o] += w * f.values()(i, o);
+    }
+    if (wsum > 0) return Eigen::Matrix<double, 6, 1>(acc / wsum);
+    return Eigen::Matrix<double, 6, 1>(f.values().row(nearest).transpose());
+  };
+  for (int stations : {40, 500, 3000}) {
+    for (double radius : {0.05, 0.3, 1.5}) {
+      LookupField<double>::Centers c(stations, 3);
+      LookupField<double>::Values val(stations, 6);
+      for (int i = 0; i < stations; ++i) {
+        // A third of them in one tight cluster: a cell holds hundreds.
+        c.row(i) = i % 3 == 0 ? Eigen::Vector3d(0.5 + 0.01 * u(rng), 0.5 + 0.01 * u(rng), 0.01 * u(rng)).transpose()
+                              : Eigen::Vector3d(u(rng), u(rng), u(rng)).transpose();
+        for (int o = 0; o < 6; ++o) val(i, o) = v(rng);
+      }
+      for (LookupWeight wt : {LookupWeight::Linear, LookupWeight::Bump}) {
+        const LookupField<double> f(c, val, wt, radius);
+        for (int n = 0; n < 400; ++n) {
+          const double reach = n < 300 ? 1.1 : 5.0;
+          const Eigen::Vector3d x = n % 7 == 0 ? Eigen::Vector3d(c.row(n % stations).transpose()) : Eigen::Vector3d(reach * u(rng), reach * u(rng), reach * u(rng));
+          Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
+          f.addTo(x, e.data());
+          ASSERT_EQ(e, full_scan(f, x)) << stations << " stations, radius " << radius << ", at " << x.transpose();
+        }
+      }
+    }
+  }
 }
 
 TEST(Ridge, TinyPenaltyIsPlainLeastSquaresAndPressIsStillLeaveOneOut) {

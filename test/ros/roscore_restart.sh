@@ -11,16 +11,7 @@ source "$HERE/env.sh"
 EMTC_WS=$EMTC_BUILD/catkin_ws
 emtc_source_ros
 PORT=${EMTC_RESTART_PORT:-11497}
-export ROS_MASTER_URI=http://127.0.0.1:$PORT ROS_IP=127.0.0.1
-WORK=$(mktemp -d)
-export ROS_LOG_DIR=$WORK/log ROS_HOME=$WORK
-PIDS=()
-cleanup() {
-  for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
-  pkill -9 -f "rosmaster --core -p $PORT" 2>/dev/null || true
-  rm -rf "$WORK"
-}
-trap cleanup EXIT
+emtc_private_master "$PORT"
 fail() {
   echo "roscore restart: FAILED: $*"
   for f in "$WORK"/*.out; do echo "--- $f"; tail -15 "$f"; done
@@ -31,8 +22,7 @@ start_master() {
   roscore -p "$PORT" >"$WORK/roscore.out" 2>&1 &
   MASTER=$!
   PIDS+=("$MASTER")
-  for _ in $(seq 100); do rosparam get /run_id >/dev/null 2>&1 && return; sleep 0.2; done
-  fail "roscore did not start on port $PORT"
+  emtc_wait_master || fail "roscore did not start on port $PORT"
 }
 kill_master() {
   kill -9 "$MASTER"

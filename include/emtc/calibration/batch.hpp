@@ -163,11 +163,8 @@ inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose
       const V rx = clanes(e[3] + i0), ry = clanes(e[4] + i0), rz = clanes(e[5] + i0);
       const V w0 = clanes(qw + i0), x0 = clanes(qx + i0), y0 = clanes(qy + i0), z0 = clanes(qz + i0);
       const V t2 = rx * rx + ry * ry + rz * rz;
-      const V y = t2 * Scalar(0.25);
-      const V re = Scalar(1) + y * (Scalar(-1.0 / 2) + y * (Scalar(1.0 / 24) + y * (Scalar(-1.0 / 720) + y * (Scalar(1.0 / 40320) +
-                   y * (Scalar(-1.0 / 3628800) + y * (Scalar(1.0 / 479001600) + y * Scalar(-1.0 / 87178291200.0)))))));
-      const V k = Scalar(0.5) * (Scalar(1) + y * (Scalar(-1.0 / 6) + y * (Scalar(1.0 / 120) + y * (Scalar(-1.0 / 5040) + y * (Scalar(1.0 / 362880) +
-                  y * (Scalar(-1.0 / 39916800) + y * (Scalar(1.0 / 6227020800.0) + y * Scalar(-1.0 / 1307674368000.0))))))));
+      V re, k;
+      expRotationSeries<Scalar>(t2, re, k);
       const V ex = k * rx, ey = k * ry, ez = k * rz;
       const V w = re * w0 - ex * x0 - ey * y0 - ez * z0;
       const V x = re * x0 + ex * w0 + ey * z0 - ez * y0;

@@ -100,7 +100,8 @@ class TricubicLattice {
   using Values = Eigen::Matrix<Scalar, Eigen::Dynamic, 6, Eigen::RowMajor>;
 
   TricubicLattice() = default;
-  /// Throws InputError when the shape and the values disagree or a value is not finite.
+  /// Throws InputError when the shape and the values disagree, or a value is not finite or is
+  /// beyond 1e100.
   TricubicLattice(const Vector3& lower, const Vector3& upper, const std::array<int, 3>& cells, Values values, CompiledDeviation deviation)
       : lower_(lower), upper_(upper), cells_(cells), deviation_(deviation) {
     for (int a = 0; a < 3; ++a) {
@@ -116,7 +117,10 @@ class TricubicLattice {
       throw InputError("compiled: " + std::to_string(nodeCount(cells_)) + " nodes need as many value rows, got " +
                        std::to_string(values.rows()));
     }
-    if (!values.allFinite()) throw InputError("compiled: every value must be finite");
+    // (Bounded, so that no sum of 64 weighted values overflows: a corrected pose stays finite.)
+    if (!values.allFinite() || !(values.cwiseAbs().maxCoeff() <= Scalar(1e100))) {
+      throw InputError("compiled: every value must be finite and at most 1e100 in magnitude");
+    }
     padded_.assign(8 * std::size_t(values.rows()), Scalar(0));
     for (long i = 0; i < values.rows(); ++i) {
       for (int o = 0; o < 6; ++o) padded_[std::size_t(8 * i + o)] = values(i, o);

@@ -63,17 +63,21 @@ Eigen::Matrix<Scalar, 3, 1> paperAnglesFromRotation(const Eigen::Quaternion<Scal
 /// The scalars of exp(w) = (real, k w) for theta^2 = |w|^2 < 1 (an angle under 57 degrees, every
 /// correction a tracker needs), without trigonometry: cos(theta/2) and sin(theta/2)/theta as
 /// polynomials in y = theta^2/4 to y^7 (the first term left out is below 1e-18), by Estrin's
-/// scheme (three levels of independent products, not a chain of seven).
-template <typename Scalar>
-inline void expRotationSeries(Scalar theta2, Scalar& real, Scalar& k) {
-  const Scalar y = theta2 * Scalar(0.25), y2 = y * y, y4 = y2 * y2;
-  const auto estrin = [&](double c0, double c1, double c2, double c3, double c4, double c5, double c6, double c7) {
-    return (Scalar(c0) + Scalar(c1) * y) + y2 * (Scalar(c2) + Scalar(c3) * y) +
-           y4 * ((Scalar(c4) + Scalar(c5) * y) + y2 * (Scalar(c6) + Scalar(c7) * y));
-  };
-  real = estrin(1, -1.0 / 2, 1.0 / 24, -1.0 / 720, 1.0 / 40320, -1.0 / 3628800, 1.0 / 479001600, -1.0 / 87178291200.0);
-  // sin(theta/2)/theta = (1/2) sin(x)/x, x = theta/2
-  k = Scalar(0.5) * estrin(1, -1.0 / 6, 1.0 / 120, -1.0 / 5040, 1.0 / 362880, -1.0 / 39916800, 1.0 / 6227020800.0, -1.0 / 1307674368000.0);
+/// scheme (three levels of independent products, not a chain of seven). T is Scalar, or lanes
+/// of Scalar (the batch kernel's GCC vectors): the one place the coefficients are written.
+template <typename Scalar, typename T>
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((always_inline))  // (also into the batch kernel's AVX2 clone)
+#endif
+inline void expRotationSeries(const T& theta2, T& real, T& k) {
+  const T y = theta2 * Scalar(0.25), y2 = y * y, y4 = y2 * y2;
+  // cos(x), x = theta/2: sum (-1)^n y^n / (2n)!
+  real = (Scalar(1) + Scalar(-1.0 / 2) * y) + y2 * (Scalar(1.0 / 24) + Scalar(-1.0 / 720) * y) +
+         y4 * ((Scalar(1.0 / 40320) + Scalar(-1.0 / 3628800) * y) + y2 * (Scalar(1.0 / 479001600) + Scalar(-1.0 / 87178291200.0) * y));
+  // sin(theta/2)/theta = (1/2) sin(x)/x: (1/2) sum (-1)^n y^n / (2n+1)!
+  k = Scalar(0.5) * ((Scalar(1) + Scalar(-1.0 / 6) * y) + y2 * (Scalar(1.0 / 120) + Scalar(-1.0 / 5040) * y) +
+                     y4 * ((Scalar(1.0 / 362880) + Scalar(-1.0 / 39916800) * y) +
+                           y2 * (Scalar(1.0 / 6227020800.0) + Scalar(-1.0 / 1307674368000.0) * y)));
 }
 
 /// exp: rotation vector w (axis times angle, radians) to unit quaternion.
@@ -85,7 +89,7 @@ Eigen::Quaternion<Scalar> expRotation(const Eigen::Matrix<Scalar, 3, 1>& w) {
   const Scalar theta2 = w.squaredNorm();
   Scalar real, k;  // q = (real, k w)
   if (theta2 < Scalar(1)) {
-    expRotationSeries(theta2, real, k);
+    expRotationSeries<Scalar>(theta2, real, k);
   } else {
     const Scalar theta = sqrt(theta2);
     real = cos(theta / 2);

@@ -68,9 +68,8 @@ class TfCorrectionNode {
   std::int64_t clockNowNs();
   void rearmAll();
   std::int64_t last_clock_ns_ = 0;
-  /// Makes every handle the master knows of (tf and pose topics, tf_static, ~reload,
-  /// /diagnostics, the registration's static tf).
-  void connect();
+  /// Makes the handles the master knows of (tf and pose topics, tf_static, ~reload, /diagnostics).
+  void advertiseAndSubscribe();
   std::atomic<bool> first_corrected_{false};  ///< the first corrected transform has gone out
 
   ros::NodeHandle nh_, pnh_;
@@ -78,7 +77,8 @@ class TfCorrectionNode {
   ros::Publisher pub_;
   ros::ServiceServer reload_srv_;
   ros::Timer diag_timer_;
-  std::unique_ptr<diagnostic_updater::Updater> updater_;  ///< made in connect() (it advertises /diagnostics)
+  /// /diagnostics, for the tf sensors (none for a node of pose topics only): made with them.
+  std::unique_ptr<diagnostic_updater::Updater> updater_;
   NodeConfig node_;
   std::mutex mutex_;
   std::unique_ptr<TfCorrector> corrector_;
@@ -89,7 +89,6 @@ class TfCorrectionNode {
   ros::Publisher static_pub_;
   /// ~registration_frame: the calibration's registration as a static tf, reference -> tracker.
   std::unique_ptr<tf2_ros::StaticTransformBroadcaster> registration_broadcaster_;
-  std::optional<geometry_msgs::TransformStamped> registration_tf_;
   /// geometry_msgs/PoseStamped topics (vrpn-style drivers): one single-sensor corrector each,
   /// keyed by the input topic, so the same rules apply as for tf.
   struct PoseTopic {
