@@ -150,3 +150,40 @@ TEST(CompiledSection, AMalformedOneIsRefusedNamingTheKey) {
   huge << YAML::Binary(bytes.data(), bytes.size());
   EXPECT_NE(refused(replaced(good_values, std::string("values: ") + huge.c_str())).find("at most 1e100"), std::string::npos);
 }
+
+TEST(CompileCalibration, AFlatTableIsCompiledAroundItsPlaneOrLeftExactNeverRefused) {
+  // Every station at z = 0.5 (a table recorded on a floor grid): the volume has no extent in z.
+  CalibrationTabled table = smoothTable(150);
+  for (Stationd& s : table.stations) {
+    s.true_pose.position.z() += 0.5 - s.measured.position.z();
+    s.measured.position.z() = 0.5;
+  }
+  int fitted = 0;
+  for (const ModelSpec& spec : {ModelSpec{GpSpec{}}, ModelSpec{RbfSpec{RbfKernel::Cubic, 1e-3}}, ModelSpec{LookupSpec{LookupWeight::Bump, 0.5}}}) {
+    Calibrationd exact;
+    try {
+      exact = fitModel(table, spec, FitOptions{}).calibration;
+    } catch (const FitError&) {
+      continue;  // a model may refuse a flat table; compiling must not be what fails
+    }
+    ++fitted;
+    CompileResult<double> r;
+    ASSERT_NO_THROW(r = compileCalibration(exact)) << label(spec);
+    EXPECT_GT(r.attempts, 0) << r.note;  // lattices were built and measured (not refused as flat)
+    EXPECT_GE(r.cells[2], 2);
+    if (!r.compiled) {
+      EXPECT_EQ(r.calibration.compiled(), nullptr);
+      EXPECT_NE(r.note.find("not compiled: a lattice of"), std::string::npos) << r.note;
+      continue;
+    }
+    std::mt19937 rng(42);
+    const Eigen::AlignedBox3d& box = exact.volume().box;
+    for (int i = 0; i < 2000; ++i) {
+      Eigen::Vector3d p = test::randomPoint(rng, box.min(), box.max());
+      p.z() = 0.5;
+      const Eigen::Matrix<double, 6, 1> d = r.calibration.errorAt(p) - exact.errorAt(p);
+      ASSERT_LE(d.head<3>().norm(), r.deviation.position_tolerance) << label(spec);
+    }
+  }
+  EXPECT_GE(fitted, 1);  // (the look-up fits a flat table; the RBF and GP refuse it)
+}

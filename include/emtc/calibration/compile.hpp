@@ -91,8 +91,19 @@ CompileResult<Scalar> compileCalibration(const Calibration<Scalar>& calibration,
   const CalibratedVolume<Scalar>& v = exact.volume();
   const BoxNormalization<Scalar>& nz = exact.normalization();
   const Vector3 grown_lo = v.box.min().array() - Scalar(v.margin), grown_hi = v.box.max().array() + Scalar(v.margin);
-  const Vector3 extent = grown_hi - grown_lo;
-  const Vector3 lo = nz.normalise(Vector3(grown_lo - Scalar(o.margin) * extent)), hi = nz.normalise(Vector3(grown_hi + Scalar(o.margin) * extent));
+  if (v.box.isEmpty() || !grown_lo.allFinite() || !grown_hi.allFinite()) {
+    r.note = "not compiled: the calibrated volume is empty; the exact model is used";
+    return r;
+  }
+  // A flat axis (every station in one plane) gets 5% of the longest extent, so that readings
+  // near the plane are covered.
+  const Vector3 extent = (grown_hi - grown_lo).cwiseMax(Vector3::Constant(Scalar(0.05) * (grown_hi - grown_lo).maxCoeff()));
+  if (!(extent.minCoeff() > Scalar(0))) {
+    r.note = "not compiled: the calibrated volume is a single point; the exact model is used";
+    return r;
+  }
+  const Vector3 middle = (grown_lo + grown_hi) * Scalar(0.5), half = (Scalar(0.5) + Scalar(o.margin)) * extent;
+  const Vector3 lo = nz.normalise(Vector3(middle - half)), hi = nz.normalise(Vector3(middle + half));
   const Vector3 span = hi - lo;
 
   // The check set, and the exact values there.
