@@ -149,6 +149,32 @@ TEST(CompiledSection, AMalformedOneIsRefusedNamingTheKey) {
   YAML::Emitter huge;
   huge << YAML::Binary(bytes.data(), bytes.size());
   EXPECT_NE(refused(replaced(good_values, std::string("values: ") + huge.c_str())).find("at most 1e100"), std::string::npos);
+  // Not base64: a byte >= 0x80 (which crashed yaml-cpp's own decoder; fuzz_calibration_yaml), a
+  // stray character, a cut quad.
+  const std::string body = good_values.substr(good_values.find('"') + 1);
+  EXPECT_NE(refused(replaced(good_values, "values: !!binary \"\xC3\xA9" + body)).find("key 'compiled.values'"), std::string::npos);
+  EXPECT_NE(refused(replaced(good_values, "values: !!binary \"*" + body.substr(1))).find("is not base64"), std::string::npos);
+  EXPECT_NE(refused(replaced(good_values, "values: !!binary \"A" + body)).find("is not base64"), std::string::npos);
+}
+
+TEST(CompiledSection, Base64DecodesWhatYamlCppEncodes) {
+  std::mt19937 rng(43);
+  for (std::size_t n = 0; n < 70; ++n) {
+    std::vector<unsigned char> bytes(n);
+    for (auto& b : bytes) b = static_cast<unsigned char>(rng() & 0xFF);
+    const std::string text = YAML::EncodeBase64(bytes.data(), bytes.size());
+    std::vector<unsigned char> back;
+    ASSERT_TRUE(io::yaml::decodeBase64(text, back)) << text;
+    EXPECT_EQ(back, bytes);
+    std::string wrapped = text;  // line breaks, as a folded !!binary may have
+    for (std::size_t at = 10; at < wrapped.size(); at += 11) wrapped.insert(at, "\n");
+    ASSERT_TRUE(io::yaml::decodeBase64(wrapped, back));
+    EXPECT_EQ(back, bytes);
+  }
+  std::vector<unsigned char> out;
+  EXPECT_FALSE(io::yaml::decodeBase64("QUJD=", out));   // not whole quads
+  EXPECT_FALSE(io::yaml::decodeBase64("QU==QUJD", out));  // data after padding
+  EXPECT_FALSE(io::yaml::decodeBase64("QUJ\xff", out));  // a byte >= 0x80
 }
 
 TEST(CompileCalibration, AFlatTableIsCompiledAroundItsPlaneOrLeftExactNeverRefused) {

@@ -9,11 +9,49 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "emtc/calibration/lattice.hpp"
 #include "emtc/io/yaml/reader.hpp"
 
 namespace emtc::io::yaml {
+
+/// Strict base64 (RFC 4648, whitespace skipped as YAML's !!binary allows): false on any other
+/// character, data after padding, or a length that is not whole quads. Written here because
+/// yaml-cpp 0.7's DecodeBase64 indexes its table with signed chars and reads out of bounds on a
+/// byte >= 0x80 (found by fuzz_calibration_yaml; the input is in its corpus).
+inline bool decodeBase64(const std::string& text, std::vector<unsigned char>& out) {
+  out.clear();
+  out.reserve(text.size() / 4 * 3);
+  std::uint32_t acc = 0;
+  int bits = 0, pad = 0;
+  std::size_t symbols = 0;
+  for (const char c : text) {
+    const unsigned char ch = static_cast<unsigned char>(c);
+    if (ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t') continue;
+    ++symbols;
+    if (ch == '=') {
+      if (++pad > 2) return false;
+      continue;
+    }
+    if (pad) return false;
+    std::uint32_t v;
+    if (ch >= 'A' && ch <= 'Z') v = ch - 'A';
+    else if (ch >= 'a' && ch <= 'z') v = ch - 'a' + 26;
+    else if (ch >= '0' && ch <= '9') v = ch - '0' + 52;
+    else if (ch == '+') v = 62;
+    else if (ch == '/') v = 63;
+    else return false;
+    acc = ((acc << 6) | v) & 0xFFFFFFu;
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(static_cast<unsigned char>((acc >> bits) & 0xFFu));
+    }
+  }
+  return symbols % 4 == 0;
+}
 
 /// At most this many nodes are read (a 64^3 lattice; compile.hpp makes at most about 140,000).
 inline constexpr std::size_t kMaxCompiledNodes = 300000;
@@ -80,7 +118,8 @@ inline std::shared_ptr<const TricubicLattice<double>> readCompiled(const Reader&
   if (cp.IsDefined()) d.check_points = r.integer(cp, "compiled.check_points");
   const YAML::Node v = r.child(c, "compiled", "values");
   if (!v.IsScalar()) r.fail("compiled.values", v, "expected base64 of the node values");
-  const std::vector<unsigned char> bytes = YAML::DecodeBase64(v.Scalar());
+  std::vector<unsigned char> bytes;
+  if (!decodeBase64(v.Scalar(), bytes)) r.fail("compiled.values", v, "is not base64");
   if (bytes.size() != nodes * 6 * 8) {
     r.fail("compiled.values", v, std::to_string(bytes.size()) + " bytes of base64 doubles, " + std::to_string(nodes * 6 * 8) + " expected for " +
                                      std::to_string(nodes) + " nodes");
