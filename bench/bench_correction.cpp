@@ -367,7 +367,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
                     ns_[key + "1"] / poly3, cells[0], cells[1], cells[2], 100 * c.deviation.max_position / c.largest,
                     c.deviation.max_rotation * 180 / M_PI);
       } else {
-        std::printf("; not compiled (O(1) already, or the tolerance not met)\n");
+        std::printf("; %s\n", c.compiled.notCompiled().empty() ? "not compiled (O(1) already)" : c.compiled.notCompiled().c_str());
       }
     }
     for (int order : {3, 5}) {

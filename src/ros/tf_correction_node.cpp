@@ -34,6 +34,10 @@ std::shared_ptr<const Calibrationd> asCorrected(std::shared_ptr<const Calibratio
              std::string(toString(c->lengthUnit())).c_str(), l->deviation().max_rotation * 180 / M_PI);
     return c;
   }
+  if (!c->notCompiled().empty()) {
+    ROS_INFO("emtc: %s: correcting with the exact model (the file says: %s)", what.c_str(), c->notCompiled().c_str());
+    return c;
+  }
   const auto start = std::chrono::steady_clock::now();
   std::string note;
   auto compiled = std::make_shared<const Calibrationd>(forCorrection(*c, false, &note));

@@ -177,39 +177,127 @@ TEST(CompiledSection, Base64DecodesWhatYamlCppEncodes) {
   EXPECT_FALSE(io::yaml::decodeBase64("QUJ\xff", out));  // a byte >= 0x80
 }
 
-TEST(CompileCalibration, AFlatTableIsCompiledAroundItsPlaneOrLeftExactNeverRefused) {
+TEST(CompileCalibration, AFlatVolumeIsCompiledAroundItsPlane) {
   // Every station at z = 0.5 (a table recorded on a floor grid): the volume has no extent in z.
-  CalibrationTabled table = smoothTable(150);
-  for (Stationd& s : table.stations) {
-    s.true_pose.position.z() += 0.5 - s.measured.position.z();
-    s.measured.position.z() = 0.5;
+  // The RBF and GP refuse such a table, so the RBF is fitted in 3-D and given the flat volume.
+  const CalibrationTabled table = smoothTable(150);
+  CalibrationParts<double> parts = fitModel(table, RbfSpec{RbfKernel::Cubic, 1e-3}, FitOptions{}).calibration.parts();
+  Eigen::Vector3d lo = parts.volume.box.min(), hi = parts.volume.box.max();
+  lo.z() = hi.z() = 0.5;
+  parts.volume.box = Eigen::AlignedBox3d(lo, hi);
+  parts.volume.hull.clear();
+  parts.volume.margin = 0;
+  const Calibrationd exact(parts);
+  CompileResult<double> r;
+  ASSERT_NO_THROW(r = compileCalibration(exact));
+  ASSERT_TRUE(r.compiled) << r.note;
+  EXPECT_GE(r.cells[2], 2);
+  std::mt19937 rng(42);
+  for (int i = 0; i < 2000; ++i) {
+    Eigen::Vector3d p = test::randomPoint(rng, lo, hi);
+    p.z() = 0.5;
+    const Eigen::Matrix<double, 6, 1> d = r.calibration.errorAt(p) - exact.errorAt(p);
+    ASSERT_LE(d.head<3>().norm(), r.deviation.position_tolerance);
   }
-  int fitted = 0;
-  for (const ModelSpec& spec : {ModelSpec{GpSpec{}}, ModelSpec{RbfSpec{RbfKernel::Cubic, 1e-3}}, ModelSpec{LookupSpec{LookupWeight::Bump, 0.5}}}) {
-    Calibrationd exact;
+}
+
+TEST(CompileCalibration, KinkedFieldsAreGivenUpAtOnceAndSaySo) {
+  // The look-up (a kink at every station, a jump to the nearest) and the linear-kernel RBF (a
+  // cone at every centre): no lattice is built, the exact model is kept and marked.
+  const CalibrationTabled table = smoothTable(150);
+  for (const ModelSpec& spec : {ModelSpec{LookupSpec{LookupWeight::Bump, 0.5}}, ModelSpec{RbfSpec{RbfKernel::Linear, 1e-3}}}) {
+    const Calibrationd exact = fitModel(table, spec, FitOptions{}).calibration;
+    const CompileResult<double> r = compileCalibration(exact);
+    EXPECT_FALSE(r.compiled) << label(spec);
+    EXPECT_EQ(r.attempts, 0) << label(spec);
+    EXPECT_EQ(r.calibration.compiled(), nullptr);
+    EXPECT_NE(r.calibration.notCompiled().find("no cubic lattice follows it"), std::string::npos) << r.note;
+    const Eigen::Vector3d p = table.stations[7].measured.position;
+    EXPECT_EQ(r.calibration.errorAt(p), exact.errorAt(p));
+  }
+}
+
+TEST(CompileCalibration, AnEnsembleKeepsItsGridMemberExactBesideTheLatticeOfTheRest) {
+  // The grid member has kinks at its own cell faces, which a cubic lattice would need many cells
+  // to follow: it stays exact and is added to the lattice of the polynomial and RBF members.
+  const CalibrationTabled table = smoothTable(200);
+  const EnsembleSpec spec{{PolynomialSpec{3}, GridSpec{5, 0.1}, RbfSpec{RbfKernel::Cubic, 1e-3}}, {0.4, 0.3, 0.3}};
+  const Calibrationd exact = fitModel(table, spec, FitOptions{}).calibration;
+  const CompileResult<double> r = compileCalibration(exact);
+  ASSERT_TRUE(r.compiled) << r.note;
+  EXPECT_EQ(r.calibration.compiledExactMembers(), std::vector<int>{1});
+  EXPECT_NE(r.note.find("kept exact"), std::string::npos) << r.note;
+  // Within its tolerance of the exact ensemble everywhere in the volume, grid kinks included.
+  std::mt19937 rng(44);
+  const Eigen::AlignedBox3d& box = exact.volume().box;
+  double worst = 0;
+  for (int i = 0; i < 5000; ++i) {
+    const Eigen::Vector3d p = test::randomPoint(rng, box.min(), box.max());
+    worst = std::max(worst, (r.calibration.errorAt(p) - exact.errorAt(p)).head<3>().norm());
+  }
+  EXPECT_LE(worst, r.deviation.position_tolerance);
+  EXPECT_GT(worst, 0);  // (the lattice is in use, not the exact model)
+  // Without the grid member added, the lattice alone misses by the grid member's part.
+  const Calibrationd lattice_alone = exact.withCompiled(r.calibration.parts().compiled);
+  double grid_part = 0;
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d p = test::randomPoint(rng, box.min(), box.max());
+    grid_part = std::max(grid_part, (lattice_alone.errorAt(p) - exact.errorAt(p)).head<3>().norm());
+  }
+  EXPECT_GT(grid_part, 10 * r.deviation.position_tolerance);
+  // The file keeps the exact members under a form of their own, and reads back bit for bit.
+  const std::string text = io::calibrationToYaml(r.calibration);
+  EXPECT_NE(text.find("form: tricubic_plus_exact_members"), std::string::npos);
+  const Calibrationd back = io::calibrationFromYaml(text, "ensemble.yaml");
+  EXPECT_EQ(back.compiledExactMembers(), std::vector<int>{1});
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector3d p = test::randomPoint(rng, box.min(), box.max());
+    EXPECT_EQ(back.errorAt(p), r.calibration.errorAt(p));
+  }
+  // A member index the ensemble does not have, a list on the plain form, or both a compiled
+  // form and a note that there is none: refused naming the key.
+  auto refused = [&](const std::string& from, const std::string& to) -> std::string {
+    std::string t = text;
+    const std::size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) t.replace(at, from.size(), to);
     try {
-      exact = fitModel(table, spec, FitOptions{}).calibration;
-    } catch (const FitError&) {
-      continue;  // a model may refuse a flat table; compiling must not be what fails
+      io::calibrationFromYaml(t, "bad.yaml");
+    } catch (const InputError& e) {
+      return e.what();
     }
-    ++fitted;
-    CompileResult<double> r;
-    ASSERT_NO_THROW(r = compileCalibration(exact)) << label(spec);
-    EXPECT_GT(r.attempts, 0) << r.note;  // lattices were built and measured (not refused as flat)
-    EXPECT_GE(r.cells[2], 2);
-    if (!r.compiled) {
-      EXPECT_EQ(r.calibration.compiled(), nullptr);
-      EXPECT_NE(r.note.find("not compiled: a lattice of"), std::string::npos) << r.note;
-      continue;
-    }
-    std::mt19937 rng(42);
-    const Eigen::AlignedBox3d& box = exact.volume().box;
-    for (int i = 0; i < 2000; ++i) {
-      Eigen::Vector3d p = test::randomPoint(rng, box.min(), box.max());
-      p.z() = 0.5;
-      const Eigen::Matrix<double, 6, 1> d = r.calibration.errorAt(p) - exact.errorAt(p);
-      ASSERT_LE(d.head<3>().norm(), r.deviation.position_tolerance) << label(spec);
-    }
-  }
-  EXPECT_GE(fitted, 1);  // (the look-up fits a flat table; the RBF and GP refuse it)
+    return "";
+  };
+  EXPECT_NE(refused("exact_members: [1]", "exact_members: [3]").find("compiled.exact_members"), std::string::npos);
+  EXPECT_NE(refused("exact_members: [1]", "exact_members: [1, 1]").find("compiled.exact_members"), std::string::npos);
+  EXPECT_NE(refused("form: tricubic_plus_exact_members", "form: tricubic").find("compiled.exact_members"), std::string::npos);
+  EXPECT_NE(refused("format_version:", "not_compiled: no\nformat_version:").find("not_compiled"), std::string::npos);
+}
+
+TEST(CompileCalibration, AGivenUpCompileIsRecordedSoThatNoReaderTriesAgain) {
+  const CalibrationTabled table = smoothTable(150);
+  const Calibrationd rbf = fitModel(table, RbfSpec{RbfKernel::Cubic, 1e-3}, FitOptions{}).calibration;
+  // No lattice gets within 10% of a held-out error of 1e-12.
+  const ErrorModel em = errorModelFor(table, 1e-12, 1.0, "a held-out error no lattice can meet");
+  ASSERT_TRUE(em.valid());
+  const CompileResult<double> r = compileCalibration(rbf.withErrorModel(em));
+  ASSERT_FALSE(r.compiled);
+  EXPECT_EQ(r.calibration.compiled(), nullptr);
+  EXPECT_EQ(r.calibration.notCompiled(), r.note);
+  const Calibrationd back = io::calibrationFromYaml(io::calibrationToYaml(r.calibration), "given_up.yaml");
+  EXPECT_EQ(back.notCompiled(), r.note);
+  std::string note = "unchanged";
+  const Calibrationd used = forCorrection(back, false, &note);
+  EXPECT_TRUE(note.empty()) << note;  // nothing tried
+  EXPECT_EQ(used.compiled(), nullptr);
+  // Compiling it deliberately (as emtc_fit does) still tries, and a success clears the mark.
+  const CompileResult<double> loose = compileCalibration(back.withErrorModel(std::nullopt));
+  ASSERT_TRUE(loose.compiled) << loose.note;
+  EXPECT_TRUE(loose.calibration.notCompiled().empty());
+  // An ensemble without a member that a lattice makes cheaper is given up at once.
+  const Calibrationd cheap = fitModel(table, EnsembleSpec{{PolynomialSpec{3}, GridSpec{5, 0.1}}, {0.5, 0.5}}, FitOptions{}).calibration;
+  const CompileResult<double> c = compileCalibration(cheap);
+  EXPECT_FALSE(c.compiled);
+  EXPECT_EQ(c.attempts, 0);
+  EXPECT_NE(c.calibration.notCompiled().find("no member"), std::string::npos) << c.note;
 }

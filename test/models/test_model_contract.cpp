@@ -171,12 +171,14 @@ TEST_P(ModelContract, TheCompiledFormStaysWithinItsToleranceOfTheExactModel) {
     return;
   }
   if (!r.compiled) {
-    // Only the linear look-up may fail: its field has a kink at every station and a jump where
-    // the nearest station takes over, which no lattice interpolates to 1%. It stays exact.
-    EXPECT_EQ(exact.modelType(), ModelType::Lookup) << r.note;
+    // Only a kinked field may fail (the look-up: a kink at every station and a jump where the
+    // nearest takes over; the linear-kernel RBF: a cone at every centre), given up by
+    // construction, without a lattice; it stays exact, marked so that no reader tries again.
+    EXPECT_FALSE(detail::kinkedField(exact).empty()) << r.note;
+    EXPECT_EQ(r.attempts, 0);
     EXPECT_EQ(r.calibration.compiled(), nullptr);
+    EXPECT_EQ(r.calibration.notCompiled(), r.note);
     EXPECT_NE(r.note.find("not compiled"), std::string::npos) << r.note;
-    EXPECT_GT(std::max(r.deviation.max_position / r.deviation.position_tolerance, r.deviation.max_rotation / r.deviation.rotation_tolerance), 1);
     return;
   }
   const Calibrationd& cal = r.calibration;

@@ -101,7 +101,9 @@ TEST(RobustSelection, PrefersTheCheaperModelWithinOneStandardErrorAndHonoursTheC
   for (const auto& other : f.candidates)
     if (other.cv_score <= f.candidates[best].cv_score + other.cv_se) {
       EXPECT_GE(costTier(other.correction_ns), costTier(c.correction_ns)) << other.label;
-      if (costTier(other.correction_ns) == costTier(c.correction_ns)) EXPECT_GE(other.cv_score, c.cv_score) << other.label;
+      if (costTier(other.correction_ns) == costTier(c.correction_ns)) {
+        EXPECT_GE(other.cv_score, c.cv_score) << other.label;
+      }
     }
   EXPECT_EQ(chosen.calibration.modelType(), ModelType::Polynomial);
   EXPECT_EQ(costTier(255), 0);

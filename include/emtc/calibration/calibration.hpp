@@ -81,6 +81,12 @@ class EnsembleField {
   const std::vector<Calibration<Scalar>>& members() const { return members_; }
   const std::vector<double>& weights() const { return weights_; }
 
+  /// Adds w_k e_k(p) to e[0..6) for member k, p a measured position. No heap use.
+  void addMemberTo(std::size_t k, const Vector3& p, Scalar* e) const {
+    const auto ek = members_[k].errorAt(p);
+    for (int o = 0; o < 6; ++o) e[o] += Scalar(weights_[k]) * ek[o];
+  }
+
   /// Adds sum_k w_k e_k(p) to e[0..6), p the measured position of u. No heap use.
   void addTo(const Vector3& u, Scalar* e) const {
     const Vector3 p = normalization_.denormalise(u);
@@ -156,6 +162,13 @@ struct CalibrationParts {
   /// The compiled form (lattice.hpp, built by compile.hpp): where it covers a reading, errorAt
   /// interpolates it instead of evaluating the model. Shared: copies of a calibration share it.
   std::shared_ptr<const TricubicLattice<Scalar>> compiled;
+  /// The ensemble members the compiled form leaves out (kinked fields a cubic cannot follow:
+  /// grids, physics, look-ups, linear-kernel RBFs; compile.hpp), evaluated exactly and added to
+  /// it; ascending member indices. Empty for any other model.
+  std::vector<int> compiled_exact_members;
+  /// Why compiling this calibration was tried and given up (compile.hpp), so that whoever loads
+  /// it does not try again; empty when not tried, or compiled.
+  std::string not_compiled;
 };
 
 /// The result of correcting one reading under an out-of-volume policy.
@@ -194,6 +207,17 @@ class Calibration {
     }
     if (modelType() == ModelType::Physics && p_.rotation == RotationMode::Euler) {
       throw InputError("calibration: the physics model corrects orientation the rotvec way (rotvec or none)");
+    }
+    if (!p_.compiled_exact_members.empty()) {
+      const auto* ensemble = std::get_if<EnsembleField<Scalar>>(&p_.field);
+      if (!ensemble || !p_.compiled) throw InputError("calibration: compiled.exact_members: only the compiled form of an ensemble leaves members out");
+      for (std::size_t i = 0; i < p_.compiled_exact_members.size(); ++i) {
+        const int k = p_.compiled_exact_members[i];
+        if (k < 0 || std::size_t(k) >= ensemble->members().size() || (i > 0 && k <= p_.compiled_exact_members[i - 1])) {
+          throw InputError("calibration: compiled.exact_members: must be ascending indices of the " +
+                           std::to_string(ensemble->members().size()) + " ensemble members");
+        }
+      }
     }
     if (!p_.provenance.empty() && p_.provenance.back() != '\n') p_.provenance += '\n';  // round-trips through YAML
     p_.volume.finish();
@@ -251,14 +275,26 @@ class Calibration {
 
   /// The compiled form, or null: the model is evaluated exactly everywhere.
   const TricubicLattice<Scalar>* compiled() const { return p_.compiled.get(); }
-  /// The same calibration with a compiled form (null: none).
-  Calibration withCompiled(std::shared_ptr<const TricubicLattice<Scalar>> lattice) const {
+  /// The ensemble members the compiled form leaves out (evaluated exactly, added to it).
+  const std::vector<int>& compiledExactMembers() const { return p_.compiled_exact_members; }
+  /// The same calibration with a compiled form (null: none) that leaves out exact_members.
+  Calibration withCompiled(std::shared_ptr<const TricubicLattice<Scalar>> lattice, std::vector<int> exact_members = {}) const {
     Parts q = p_;
     q.compiled = std::move(lattice);
+    q.compiled_exact_members = q.compiled ? std::move(exact_members) : std::vector<int>{};
+    if (q.compiled) q.not_compiled.clear();
     return Calibration(std::move(q));
   }
   /// The exact model: the same calibration without its compiled form.
   Calibration exact() const { return withCompiled(nullptr); }
+  /// Why compiling was given up (empty: not tried, or compiled).
+  const std::string& notCompiled() const { return p_.not_compiled; }
+  /// The exact calibration, marked as not worth trying to compile again, and why.
+  Calibration withNotCompiled(std::string reason) const {
+    Parts q = exact().p_;
+    q.not_compiled = std::move(reason);
+    return Calibration(std::move(q));
+  }
 
   /// The six fitted error values (dx, dy, dz, r0, r1, r2) at a measured position: from the
   /// compiled form where it covers the reading, else the model itself. No heap use.
@@ -268,6 +304,10 @@ class Calibration {
     if (p_.compiled && p_.compiled->covers(u)) {
       Eigen::Matrix<Scalar, 6, 1> e;
       p_.compiled->evaluate(u, e.data());
+      if (!p_.compiled_exact_members.empty()) {
+        const EnsembleField<Scalar>& ensemble = *std::get_if<EnsembleField<Scalar>>(&p_.field);  // checked when made
+        for (const int k : p_.compiled_exact_members) ensemble.addMemberTo(std::size_t(k), measured_position, e.data());
+      }
       return e;
     }
     return modelErrorAt(u);
@@ -421,6 +461,8 @@ class Calibration {
     q.provenance = p_.provenance;
     q.error_model = p_.error_model;
     if (p_.compiled) q.compiled = std::make_shared<const TricubicLattice<Other>>(p_.compiled->template cast<Other>());
+    q.compiled_exact_members = p_.compiled_exact_members;
+    q.not_compiled = p_.not_compiled;
     return Calibration<Other>(std::move(q));
   }
 

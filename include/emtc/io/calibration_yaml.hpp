@@ -56,7 +56,8 @@ inline std::string calibrationToYaml(const Calibrationd& cal, const FitReport* r
   emitVolume(out, cal.volume());
   if (cal.registration()) emitRegistration(out, *cal.registration());
   if (cal.errorModel()) emitErrorModel(out, *cal.errorModel());
-  if (cal.compiled()) emitCompiled(out, *cal.compiled());
+  if (cal.compiled()) emitCompiled(out, *cal.compiled(), cal.compiledExactMembers());
+  if (!cal.notCompiled().empty()) emitNotCompiled(out, cal.notCompiled());
   emitFitReport(out, report ? *report : FitReport{}, mode);
   out << YAML::Key << "provenance" << YAML::Value << YAML::Literal << cal.provenance();
   out << YAML::EndMap;
@@ -116,7 +117,13 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
   }
   parts.registration = readRegistration(r, root);
   parts.error_model = readErrorModel(r, root);
-  parts.compiled = readCompiled(r, root);
+  {
+    CompiledSection compiled = readCompiled(r, root);
+    parts.compiled = std::move(compiled.lattice);
+    parts.compiled_exact_members = std::move(compiled.exact_members);
+  }
+  parts.not_compiled = readNotCompiled(r, root);
+  if (parts.compiled && !parts.not_compiled.empty()) r.fail("not_compiled", root["not_compiled"], "a file with a compiled form cannot say it is not compiled");
   const YAML::Node prov = r.optional(root, "provenance");
   if (prov.IsDefined() && !prov.IsNull()) parts.provenance = r.text(prov, "provenance");
   FitReport report = readFitReport(r, root, *mode, parts.order, parts.coefficients);

@@ -63,9 +63,20 @@ inline bool littleEndianHost() {
   return b == 1;
 }
 
-inline void emitCompiled(YAML::Emitter& out, const TricubicLattice<double>& l) {
+/// The forms: a lattice of the whole correction, or of all but some ensemble members, which are
+/// added exactly (a form of its own, so that a reader that does not know it refuses the file
+/// instead of correcting without those members).
+inline constexpr const char* kTricubic = "tricubic";
+inline constexpr const char* kTricubicPlusExactMembers = "tricubic_plus_exact_members";
+
+inline void emitCompiled(YAML::Emitter& out, const TricubicLattice<double>& l, const std::vector<int>& exact_members) {
   out << YAML::Key << "compiled" << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "form" << YAML::Value << "tricubic";
+  out << YAML::Key << "form" << YAML::Value << (exact_members.empty() ? kTricubic : kTricubicPlusExactMembers);
+  if (!exact_members.empty()) {
+    out << YAML::Key << "exact_members" << YAML::Value << YAML::Flow << YAML::BeginSeq;
+    for (const int k : exact_members) out << k;
+    out << YAML::EndSeq;
+  }
   out << YAML::Key << "lower" << YAML::Value;
   emitNumbers(out, l.lower().data(), 3);
   out << YAML::Key << "upper" << YAML::Value;
@@ -87,12 +98,32 @@ inline void emitCompiled(YAML::Emitter& out, const TricubicLattice<double>& l) {
   out << YAML::EndMap;
 }
 
+struct CompiledSection {
+  std::shared_ptr<const TricubicLattice<double>> lattice;  ///< null: the file has none
+  std::vector<int> exact_members;                          ///< ensemble members added exactly
+};
+
 /// The compiled form when the file has one (null when not); refuses a malformed one by key.
-inline std::shared_ptr<const TricubicLattice<double>> readCompiled(const Reader& r, const YAML::Node& root) {
+/// (Whether the exact members name members of the ensemble is the Calibration's check.)
+inline CompiledSection readCompiled(const Reader& r, const YAML::Node& root) {
+  CompiledSection out;
   const YAML::Node c = r.optional(root, "compiled");
-  if (!c.IsDefined() || c.IsNull()) return nullptr;
+  if (!c.IsDefined() || c.IsNull()) return out;
   const std::string form = r.text(r.child(c, "compiled", "form"), "compiled.form");
-  if (form != "tricubic") r.fail("compiled.form", c["form"], "unknown form '" + form + "' (tricubic)");
+  if (form != kTricubic && form != kTricubicPlusExactMembers) {
+    r.fail("compiled.form", c["form"], "unknown form '" + form + "' (" + kTricubic + ", " + kTricubicPlusExactMembers + ")");
+  }
+  if (form == kTricubicPlusExactMembers) {
+    const YAML::Node m = r.child(c, "compiled", "exact_members");
+    if (!m.IsSequence() || m.size() == 0 || m.size() > 16) r.fail("compiled.exact_members", m, "expected a list of 1 to 16 member indices");
+    for (std::size_t i = 0; i < m.size(); ++i) {
+      const long k = r.integer(m[i], "compiled.exact_members[" + std::to_string(i) + "]");
+      if (k < 0 || k >= 16) r.fail("compiled.exact_members", m, "member indices are 0..15");
+      out.exact_members.push_back(int(k));
+    }
+  } else if (r.optional(c, "exact_members").IsDefined()) {
+    r.fail("compiled.exact_members", c["exact_members"], std::string("only the form ") + kTricubicPlusExactMembers + " has exact members");
+  }
   const Eigen::Vector3d lower = r.vector3(c, "compiled", "lower"), upper = r.vector3(c, "compiled", "upper");
   const auto cells_v = r.numbers(r.child(c, "compiled", "cells"), "compiled.cells", 3);
   std::array<int, 3> cells{};
@@ -131,10 +162,24 @@ inline std::shared_ptr<const TricubicLattice<double>> readCompiled(const Reader&
   }
   std::memcpy(values.data(), b.data(), b.size());
   try {
-    return std::make_shared<const TricubicLattice<double>>(lower, upper, cells, std::move(values), d);
+    out.lattice = std::make_shared<const TricubicLattice<double>>(lower, upper, cells, std::move(values), d);
+    return out;
   } catch (const InputError& e) {
     r.fail("compiled", c, e.what());
   }
+}
+
+/// Why compiling was given up (root key `not_compiled`), so that no reader tries again.
+inline void emitNotCompiled(YAML::Emitter& out, const std::string& reason) {
+  out << YAML::Key << "not_compiled" << YAML::Value << reason;
+}
+
+inline std::string readNotCompiled(const Reader& r, const YAML::Node& root) {
+  const YAML::Node n = r.optional(root, "not_compiled");
+  if (!n.IsDefined() || n.IsNull()) return {};
+  std::string reason = r.text(n, "not_compiled");
+  if (reason.empty()) reason = "not compiled";  // present means tried
+  return reason;
 }
 
 }  // namespace emtc::io::yaml
