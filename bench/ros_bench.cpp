@@ -176,6 +176,7 @@ int soak(ros::Publisher& pub, Path& corrected, int sensors, double rate, double 
     rss_last = pid > 0 ? residentKb(pid) : -1;
     if (minute == 1) rss_warm = rss_last;
     std::printf("%6d %10.1f %10.1f %12ld %8ld %12ld\n", minute, corrected.percentile(0.5), corrected.percentile(0.99), got, drops, rss_last);
+    std::fflush(stdout);  // a whole row at once: roslaunch --screen interleaves the nodes' output
     std::fflush(stdout);
   }
   stop = true;
@@ -248,6 +249,7 @@ int abuse(ros::Publisher& pub, double seconds, const std::string& rss_node) {
       rss_last = pid > 0 ? residentKb(pid) : -1;
       if (rss_first < 0) rss_first = rss_last;
       std::printf("%8.0f %12ld %12ld %12ld\n", (ros::WallTime::now() - start).toSec(), sent, invalid.load(), rss_last);
+      std::fflush(stdout);
       std::fflush(stdout);
       next_rss += ros::WallDuration(10.0);
     }

@@ -76,6 +76,11 @@ TEST(SelfCalibrator, StationsAccrueFromEndedPausesWithTheClockOffsetFoundLive) {
   // Live, from at most 90 s of both streams: within 2.5 ms (offline, over the whole recording,
   // emtc_pair gets 0.5 ms); at the still limit of 0.01 m/s a millisecond is 0.01 mm.
   EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
+  // The pauses of the first 30 s, before the clock offset could be estimated, are stations too:
+  // the first call with an offset pairs all that is kept, not only its 20 s window (before, the
+  // first station was one that ended 10 s or more into the recording).
+  ASSERT_FALSE(f.stations.empty());
+  EXPECT_LT(f.stations.front().t - rec.em.start(), 8.0);
   // About one station per pause (45), never more; ids in recording order, times increasing.
   EXPECT_GE(f.stations.size(), 30u);
   EXPECT_LE(f.stations.size(), 46u);
@@ -259,9 +264,10 @@ TEST(SelfCalibrationReplay, AfterSixtySecondsOfUseWithinFifteenPercentOfPairingA
                 "offline %.4f ft (live/offline %.3f); rotation raw %.2f, live %.2f, offline %.2f deg\n",
                 live.swaps.size(), live.swaps.front().t, sc.stationCount(), ref ? "reference" : "tracker-frame truth", l.raw,
                 l.corrected, f.corrected, l.corrected / f.corrected, l.raw_deg, l.corrected_deg, f.corrected_deg);
-    // Issue 12's target is live within 15% of offline after 60 s; measured 1.48 against the
-    // reference (the live calibration in use at 60 s was fitted at its last swap, on fewer
-    // stations: see the README). These bounds guard what is reached, not the target.
+    // Issue 12's target is live within 15% of offline after 60 s; measured 1.154 against the
+    // reference (1.48 before the first collect with an offset paired all that is kept; the
+    // calibration in use at 60 s was fitted at its last swap, on fewer stations: see the
+    // README). These bounds guard what is reached, not the target.
     if (ref) {
       EXPECT_LT(l.corrected, 0.6 * l.raw);  // a real correction, where the reference can check it
       EXPECT_LT(l.corrected, 2.0 * f.corrected);

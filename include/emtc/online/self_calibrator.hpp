@@ -116,9 +116,13 @@ class SelfCalibrator {
     updateOffset(em, ref);
     if (!offset_) return out;
     // Pair only the recent window; a segment counts once it has ended (a moving or missing
-    // sample after it), so that a pause in progress is not cut in two.
+    // sample after it), so that a pause in progress is not cut in two. The window reaches back
+    // to where the last one began, so that nothing kept goes unpaired: the first call with a
+    // clock offset pairs all that is kept, and the pauses of the wait for the offset (30 s of
+    // both streams) are stations too.
     const double end = em.end();
-    trimFront(&em, end - o_.window_s);
+    trimFront(&em, std::min(end - o_.window_s, next_window_start_));
+    next_window_start_ = end - o_.window_s;
     PairingOptions po = o_.pairing;
     po.time_offset = *offset_;
     po.keep_recent = true;
@@ -482,6 +486,7 @@ class SelfCalibrator {
   std::vector<std::pair<double, double>> estimates_;  ///< (span, offset) of each estimate
   double last_offset_at_ = -1e300;
   double last_accepted_t_ = -1e300;
+  double next_window_start_ = -1e300;  ///< EM clock: where the next collect's window begins at the latest
   double last_probe_t_ = -1e300;
   std::vector<Eigen::Vector3d> active_stations_;  ///< where the stations were when the active calibration was set
   double threshold_ = NAN;
