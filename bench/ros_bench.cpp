@@ -136,26 +136,26 @@ long residentKb(int pid) {
 }
 
 // The soak (bench/soak.sh): `sensors` x `rate` Hz into the nodelet for `minutes`, paced (no busy
-// wait), `reload_service` called every 10 s; per minute the latency p50/p99, the transforms that
+// wait), `reload_service` called every `reload_period` s (~reload_period, default 10); per minute the latency p50/p99, the transforms that
 // did not arrive and the manager's resident memory.
 int soak(ros::Publisher& pub, Path& corrected, int sensors, double rate, double minutes, const std::string& reload_service,
-         const std::string& rss_node) {
+         const std::string& rss_node, double reload_period) {
   const int pid = rss_node.empty() ? -1 : nodePid(rss_node);
   std::atomic<bool> stop{false};
   std::atomic<long> reloads{0}, reload_failures{0};
   std::thread reloader([&] {
-    ros::WallTime next = ros::WallTime::now() + ros::WallDuration(10.0);
+    ros::WallTime next = ros::WallTime::now() + ros::WallDuration(reload_period);
     while (!stop) {
       if (ros::WallTime::now() >= next) {
         std_srvs::Trigger t;
         if (ros::service::call(reload_service, t) && t.response.success) ++reloads; else ++reload_failures;
-        next += ros::WallDuration(10.0);
+        next += ros::WallDuration(reload_period);
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
   });
-  std::printf("emtc soak: %d sensors x %.0f Hz through the CorrectionNodelet for %.0f min, %s every 10 s\n", sensors, rate, minutes,
-              reload_service.c_str());
+  std::printf("emtc soak: %d sensors x %.0f Hz through the CorrectionNodelet for %.0f min, %s every %g s\n", sensors, rate, minutes,
+              reload_service.c_str(), reload_period);
   std::printf("%6s %10s %10s %12s %8s %12s\n", "minute", "p50 (us)", "p99 (us)", "transforms", "drops", "RSS (kB)");
   long total_drops = 0, rss_warm = -1, rss_last = -1;
   const auto period = std::chrono::duration<double>(1.0 / rate);
@@ -309,7 +309,10 @@ int main(int argc, char** argv) {
     std::string reload_service, rss_node;
     pnh.param<std::string>("reload_service", reload_service, "/bench_correction/reload");
     pnh.param<std::string>("rss_node", rss_node, "/bench_manager");
-    const int status = soak(p1, corrected, sensors, rate, soak_minutes, reload_service, rss_node);
+    double reload_period = 10;
+    pnh.param("reload_period", reload_period, 10.0);
+    if (!(reload_period >= 0.05)) reload_period = 10;
+    const int status = soak(p1, corrected, sensors, rate, soak_minutes, reload_service, rss_node, reload_period);
     ros::shutdown();
     return status;
   }

@@ -10,7 +10,14 @@
   <arg name="soak_minutes" default="0"/>
   <!-- abuse_seconds:=N (bench/soak.sh abuse): N s of bad sensor transforms. -->
   <arg name="abuse_seconds" default="0"/>
-  <node pkg="nodelet" type="nodelet" name="bench_manager" args="manager" output="screen"/>
+  <!-- bench/tsan_node.sh: the manager under ThreadSanitizer (a launch prefix that preloads its
+       runtime), with more worker threads, ~reload every reload_period s. -->
+  <arg name="manager_prefix" default=""/>
+  <arg name="manager_threads" default="0"/>
+  <arg name="reload_period" default="10"/>
+  <node pkg="nodelet" type="nodelet" name="bench_manager" args="manager" output="screen" launch-prefix="$(arg manager_prefix)">
+    <param if="$(eval int(arg('manager_threads')) > 0)" name="num_worker_threads" value="$(arg manager_threads)"/>
+  </node>
   <node pkg="nodelet" type="nodelet" name="bench_correction" args="load emtc/CorrectionNodelet bench_manager" output="screen">
     <remap from="tf_raw" to="/bench/tf_raw"/>
     <remap from="tf" to="/bench/tf"/>
@@ -48,6 +55,7 @@
     <param if="$(arg refit)" name="refit_service" value="/bench_self_calibration/refit"/>
     <param if="$(arg refit)" name="cpu_node" value="/bench_self_calibration_cpu"/>
     <param name="soak_minutes" value="$(arg soak_minutes)"/>
+    <param name="reload_period" value="$(arg reload_period)"/>
     <param name="abuse_seconds" value="$(arg abuse_seconds)"/>
   </node>
 </launch>

@@ -32,7 +32,7 @@ MasterReconnect& MasterReconnect::instance() {
   return watcher;
 }
 
-MasterReconnect::MasterReconnect() : thread_([this] { watch(); }) {}
+MasterReconnect::MasterReconnect() { thread_ = std::thread([this] { watch(); }); }
 
 MasterReconnect::~MasterReconnect() {
   {

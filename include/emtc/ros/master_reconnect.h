@@ -41,12 +41,14 @@ class MasterReconnect {
   void watch();
   void reregister();
 
-  std::thread thread_;
   std::mutex mutex_;
   std::condition_variable stop_;
   bool stopping_ = false;
   std::set<std::string> services_;
   std::atomic<long> reregistrations_{0};
+  // Last, and started in the constructor's body: the thread uses every member above (declared
+  // first, it ran before they were constructed: ThreadSanitizer, bench/tsan_node.sh).
+  std::thread thread_;
 };
 
 }  // namespace emtc
