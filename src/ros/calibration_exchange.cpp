@@ -34,28 +34,47 @@ std::string CalibrationExchange::key(const std::string& location) {
 }
 
 long CalibrationExchange::subscribe(const std::string& location, Listener listener) {
-  const std::string k = key(location);
+  auto e = std::make_shared<Entry>();
+  e->key = key(location);
+  e->listener = std::move(listener);
   std::lock_guard<std::mutex> lock(mutex_);
-  listeners_[next_] = {k, std::move(listener)};
+  listeners_[next_] = std::move(e);
   return next_++;
 }
 
 void CalibrationExchange::unsubscribe(long id) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  listeners_.erase(id);
+  std::shared_ptr<Entry> e;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto it = listeners_.find(id);
+    if (it == listeners_.end()) return;
+    e = std::move(it->second);
+    listeners_.erase(it);
+  }
+  // A publish() that took the entry before it was erased may be calling it now: wait for it,
+  // and mark it so that it is not called afterwards (its owner is about to go).
+  std::lock_guard<std::recursive_mutex> calling(e->calling);
+  e->subscribed = false;
 }
 
 std::size_t CalibrationExchange::publish(const std::string& location, const std::shared_ptr<const Calibrationd>& calibration) {
   const std::string k = key(location);
-  std::vector<Listener> take;
+  std::vector<std::shared_ptr<Entry>> take;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    for (const auto& [id, l] : listeners_) {
-      if (l.first == k) take.push_back(l.second);
+    for (const auto& [id, e] : listeners_) {
+      if (e->key == k) take.push_back(e);
     }
   }
-  for (const Listener& l : take) l(calibration);  // outside the lock: a listener may take its own
-  return take.size();
+  // Outside the exchange's lock: a listener may take its own, and subscribe or publish.
+  std::size_t called = 0;
+  for (const std::shared_ptr<Entry>& e : take) {
+    std::lock_guard<std::recursive_mutex> calling(e->calling);
+    if (!e->subscribed) continue;
+    e->listener(calibration);
+    ++called;
+  }
+  return called;
 }
 
 }  // namespace emtc

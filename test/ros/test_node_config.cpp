@@ -3,7 +3,12 @@
 #include <gtest/gtest.h>
 
 #include "emtc/core/error.hpp"
+#include "emtc/ros/calibration_exchange.h"
 #include "emtc/ros/node_config.h"
+
+#include <atomic>
+#include <chrono>
+#include <thread>
 
 using emtc::InputError;
 using emtc::NodeConfig;
@@ -148,4 +153,40 @@ TEST(NodeConfig, ReadsRigidPairsAndCovarianceOutputsAndRefusesBadOnes) {
   bad = p;
   bad["poses"][0]["covariance_output"] = std::string("/vrpn/rigid_body/pose");
   EXPECT_NE(error(bad).find("'covariance_output' must differ"), std::string::npos) << error(bad);
+}
+
+// The exchange hands calibrations between nodelets of one manager. A nodelet that unsubscribes
+// while a publish is calling it (the self-calibration swapping in as the correction nodelet is
+// unloaded) must not be called once unsubscribe() returns, or its destroyed self is.
+TEST(CalibrationExchange, UnsubscribeWaitsForACallInFlightAndNoneComesAfter) {
+  emtc::CalibrationExchange& x = emtc::CalibrationExchange::instance();
+  const std::string where = "/tmp/emtc_exchange_test/calibration.yaml";
+  std::atomic<bool> in_call{false}, owner_alive{true};
+  std::atomic<int> calls_on_a_dead_owner{0}, calls{0};
+  const long id = x.subscribe(where, [&](const std::shared_ptr<const emtc::Calibrationd>&) {
+    in_call = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    if (!owner_alive) ++calls_on_a_dead_owner;
+    ++calls;
+    in_call = false;
+  });
+  std::thread publisher([&] { x.publish(where, nullptr); });
+  while (!in_call) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  x.unsubscribe(id);
+  EXPECT_FALSE(in_call.load());  // it waited for the call in flight
+  owner_alive = false;           // the owner goes
+  publisher.join();
+  EXPECT_EQ(x.publish(where, nullptr), 0u);
+  EXPECT_EQ(calls.load(), 1);
+  EXPECT_EQ(calls_on_a_dead_owner.load(), 0);
+  // A listener may unsubscribe itself from inside its call (no deadlock), and is not called again.
+  long self = 0;
+  int self_calls = 0;
+  self = x.subscribe(where, [&](const std::shared_ptr<const emtc::Calibrationd>&) {
+    ++self_calls;
+    x.unsubscribe(self);
+  });
+  EXPECT_EQ(x.publish(where, nullptr), 1u);
+  EXPECT_EQ(x.publish(where, nullptr), 0u);
+  EXPECT_EQ(self_calls, 1);
 }

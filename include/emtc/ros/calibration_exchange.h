@@ -27,6 +27,9 @@ class CalibrationExchange {
   /// Calls `listener` for every calibration later published for the file at `location` (a path
   /// or package:// URL, compared by canonical path). Returns an id for unsubscribe().
   long subscribe(const std::string& location, Listener listener);
+  /// After it returns the listener is not running and is never called again (a call in flight
+  /// on another thread is waited for), so its owner may be destroyed. A listener may unsubscribe
+  /// itself.
   void unsubscribe(long id);
   /// Hands `calibration` (just written to `location`) to its listeners; returns how many.
   std::size_t publish(const std::string& location, const std::shared_ptr<const Calibrationd>& calibration);
@@ -35,9 +38,15 @@ class CalibrationExchange {
   static std::string key(const std::string& location);
 
  private:
+  struct Entry {
+    std::string key;
+    Listener listener;
+    std::recursive_mutex calling;  ///< held while the listener runs (recursive: it may unsubscribe itself)
+    bool subscribed = true;        ///< under `calling`
+  };
   std::mutex mutex_;
   long next_ = 1;
-  std::map<long, std::pair<std::string, Listener>> listeners_;
+  std::map<long, std::shared_ptr<Entry>> listeners_;
 };
 
 }  // namespace emtc
