@@ -101,6 +101,9 @@ if(EMTC_CATKIN)
   endforeach()
   add_executable(emtc_ros_bench bench/ros_bench.cpp)  # bench/run_ros_bench.sh; not a test
   target_link_libraries(emtc_ros_bench PRIVATE emtc_ros)
+  add_executable(emtc_tf_relay bench/tf_relay.cpp)  # the benchmark's baseline relay; not a test
+  target_include_directories(emtc_tf_relay SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+  target_link_libraries(emtc_tf_relay PRIVATE ${catkin_LIBRARIES})
   # Bags (rosbag_storage): emtc_correct_bag, and --bag of emtc_pair and emtc_simulate (the plain
   # build's tools refuse --bag, naming this build).
   add_library(emtc_bag src/ros/bag_streams.cpp)

@@ -10,11 +10,19 @@
 // and B alternate 5 times and the medians are compared. With ~cpu_node, that node's CPU time
 // per second (from /proc, over the whole run) is reported too.
 //
+// With ~compare_rounds (bench/run_ros_bench.sh compare): the standalone correction_node beside
+// emtc_tf_relay (bench/tf_relay.cpp, a minimal roscpp relay), each in its own process and driven
+// alone, A B A B for that many rounds; per round and path the latency, the CPU time of the
+// path's process per 1,000 transforms (all its threads, /proc/PID/task/*/schedstat, ns) and the
+// highest rate held without a drop; medians over the rounds. ~compare_auto adds a third path, a
+// correction_node with the default calibration of a 1331-station table.
+//
 // With ~soak_minutes (bench/soak.sh): the soak, see soak() below; with ~abuse_seconds
 // (bench/soak.sh abuse): the abuse run, see abuse().
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
+#include <dirent.h>
 #include <unistd.h>
 #include <xmlrpcpp/XmlRpcClient.h>
 
@@ -23,6 +31,7 @@
 #include <atomic>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <mutex>
 #include <sstream>
 #include <string>
@@ -125,6 +134,22 @@ double cpuSeconds(int pid) {
   return ticks / double(sysconf(_SC_CLK_TCK));
 }
 
+// CPU nanoseconds of every thread of process `pid` so far (the first field of each
+// /proc/PID/task/TID/schedstat: time on a CPU, in ns, where /proc/PID/stat counts 10 ms ticks).
+double cpuNs(int pid) {
+  const std::string dir = "/proc/" + std::to_string(pid) + "/task";
+  std::unique_ptr<DIR, int (*)(DIR*)> d(opendir(dir.c_str()), closedir);
+  if (!d) return -1;
+  double ns = 0;
+  while (const dirent* e = readdir(d.get())) {
+    if (e->d_name[0] == '.') continue;
+    std::ifstream f(dir + "/" + e->d_name + "/schedstat");
+    double t = 0;
+    if (f >> t) ns += t;
+  }
+  return ns;
+}
+
 // Resident memory of process `pid` (kB, VmRSS of /proc/PID/status), or -1.
 long residentKb(int pid) {
   std::ifstream f("/proc/" + std::to_string(pid) + "/status");
@@ -177,7 +202,6 @@ int soak(ros::Publisher& pub, Path& corrected, int sensors, double rate, double 
     if (minute == 1) rss_warm = rss_last;
     std::printf("%6d %10.1f %10.1f %12ld %8ld %12ld\n", minute, corrected.percentile(0.5), corrected.percentile(0.99), got, drops, rss_last);
     std::fflush(stdout);  // a whole row at once: roslaunch --screen interleaves the nodes' output
-    std::fflush(stdout);
   }
   stop = true;
   reloader.join();
@@ -250,7 +274,6 @@ int abuse(ros::Publisher& pub, double seconds, const std::string& rss_node) {
       if (rss_first < 0) rss_first = rss_last;
       std::printf("%8.0f %12ld %12ld %12ld\n", (ros::WallTime::now() - start).toSec(), sent, invalid.load(), rss_last);
       std::fflush(stdout);
-      std::fflush(stdout);
       next_rss += ros::WallDuration(10.0);
     }
     std::this_thread::sleep_for(std::chrono::microseconds(500));  // about 2000 messages/s, 32,000 transforms/s
@@ -270,6 +293,70 @@ double median(std::vector<double> v) {
 }
 
 }  // namespace
+
+
+// One path of the comparison: its topics, the node that forwards them, and what it measured.
+struct ComparedPath {
+  std::string name, node;
+  ros::Publisher pub;
+  ros::Subscriber sub;
+  std::unique_ptr<Path> path = std::make_unique<Path>();
+  int pid = -1;
+  std::vector<double> p50, p99, cpu_us_per_1000, held;
+};
+
+// The comparison (see the top of the file): paths[0] is the baseline.
+int compare(std::vector<ComparedPath>& paths, int rounds, int sensors, double rate, double seconds) {
+  for (ComparedPath& c : paths) {
+    c.pid = nodePid(c.node);
+    if (c.pid <= 0) {
+      std::fprintf(stderr, "emtc_ros_bench: no process id for node %s\n", c.node.c_str());
+      return 2;
+    }
+  }
+  std::printf("emtc node beside a minimal C++ relay: %d sensors x %.0f Hz, %.0f s a run, each path alone, %d rounds of %zu paths in turn\n",
+              sensors, rate, seconds, rounds, paths.size());
+  for (int round = 0; round < rounds; ++round) {
+    for (ComparedPath& c : paths) {
+      c.path->reset();
+      const double cpu0 = cpuNs(c.pid);
+      const long n = drive(&c.pub, nullptr, sensors, rate, seconds);
+      ros::WallDuration(0.5).sleep();
+      const double cpu = cpuNs(c.pid) - cpu0;
+      const long got = c.path->transforms.load();
+      c.p50.push_back(c.path->percentile(0.5));
+      c.p99.push_back(c.path->percentile(0.99));
+      c.cpu_us_per_1000.push_back(got > 0 ? 1e-3 * cpu / (double(got) / 1000.0) : 0);
+      // The highest rate held: rising steps of 2 s, the last one at which every transform arrived.
+      double held = 0;
+      for (double r : {2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0, 16000.0}) {
+        c.path->reset();
+        const long m = drive(&c.pub, nullptr, sensors, r, 2.0);
+        ros::WallDuration(1.0).sleep();
+        if (c.path->transforms.load() < m * sensors) break;
+        held = double(m * sensors) / 2.0;
+      }
+      c.held.push_back(held);
+      std::printf("  round %d %-28s p50 %7.1f us  p99 %7.1f us  CPU %6.1f us per 1000 transforms (%ld of %ld arrived)  held %.0f /s\n",
+                  round + 1, c.name.c_str(), c.p50.back(), c.p99.back(), c.cpu_us_per_1000.back(), got, n * sensors, held);
+      std::fflush(stdout);
+    }
+  }
+  const ComparedPath& base = paths[0];
+  std::printf("medians of %d rounds:\n", rounds);
+  for (const ComparedPath& c : paths) {
+    std::printf("  %-28s p50 %7.1f us  p99 %7.1f us  CPU %6.1f us per 1000 transforms  held %.0f transforms/s\n", c.name.c_str(),
+                median(c.p50), median(c.p99), median(c.cpu_us_per_1000), median(c.held));
+  }
+  for (std::size_t k = 1; k < paths.size(); ++k) {
+    const ComparedPath& c = paths[k];
+    std::printf("  %s against %s: added latency p50 %+.1f us, p99 %+.1f us; CPU per transform %.3fx; highest rate held %.3fx\n",
+                c.name.c_str(), base.name.c_str(), median(c.p50) - median(base.p50), median(c.p99) - median(base.p99),
+                median(c.cpu_us_per_1000) / median(base.cpu_us_per_1000), median(c.held) / std::max(1.0, median(base.held)));
+  }
+  std::fflush(stdout);
+  return 0;
+}
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "emtc_ros_bench");
@@ -291,6 +378,36 @@ int main(int argc, char** argv) {
                               s2.getNumPublishers() == 0); ++i) {
     ros::WallDuration(0.05).sleep();
   }
+  int compare_rounds = 0;
+  pnh.param("compare_rounds", compare_rounds, 0);
+  if (compare_rounds > 0) {
+    bool compare_auto = false;
+    pnh.param("compare_auto", compare_auto, false);
+    std::vector<ComparedPath> paths(compare_auto ? 3 : 2);
+    const char* names[3] = {"emtc_tf_relay", "emtc correction_node", "emtc correction_node, 1331"};
+    const char* nodes[3] = {"/bench_cxx_relay", "/bench_emtc_node", "/bench_emtc_auto_node"};
+    const char* topics[3] = {"/bench/cxx_relay", "/bench/emtc_node", "/bench/emtc_auto_node"};
+    for (std::size_t k = 0; k < paths.size(); ++k) {
+      ComparedPath& c = paths[k];
+      c.name = names[k];
+      c.node = nodes[k];
+      Path* path = c.path.get();
+      c.sub = nh.subscribe<tf2_msgs::TFMessage>(std::string(topics[k]) + "/tf", 10000, [path](const tf2_msgs::TFMessage::ConstPtr& m) { path->take(m); },
+                                                ros::VoidConstPtr(), hints);
+      c.pub = nh.advertise<tf2_msgs::TFMessage>(std::string(topics[k]) + "/tf_raw", 10000);
+    }
+    for (int i = 0; i < 400; ++i) {
+      bool ready = true;
+      for (const ComparedPath& c : paths) ready = ready && c.pub.getNumSubscribers() > 0 && c.sub.getNumPublishers() > 0;
+      if (ready) break;
+      ros::WallDuration(0.05).sleep();
+    }
+    for (ComparedPath& c : paths) drive(&c.pub, nullptr, sensors, rate, 1.0);  // warm-up
+    ros::WallDuration(0.5).sleep();
+    const int status = compare(paths, compare_rounds, sensors, rate, seconds);
+    ros::shutdown();
+    return status;
+  }
   drive(&p1, &p2, sensors, rate, 1.0);  // warm-up
   ros::WallDuration(0.5).sleep();
 
@@ -311,7 +428,11 @@ int main(int argc, char** argv) {
     pnh.param<std::string>("rss_node", rss_node, "/bench_manager");
     double reload_period = 10;
     pnh.param("reload_period", reload_period, 10.0);
-    if (!(reload_period >= 0.05)) reload_period = 10;
+    if (!(reload_period >= 0.05)) {
+      ROS_ERROR("emtc_ros_bench: parameter '%s' must be at least 0.05 s (got %g)", pnh.resolveName("reload_period").c_str(), reload_period);
+      ros::shutdown();
+      return 2;
+    }
     const int status = soak(p1, corrected, sensors, rate, soak_minutes, reload_service, rss_node, reload_period);
     ros::shutdown();
     return status;

@@ -440,7 +440,7 @@ void TfCorrectionNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& sta
     stat.add(f + " dropped (out of volume)", c.dropped_out_of_volume);
     stat.add(f + " dropped (wrong parent)", c.wrong_parent);
     stat.add(f + " out of volume", c.out_of_volume);
-    stat.add(f + " mean correction (m)", c.published > 0 ? c.correction_sum / double(c.published) : 0.0);
+    stat.add(f + " mean correction inside the volume (m)", c.corrected_inside > 0 ? c.correction_sum / double(c.corrected_inside) : 0.0);
     dropped += (c.dropped_invalid - l.dropped_invalid) + (c.wrong_parent - l.wrong_parent) + (c.dropped_future - l.dropped_future);
     // Arriving but none of it going out (stale or future stamps, bad values, the wrong parent):
     // the one failure a user cannot see in an output that looks merely quiet.

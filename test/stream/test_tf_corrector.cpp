@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cfloat>
+#include <limits>
+#include <random>
 
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/stream/rigid_pairs.hpp"
@@ -326,5 +328,92 @@ TEST(RigidPairMonitor, ReportsAPairThatStopsAgreeingWhereItHappens) {
     ADD_FAILURE();
   } catch (const emtc::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("~rigid_pairs[0]': 'tolerance'"), std::string::npos) << e.what();
+  }
+}
+
+namespace {
+
+// An order-3 polynomial in feet with random coefficients (about 0.1 ft and 0.05 rad of error)
+// over [-5, 5]^3 ft: a calibration the batch path takes.
+std::shared_ptr<const Calibrationd> randomCubicCalibration(std::mt19937& rng, LengthUnit unit) {
+  std::normal_distribution<double> n(0, 1);
+  Calibrationd::Coefficients c(long(termCount(3)), 6);
+  for (long i = 0; i < c.rows(); ++i)
+    for (long j = 0; j < 6; ++j) c(i, j) = (j < 3 ? 0.1 : 0.05) * n(rng) / double(1 + i);
+  BoxNormalization<double> box;
+  box.half_extent.setConstant(5);
+  return std::make_shared<const Calibrationd>(Calibrationd::polynomial(3, RotationMode::RotVec, unit, box, c));
+}
+
+}  // namespace
+
+// The node corrects a message's sensors as one batch per calibration (processMessage); every
+// decision, counter and pose must be what process() gives transform by transform: messages of
+// random sensors (some twice in one message), other frames, wrong parents, NaN, stale and
+// jumped-back stamps, readings outside the volume and absurdly far, two calibrations and an
+// uncalibrated sensor, under every out-of-volume policy.
+TEST(TfCorrector, AMessageCorrectedAsABatchGivesWhatEachTransformGivesAlone) {
+  std::mt19937 rng(11);
+  const auto a = randomCubicCalibration(rng, LengthUnit::Foot), b = randomCubicCalibration(rng, LengthUnit::Metre);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (OutOfVolume policy : {OutOfVolume::Clamp, OutOfVolume::Extrapolate, OutOfVolume::Passthrough, OutOfVolume::Drop}) {
+    TfCorrector::Config cfg;
+    cfg.tracker_frame = "polhemus_base";
+    cfg.out_of_volume = policy;
+    cfg.allow_uncalibrated = true;
+    for (int i = 0; i < 6; ++i) cfg.sensors.push_back({"station_" + std::to_string(i), "", i < 4 ? a : i == 4 ? b : nullptr});
+    cfg.calibration_from_tracker = Posed(Eigen::Quaterniond(Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitY())), Eigen::Vector3d(0.01, 0.02, 0.03));
+    TfCorrector one_by_one(cfg), batched(cfg);
+    long corrected = 0, transforms = 0;
+    std::int64_t clock_ns = 1'000'000'000;
+    for (int message = 0; message < 400; ++message) {
+      std::vector<FrameTransform> in(std::size_t(u(rng) * 40));
+      for (FrameTransform& t : in) {
+        const double kind = u(rng);
+        t.parent = kind < 0.05 ? "world" : "polhemus_base";
+        t.child = kind < 0.15 ? "robot_link" : "station_" + std::to_string(int(u(rng) * 6));
+        clock_ns += std::int64_t(u(rng) * 4e6);
+        t.stamp_ns = u(rng) < 0.05 ? clock_ns - 2'000'000 : u(rng) < 0.01 ? clock_ns - 5'000'000'000 : clock_ns;
+        const double reach = u(rng) < 0.1 ? 4.0 : 1.4;  // metres; the box is 1.524 m
+        t.pose.position = reach * Eigen::Vector3d(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+        if (u(rng) < 0.01) t.pose.position.x() = 1e300;
+        if (u(rng) < 0.02) t.pose.position.y() = std::numeric_limits<double>::quiet_NaN();
+        t.pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(3 * u(rng), Eigen::Vector3d(u(rng), u(rng), 1).normalized()));
+      }
+      std::vector<TfCorrector::Result> want;
+      for (const FrameTransform& t : in) want.push_back(one_by_one.process(t.parent, t.child, t.stamp_ns, t.pose));
+      const std::vector<TfCorrector::Result>& got = batched.processMessage(
+          in.size(), [&](std::size_t k) { return TfCorrector::Header{in[k].parent, in[k].child, in[k].stamp_ns}; },
+          [&](std::size_t k) { return in[k].pose; });
+      ASSERT_EQ(got.size(), in.size());
+      for (std::size_t k = 0; k < in.size(); ++k) {
+        ++transforms;
+        ASSERT_EQ(int(got[k].outcome), int(want[k].outcome)) << toString(policy) << " message " << message << " transform " << k;
+        ASSERT_EQ(got[k].sensor, want[k].sensor);
+        ASSERT_EQ(got[k].child, want[k].child);
+        if (want[k].outcome != TfCorrector::Outcome::Corrected) continue;
+        ++corrected;
+        EXPECT_LE((got[k].pose.position - want[k].pose.position).norm(), 1e-12 * (1 + want[k].pose.position.norm()));
+        EXPECT_LE(got[k].pose.orientation.angularDistance(want[k].pose.orientation), 1e-12);
+      }
+    }
+    for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
+      const SensorCounters &x = one_by_one.counters()[i], &y = batched.counters()[i];
+      EXPECT_EQ(x.received, y.received);
+      EXPECT_EQ(x.published, y.published);
+      EXPECT_EQ(x.dropped_invalid, y.dropped_invalid);
+      EXPECT_EQ(x.dropped_stale, y.dropped_stale);
+      EXPECT_EQ(x.time_jumps_back, y.time_jumps_back);
+      EXPECT_EQ(x.wrong_parent, y.wrong_parent);
+      EXPECT_EQ(x.out_of_volume, y.out_of_volume);
+      EXPECT_EQ(x.dropped_out_of_volume, y.dropped_out_of_volume);
+      EXPECT_EQ(x.uncalibrated, y.uncalibrated);
+      EXPECT_EQ(x.corrected_inside, y.corrected_inside);
+      EXPECT_TRUE(std::isfinite(x.correction_sum));  // readings at 1e300 m among them
+      EXPECT_NEAR(x.correction_sum, y.correction_sum, 1e-9 * (1 + x.correction_sum));
+      EXPECT_GT(x.dropped_stale, 0);
+      EXPECT_GT(x.time_jumps_back, 0);
+    }
+    EXPECT_GT(corrected, transforms / 2) << toString(policy);
   }
 }

@@ -291,7 +291,9 @@ class Calibration {
   const std::string& notCompiled() const { return p_.not_compiled; }
   /// The exact calibration, marked as not worth trying to compile again, and why.
   Calibration withNotCompiled(std::string reason) const {
-    Parts q = exact().p_;
+    Parts q = p_;  // the compiled form cleared in place: no intermediate calibration built and checked
+    q.compiled = nullptr;
+    q.compiled_exact_members.clear();
     q.not_compiled = std::move(reason);
     return Calibration(std::move(q));
   }

@@ -143,11 +143,12 @@ CompileResult<Scalar> compileCalibration(const Calibration<Scalar>& calibration,
   if (const std::string why = detail::kinkedField(exact); !why.empty()) return giveUp(why + ": no cubic lattice follows it");
   const std::vector<int> kept_exact = detail::membersKeptExact(exact);
   if (const auto* ensemble = std::get_if<EnsembleField<Scalar>>(&exact.field())) {
+    // (The same two predicates as for a whole calibration: a member not kept exact whose own
+    // correction grows with its size.)
     bool worth = false;
     for (std::size_t k = 0; k < ensemble->members().size(); ++k) {
-      const ModelType m = ensemble->members()[k].modelType();
       const bool kept = std::find(kept_exact.begin(), kept_exact.end(), int(k)) != kept_exact.end();
-      worth = worth || (!kept && (m == ModelType::Rbf || m == ModelType::Gp));
+      worth = worth || (!kept && worthCompiling(ensemble->members()[k].modelType()));
     }
     if (!worth) {
       return giveUp("no member of the ensemble that a lattice would make cheaper (an RBF of the cubic kernel or a GP; kinked members stay exact)");

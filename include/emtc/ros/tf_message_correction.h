@@ -27,10 +27,17 @@ tf2_msgs::TFMessage::ConstPtr correctTfMessage(TfCorrector& corrector, const Fra
                                                const tf2_msgs::TFMessage::ConstPtr& msg, OnResult&& on_result, std::int64_t now_ns = 0) {
   tf2_msgs::TFMessage::Ptr out;
   const auto& in = msg->transforms;
+  // The message's sensors at once (those sharing a calibration as one batch), then each
+  // transform's result in order.
+  const std::vector<TfCorrector::Result>& results = corrector.processMessage(
+      in.size(),
+      [&](std::size_t k) {
+        return TfCorrector::Header{in[k].header.frame_id, in[k].child_frame_id, stampNs(in[k].header.stamp)};
+      },
+      [&](std::size_t k) { return poseFromMsg(in[k].transform); }, now_ns);
   for (std::size_t k = 0; k < in.size(); ++k) {
     const geometry_msgs::TransformStamped& t = in[k];
-    const TfCorrector::Result r =
-        corrector.process(t.header.frame_id, t.child_frame_id, stampNs(t.header.stamp), [&] { return poseFromMsg(t.transform); }, now_ns);
+    const TfCorrector::Result& r = results[k];
     if (r.sensor != TfCorrector::npos) on_result(t, r);
     FrameMappings::Mapped mapped;
     if (r.outcome == TfCorrector::Outcome::PassedThrough && !mappings.empty()) mapped = mappings.apply(t.header.frame_id, t.child_frame_id);

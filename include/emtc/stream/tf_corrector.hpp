@@ -1,8 +1,10 @@
 // emtc: correcting a tracker's transforms as they stream by, independent of ROS.
 //
-// The ROS nodelet feeds every transform of its input topic through TfCorrector::process and
-// publishes what comes out; all decisions (which frames, renaming, units, out-of-volume policy,
-// stamp order, bad values, the loop guard) live here, where they are unit-tested.
+// The ROS nodelet feeds each message of its input topic through TfCorrector::processMessage (the
+// sensors of one calibration corrected as a batch, every other decision as process() makes it
+// transform by transform) and publishes what comes out; all decisions (which frames, renaming,
+// units, out-of-volume policy, stamp order, bad values, the loop guard) live here, where they are
+// unit-tested.
 #pragma once
 
 #include <algorithm>
@@ -49,7 +51,11 @@ struct SensorCounters {
   long out_of_volume = 0;   ///< readings outside the calibrated volume (any policy)
   long dropped_out_of_volume = 0;
   long uncalibrated = 0;    ///< published as measured: no calibration yet (Config::allow_uncalibrated)
-  double correction_sum = 0;  ///< sum of |corrected - measured| position, metres
+  /// Sum of |corrected - measured| position (metres) over the corrected readings inside the
+  /// calibrated volume, and their number: the mean correction. (Outside, one reading at 1e300 m
+  /// would make the sum infinite for good.)
+  double correction_sum = 0;
+  long corrected_inside = 0;
 };
 
 class TfCorrector {
@@ -125,6 +131,13 @@ class TfCorrector {
     if (config_.calibration_from_tracker) tracker_from_calibration_ = config_.calibration_from_tracker->inverse();
     state_.resize(config_.sensors.size());
     counters_.resize(config_.sensors.size());
+    queued_.assign(config_.sensors.size(), 0);
+    const std::size_t reserve = std::max<std::size_t>(64, config_.sensors.size());
+    results_.reserve(reserve);
+    pending_.reserve(reserve);
+    batch_in_.reserve(reserve);
+    batch_out_.reserve(reserve);
+    batch_of_.reserve(reserve);
   }
 
   const Config& config() const { return config_; }
@@ -165,88 +178,44 @@ class TfCorrector {
   template <typename GetPose, typename = decltype(std::declval<GetPose>()())>
   Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose, std::int64_t now_ns = 0) {
     Result r;
-    const std::size_t i = sensorIndex(child);
-    if (i == npos) {
-      // Our own corrected frames, read back when listening on the output topic: never again.
-      r.outcome = !config_.republish_others || isOutputFrame(child) ? Outcome::Ignored : Outcome::PassedThrough;
-      return r;
+    Pending q;
+    if (admit(parent, child, stamp_ns, get_pose, now_ns, &r, &q)) return r;
+    finish(q, q.calibration->correct(q.in_calibration, config_.out_of_volume), &r);
+    return r;
+  }
+
+  /// The header of one transform of a message, as processMessage reads it.
+  struct Header {
+    std::string_view parent, child;
+    std::int64_t stamp_ns = 0;
+  };
+
+  /// A whole message: result k for transform k, the same decisions as process() on each in turn
+  /// (stamp order, counters, policies), but the configured sensors' readings that share a
+  /// calibration corrected together by its batch path (Calibration::correct over n readings:
+  /// the single-pose results to 1e-12). `header(k)` gives transform k's Header, `pose(k)` its pose
+  /// (read only for a configured sensor). The results live in the corrector, valid until its next
+  /// call; no heap use once its buffers have grown to the largest message (reserved for 64).
+  template <typename GetHeader, typename GetPose>
+  const std::vector<Result>& processMessage(std::size_t n, GetHeader&& header, GetPose&& pose, std::int64_t now_ns = 0) {
+    results_.resize(n);
+    pending_.clear();
+    for (std::size_t k = 0; k < n; ++k) {
+      const Header h = header(k);
+      // A sensor a second time in one message: its first reading decides the stamp the second
+      // must beat, so what is pending is corrected first.
+      const std::size_t i = sensorIndex(h.child);
+      if (i != npos && queued_[i]) flushPending();
+      Result& r = results_[k];
+      r = Result{};
+      Pending q;
+      if (admit(h.parent, h.child, h.stamp_ns, [&] { return pose(k); }, now_ns, &r, &q)) continue;
+      q.result = k;
+      queued_[q.sensor] = 1;
+      pending_.push_back(q);
     }
-    r.sensor = i;
-    const SensorFrame& s = config_.sensors[i];
-    SensorState& state = state_[i];
-    SensorCounters& c = counters_[i];
-    ++c.received;
-    if (parent != config_.tracker_frame) {
-      ++c.wrong_parent;
-      r.outcome = Outcome::WrongParent;
-      return r;
-    }
-    auto drop_invalid = [&] {
-      ++c.dropped_invalid;
-      r.outcome = Outcome::DroppedInvalid;
-      return r;
-    };
-    Posed measured = get_pose();
-    if (!valid(measured)) return drop_invalid();
-    measured.orientation.normalize();
-    if (now_ns > 0 && config_.max_future_ns > 0 && stamp_ns > now_ns && stamp_ns - now_ns > config_.max_future_ns) {
-      ++c.dropped_future;
-      r.outcome = Outcome::DroppedFuture;
-      return r;
-    }
-    if (state.published && !(stamp_ns > state.last_stamp_ns)) {
-      // (Differences as unsigned: stamps are whole int64 ranges in tests, and must not overflow.)
-      if (std::uint64_t(state.last_stamp_ns) - std::uint64_t(stamp_ns) > std::uint64_t(config_.time_jump_back_ns)) {
-        ++c.time_jumps_back;  // time went back: this reading starts the frame's order again
-      } else {
-        ++c.dropped_stale;
-        r.outcome = Outcome::DroppedStale;
-        return r;
-      }
-    }
-    // What goes out under the output frame, and the stamp it must beat next time.
-    auto publish = [&](const Posed& pose) {
-      r.outcome = Outcome::Corrected;
-      r.child = s.output_frame;
-      r.pose = pose;
-      state.last_stamp_ns = stamp_ns;
-      state.published = true;
-      ++c.published;
-      return r;
-    };
-    if (!s.calibration) {  // no calibration yet: as measured
-      ++c.uncalibrated;
-      return publish(measured);
-    }
-    // Into the calibration frame, and metres to the calibration's unit; back after correcting.
-    const Calibrationd& cal = *s.calibration;
-    const double to_cal = 1.0 / metresPer(cal.lengthUnit());
-    Posed m_cal = measured;
-    if (config_.calibration_from_tracker) {
-      m_cal = *config_.calibration_from_tracker * measured;
-      m_cal.orientation.normalize();
-    }
-    m_cal.position *= to_cal;
-    const Correction<double> corr = cal.correct(m_cal, config_.out_of_volume);
-    if (!corr.inside) ++c.out_of_volume;
-    if (!corr.kept) {
-      ++c.dropped_out_of_volume;
-      r.outcome = Outcome::DroppedOutOfVolume;
-      return r;
-    }
-    // Passed through as measured: the reading itself, not a round trip through the unit change
-    // (which overflows near DBL_MAX).
-    if (!corr.inside && config_.out_of_volume == OutOfVolume::Passthrough) return publish(measured);
-    Posed corrected = corr.pose;
-    corrected.position /= to_cal;
-    if (config_.calibration_from_tracker) {
-      corrected = tracker_from_calibration_ * corrected;
-      corrected.orientation.normalize();
-    }
-    // A finite reading absurdly far out (1e300 m) can still overflow a polynomial: never publish it.
-    if (!valid(corrected)) return drop_invalid();
-    c.correction_sum += (corrected.position - measured.position).norm();
-    return publish(corrected);
+    flushPending();
+    return results_;
   }
 
   /// The covariance (ROS's 6x6 order, metres and radians) of sensor `sensor`'s corrected pose for
@@ -290,6 +259,144 @@ class TfCorrector {
     bool published = false;
   };
 
+  /// A configured sensor's reading that passed the checks, waiting for its correction.
+  struct Pending {
+    std::size_t sensor = npos, result = 0;
+    std::int64_t stamp_ns = 0;
+    Posed measured;                        ///< tracker frame, metres, unit quaternion
+    Posed in_calibration;                  ///< calibration frame and length unit
+    const Calibrationd* calibration = nullptr;
+  };
+
+  /// Every check before the correction: true when *r is final (ignored, passed through, dropped,
+  /// or published as measured without a calibration); false when *q is to be corrected.
+  template <typename GetPose>
+  bool admit(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose, std::int64_t now_ns, Result* r,
+             Pending* q) {
+    const std::size_t i = sensorIndex(child);
+    if (i == npos) {
+      // Our own corrected frames, read back when listening on the output topic: never again.
+      r->outcome = !config_.republish_others || isOutputFrame(child) ? Outcome::Ignored : Outcome::PassedThrough;
+      return true;
+    }
+    r->sensor = i;
+    const SensorFrame& s = config_.sensors[i];
+    const SensorState& state = state_[i];
+    SensorCounters& c = counters_[i];
+    ++c.received;
+    if (parent != config_.tracker_frame) {
+      ++c.wrong_parent;
+      r->outcome = Outcome::WrongParent;
+      return true;
+    }
+    Posed measured = get_pose();
+    if (!valid(measured)) return dropInvalid(i, r);
+    measured.orientation.normalize();
+    if (now_ns > 0 && config_.max_future_ns > 0 && stamp_ns > now_ns && stamp_ns - now_ns > config_.max_future_ns) {
+      ++c.dropped_future;
+      r->outcome = Outcome::DroppedFuture;
+      return true;
+    }
+    if (state.published && !(stamp_ns > state.last_stamp_ns)) {
+      // (Differences as unsigned: stamps are whole int64 ranges in tests, and must not overflow.)
+      if (std::uint64_t(state.last_stamp_ns) - std::uint64_t(stamp_ns) > std::uint64_t(config_.time_jump_back_ns)) {
+        ++c.time_jumps_back;  // time went back: this reading starts the frame's order again
+      } else {
+        ++c.dropped_stale;
+        r->outcome = Outcome::DroppedStale;
+        return true;
+      }
+    }
+    q->sensor = i;
+    q->stamp_ns = stamp_ns;
+    q->measured = measured;
+    if (!s.calibration) {  // no calibration yet: as measured
+      ++c.uncalibrated;
+      publish(*q, measured, r);
+      return true;
+    }
+    // Into the calibration frame, and metres to the calibration's unit; back after correcting.
+    q->calibration = s.calibration.get();
+    q->in_calibration = measured;
+    if (config_.calibration_from_tracker) {
+      q->in_calibration = *config_.calibration_from_tracker * measured;
+      q->in_calibration.orientation.normalize();
+    }
+    q->in_calibration.position *= 1.0 / metresPer(q->calibration->lengthUnit());
+    return false;
+  }
+
+  /// What follows the correction `corr` of an admitted reading: the policy's outcome, back into
+  /// the tracker frame and metres, the last check for overflow, and the publication.
+  void finish(const Pending& q, const Correction<double>& corr, Result* r) {
+    SensorCounters& c = counters_[q.sensor];
+    if (!corr.inside) ++c.out_of_volume;
+    if (!corr.kept) {
+      ++c.dropped_out_of_volume;
+      r->outcome = Outcome::DroppedOutOfVolume;
+      return;
+    }
+    // Passed through as measured: the reading itself, not a round trip through the unit change
+    // (which overflows near DBL_MAX).
+    if (!corr.inside && config_.out_of_volume == OutOfVolume::Passthrough) return publish(q, q.measured, r);
+    Posed corrected = corr.pose;
+    corrected.position /= 1.0 / metresPer(q.calibration->lengthUnit());
+    if (config_.calibration_from_tracker) {
+      corrected = tracker_from_calibration_ * corrected;
+      corrected.orientation.normalize();
+    }
+    // A finite reading absurdly far out (1e300 m) can still overflow a polynomial: never publish it.
+    if (!valid(corrected)) {
+      dropInvalid(q.sensor, r);
+      return;
+    }
+    if (corr.inside) {
+      c.correction_sum += (corrected.position - q.measured.position).norm();
+      ++c.corrected_inside;
+    }
+    publish(q, corrected, r);
+  }
+
+  /// Goes out under the sensor's output frame; its stamp is the one to beat next time.
+  void publish(const Pending& q, const Posed& pose, Result* r) {
+    r->outcome = Outcome::Corrected;
+    r->child = config_.sensors[q.sensor].output_frame;
+    r->pose = pose;
+    state_[q.sensor].last_stamp_ns = q.stamp_ns;
+    state_[q.sensor].published = true;
+    ++counters_[q.sensor].published;
+  }
+
+  bool dropInvalid(std::size_t sensor, Result* r) {
+    ++counters_[sensor].dropped_invalid;
+    r->outcome = Outcome::DroppedInvalid;
+    return true;
+  }
+
+  /// Corrects what processMessage has pending, the readings of each calibration as one batch.
+  void flushPending() {
+    for (std::size_t first = 0; first < pending_.size(); ++first) {
+      const Calibrationd* cal = pending_[first].calibration;
+      if (!cal) continue;  // done with an earlier batch
+      batch_in_.clear();
+      batch_of_.clear();
+      for (std::size_t j = first; j < pending_.size(); ++j) {
+        if (pending_[j].calibration != cal) continue;
+        batch_in_.push_back(pending_[j].in_calibration);
+        batch_of_.push_back(j);
+      }
+      batch_out_.resize(batch_in_.size());
+      cal->correct(batch_in_.data(), batch_out_.data(), batch_in_.size(), config_.out_of_volume);
+      for (std::size_t b = 0; b < batch_of_.size(); ++b) {
+        Pending& q = pending_[batch_of_[b]];
+        finish(q, batch_out_[b], &results_[q.result]);
+        queued_[q.sensor] = 0;
+        q.calibration = nullptr;
+      }
+    }
+    pending_.clear();
+  }
+
   /// Index of the sensor whose input frame is `frame`, or npos: binary search of the sorted names.
   std::size_t sensorIndex(std::string_view frame) const {
     const auto it = std::lower_bound(by_frame_.begin(), by_frame_.end(), frame,
@@ -306,6 +413,13 @@ class TfCorrector {
   Posed tracker_from_calibration_;      ///< the inverse of calibration_from_tracker, once
   std::vector<SensorState> state_;
   std::vector<SensorCounters> counters_;
+  // processMessage's buffers, kept between messages so that the hot path does not allocate.
+  std::vector<Result> results_;
+  std::vector<Pending> pending_;
+  std::vector<char> queued_;            ///< per sensor: a reading of it is pending
+  std::vector<Posed> batch_in_;
+  std::vector<Correction<double>> batch_out_;
+  std::vector<std::size_t> batch_of_;
 };
 
 }  // namespace emtc
