@@ -13,6 +13,7 @@
 
 #include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
+#include "emtc/stream/tf_corrector.hpp"
 
 namespace {
 
@@ -241,6 +242,44 @@ void BM_CorrectModel(benchmark::State& state) {
 }
 BENCHMARK(BM_CorrectModel)->ArgsProduct({benchmark::CreateDenseRange(0, kModels - 1, 1), {0, 1}})->ArgNames({"model", "compiled"});
 
+// --- a tf message through TfCorrector: one transform at a time, or processMessage -----------
+// 16 sensors on the order-3 rotvec calibration and 16 other frames per message, as the node
+// gets them; batched:1 is what the node does (the sensors as one batch), batched:0 what it did.
+void BM_TfMessage(benchmark::State& state) {
+  const bool batched = state.range(0) != 0;
+  TfCorrector::Config cfg;
+  cfg.tracker_frame = "tracker";
+  const auto cal = std::make_shared<const Calibrationd>(calibration(3, RotationMode::RotVec));
+  std::vector<std::string> names;
+  for (int i = 0; i < 16; ++i) {
+    names.push_back("sensor_" + std::to_string(i));
+    cfg.sensors.push_back({names.back(), "", cal});
+  }
+  for (int i = 0; i < 16; ++i) names.push_back("robot_link_" + std::to_string(i));
+  TfCorrector tc(cfg);
+  const std::vector<Posed> q = queries(32);  // the calibration is in metres, as tf
+  std::int64_t stamp = 0;
+  long corrected = 0;
+  for (auto _ : state) {
+    stamp += 1000000;
+    if (batched) {
+      const auto& r = tc.processMessage(
+          32, [&](std::size_t k) { return TfCorrector::Header{k < 16 ? std::string_view("tracker") : std::string_view("world"), names[k], stamp}; },
+          [&](std::size_t k) { return q[k]; });
+      corrected += r[0].outcome == TfCorrector::Outcome::Corrected;
+      benchmark::DoNotOptimize(r.data());
+    } else {
+      for (std::size_t k = 0; k < 32; ++k) {
+        const TfCorrector::Result r = tc.process(k < 16 ? "tracker" : "world", names[k], stamp, [&] { return q[k]; });
+        corrected += r.outcome == TfCorrector::Outcome::Corrected;
+        benchmark::DoNotOptimize(r.pose);
+      }
+    }
+  }
+  if (corrected == 0) state.SkipWithError("nothing corrected");
+}
+BENCHMARK(BM_TfMessage)->Arg(0)->Arg(1)->ArgName("batched");
+
 // --- a batch ---------------------------------------------------------------------------------
 template <typename Scalar>
 void BM_CorrectBatch(benchmark::State& state) {
@@ -369,6 +408,11 @@ class RatioReporter : public benchmark::ConsoleReporter {
       } else {
         std::printf("; %s\n", c.compiled.notCompiled().empty() ? "not compiled (O(1) already)" : c.compiled.notCompiled().c_str());
       }
+    }
+    if (ns_.count("BM_TfMessage/batched:0") && ns_.count("BM_TfMessage/batched:1")) {
+      const double one = ns_["BM_TfMessage/batched:0"], batch = ns_["BM_TfMessage/batched:1"];
+      std::printf("a message of 16 sensors (order 3, rotvec) and 16 other frames through TfCorrector: transform by transform %.0f ns, "
+                  "processMessage (the node's path) %.0f ns, %.2fx\n", one, batch, one / batch);
     }
     for (int order : {3, 5}) {
       for (long n : {100L, 10000L, 1000000L}) {

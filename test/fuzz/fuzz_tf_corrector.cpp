@@ -2,8 +2,13 @@
 // pattern for stamps and poses: NaN, inf, denormals, 1e300, zero and non-unit quaternions; any
 // frame names) against a random valid polynomial calibration, policy and calibration frame: a
 // configured sensor's output is always finite with a unit quaternion, and every reading is
-// counted once.
+// counted once. The same transforms as messages (runs of one clock value) through
+// processMessage, the node's path, give the same decisions and the same poses (to 1e-9: a
+// logic error is off by far more, and a calibration of any coefficients near its box may cancel
+// terms) while every reading lies within 10 half extents of the box (further out, rounding may
+// tip one path into overflow and not the other).
 #include <cmath>
+#include <vector>
 
 #include "emtc/stream/tf_corrector.hpp"
 #include "fuzz_support.hpp"
@@ -42,7 +47,14 @@ extern "C" int LLVMFuzzerTestOneInput(const unsigned char* data, std::size_t siz
     const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(bounded(b, 3), Eigen::Vector3d(1, 2, 3).normalized()));
     cfg.calibration_from_tracker = Posed(q, Eigen::Vector3d(bounded(b, 10), bounded(b, 10), bounded(b, 10)));
   }
-  TfCorrector tc(cfg);
+  TfCorrector tc(cfg), batched(cfg);
+  struct Reading {
+    std::string_view parent, child;
+    std::int64_t stamp, now;
+    Posed pose;
+    TfCorrector::Result r;
+  };
+  std::vector<Reading> readings;
   static const char* names[] = {"s1", "s2", "hand", "tracker", "base_link", "", "s1 ", "S1"};
   long sensor_readings[2] = {0, 0};
   while (!b.empty()) {
@@ -60,6 +72,7 @@ extern "C" int LLVMFuzzerTestOneInput(const unsigned char* data, std::size_t siz
       p.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(bounded(b, 3.2), Eigen::Vector3d(bounded(b, 1), 1, bounded(b, 1)).normalized()));
     }
     const TfCorrector::Result r = tc.process(parent, child, stamp, p, now);
+    readings.push_back({parent, child, stamp, now, p, r});
     if (r.sensor != TfCorrector::npos) ++sensor_readings[r.sensor];
     if (r.outcome == TfCorrector::Outcome::Corrected) {
       EMTC_FUZZ_CHECK(r.sensor != TfCorrector::npos, "only configured sensors are corrected");
@@ -68,6 +81,34 @@ extern "C" int LLVMFuzzerTestOneInput(const unsigned char* data, std::size_t siz
                       "a corrected orientation is a unit quaternion");
       EMTC_FUZZ_CHECK(r.child == tc.config().sensors[r.sensor].output_frame, "published under the output frame");
     }
+  }
+  // As the node sees them: messages of consecutive readings under one clock value.
+  bool moderate = true;
+  for (std::size_t first = 0; first < readings.size();) {
+    std::size_t end = first + 1;
+    while (end < readings.size() && readings[end].now == readings[first].now) ++end;
+    const auto& got = batched.processMessage(
+        end - first,
+        [&](std::size_t k) { return TfCorrector::Header{readings[first + k].parent, readings[first + k].child, readings[first + k].stamp}; },
+        [&](std::size_t k) { return readings[first + k].pose; }, readings[first].now);
+    for (std::size_t k = 0; k < end - first; ++k) {
+      const Reading& x = readings[first + k];
+      // (The reading in the calibration's frame and unit, normalised to its box.)
+      Eigen::Vector3d in_cal = x.pose.position;
+      if (cfg.calibration_from_tracker) in_cal = cfg.calibration_from_tracker->orientation * in_cal + cfg.calibration_from_tracker->position;
+      in_cal /= metresPer(unit);
+      moderate = moderate && in_cal.allFinite() && ((in_cal - box.center).cwiseQuotient(box.half_extent)).cwiseAbs().maxCoeff() < 10;
+      if (!moderate) break;  // from here on rounding may tip one path into overflow and not the other
+      EMTC_FUZZ_CHECK(got[k].outcome == x.r.outcome && got[k].sensor == x.r.sensor && got[k].child == x.r.child,
+                      "processMessage decides as process");
+      if (x.r.outcome == TfCorrector::Outcome::Corrected) {
+        EMTC_FUZZ_CHECK((got[k].pose.position - x.r.pose.position).norm() <= 1e-9 * (1 + x.r.pose.position.norm()) &&
+                            got[k].pose.orientation.angularDistance(x.r.pose.orientation) <= 1e-9,
+                        "processMessage corrects as process");
+      }
+    }
+    if (!moderate) break;
+    first = end;
   }
   for (std::size_t i = 0; i < 2; ++i) {
     const SensorCounters& k = tc.counters()[i];

@@ -353,8 +353,13 @@ class Calibration {
   /// Extrapolate), the fitted errors there; outside under Clamp, those of a near point of the
   /// volume, capped at the table's largest; under Passthrough zero; under Drop none (kept false).
   ErrorValues<Scalar> errorFor(const Vector3& measured_position, OutOfVolume policy) const {
+    return errorFor(measured_position, policy, p_.volume.contains(measured_position));
+  }
+  /// The same, with whether the reading is inside the volume already known (the batch path
+  /// decides that once per reading).
+  ErrorValues<Scalar> errorFor(const Vector3& measured_position, OutOfVolume policy, bool inside) const {
     ErrorValues<Scalar> r;
-    r.inside = p_.volume.contains(measured_position);
+    r.inside = inside;
     if (r.inside || policy == OutOfVolume::Extrapolate) {
       r.e = errorAt(measured_position);
       return r;
@@ -378,7 +383,11 @@ class Calibration {
 
   /// Correction under an out-of-volume policy. No heap use.
   Correction<Scalar> correct(const Pose<Scalar>& measured, OutOfVolume policy) const {
-    const ErrorValues<Scalar> ev = errorFor(measured.position, policy);
+    return correct(measured, policy, p_.volume.contains(measured.position));
+  }
+  /// The same, with whether the reading is inside the volume already known.
+  Correction<Scalar> correct(const Pose<Scalar>& measured, OutOfVolume policy, bool inside) const {
+    const ErrorValues<Scalar> ev = errorFor(measured.position, policy, inside);
     Correction<Scalar> out;
     out.inside = ev.inside;
     out.kept = ev.kept;
@@ -417,7 +426,9 @@ class Calibration {
   }
 
   /// Batch correction under an out-of-volume policy: out[i] as correct(measured[i], policy) gives.
-  /// Blocks whose readings are all inside (or any, under Extrapolate) take the batch path.
+  /// The readings inside (all of them, under Extrapolate) take the batch path; the others the
+  /// policy's own, one by one (a block with one reading outside is still batched: sensors of a
+  /// message often straddle the volume's edge).
   void correct(const Pose<Scalar>* measured, Correction<Scalar>* out, std::size_t n, OutOfVolume policy) const {
     constexpr int B = detail::kBatchBlock;
     const bool batch = batchable();
@@ -425,17 +436,21 @@ class Calibration {
     Pose<Scalar> block[B];
     for (std::size_t i0 = 0; i0 < n; i0 += B) {
       const int m = int(std::min<std::size_t>(B, n - i0));
-      bool all_inside = true;
+      int batched = 0;
       for (int i = 0; i < m; ++i) {
         out[i0 + i].inside = p_.volume.contains(measured[i0 + i].position);
         out[i0 + i].kept = true;
-        all_inside &= out[i0 + i].inside;
+        batched += out[i0 + i].inside || policy == OutOfVolume::Extrapolate;
       }
-      if (batch && (all_inside || policy == OutOfVolume::Extrapolate)) {
-        detail::correctPolynomialBlock(v, measured + i0, block, m);
-        for (int i = 0; i < m; ++i) out[i0 + i].pose = block[i];
-      } else {
-        for (int i = 0; i < m; ++i) out[i0 + i] = correct(measured[i0 + i], policy);
+      // (Worth the block's fixed cost from two readings on; one alone goes the single way.)
+      if (batch && batched >= 2) detail::correctPolynomialBlock(v, measured + i0, block, m);
+      for (int i = 0; i < m; ++i) {
+        Correction<Scalar>& o = out[i0 + i];
+        if (batch && batched >= 2 && (o.inside || policy == OutOfVolume::Extrapolate)) {
+          o.pose = block[i];
+        } else {
+          o = correct(measured[i0 + i], policy, o.inside);
+        }
       }
     }
   }
