@@ -61,3 +61,41 @@ TEST(Volume, ConvexHullOfACubeIsTheCubeAndHoldsEveryStation) {
   for (int i = 0; i < 20; ++i) flat.emplace_back(i, i * i % 7, 0);
   EXPECT_TRUE(convexHullPlanes(flat).empty());
 }
+
+// finish() adds a shortcut (a ball about hull_center inside every facet); contains() must give
+// exactly what the facet-by-facet test gives, for unit normals and for a file's scaled ones.
+TEST(Volume, TheInscribedBallShortcutGivesWhatEveryFacetGives) {
+  std::mt19937 rng(11);
+  std::vector<Eigen::Vector3d> cloud;
+  for (int i = 0; i < 500; ++i) cloud.push_back(test::randomPoint(rng, kLo, kHi));
+  for (double scale : {1.0, 3.5}) {
+    CalibratedVolume<double> v;
+    for (const auto& p : cloud) v.box.extend(p);
+    v.hull = convexHullPlanes(cloud);
+    for (auto& h : v.hull) h *= scale;  // n . p <= d scaled: the same facet
+    v.hull_center = v.box.center();
+    CalibratedVolume<double> facets_only = v;  // never finished: no ball
+    v.finish();
+    ASSERT_GT(v.inner_radius2, 0.5);  // a ball of at least 0.7 in a 8 x 6 x 8 box of 500 points
+    EXPECT_LT(v.inner_radius2, 9.0);  // and inside the box's half height, 3
+    int inside = 0, in_ball = 0;
+    for (int i = 0; i < 20000; ++i) {
+      const Eigen::Vector3d p = test::randomPoint(rng, kLo - Eigen::Vector3d::Constant(0.5), kHi + Eigen::Vector3d::Constant(0.5));
+      const bool expected = facets_only.contains(p);
+      ASSERT_EQ(v.contains(p), expected) << p.transpose();
+      inside += expected;
+      in_ball += (p - v.hull_center).squaredNorm() <= v.inner_radius2;
+    }
+    EXPECT_GT(in_ball, 1000);  // the shortcut is taken, and all of those were inside
+    EXPECT_GT(inside, in_ball);
+  }
+  // A hull centre outside a facet (a hand-edited file): no ball, every facet tested.
+  CalibratedVolume<double> v;
+  v.box = Eigen::AlignedBox3d(kLo, kHi);
+  v.hull = {Eigen::Vector4d(1, 0, 0, -1)};  // x <= -1
+  v.hull_center = Eigen::Vector3d(0, 5, 0);
+  v.finish();
+  EXPECT_LT(v.inner_radius2, 0);
+  EXPECT_FALSE(v.contains(Eigen::Vector3d(0, 5, 0)));
+  EXPECT_TRUE(v.contains(Eigen::Vector3d(-2, 5, 0)));
+}

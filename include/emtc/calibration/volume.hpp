@@ -27,14 +27,31 @@ struct CalibratedVolume {
   /// The facets' tolerance, margin + 1e-9 of the box diagonal; computed once by finish() (which
   /// Calibration's constructor calls), so that contains() has no square root on the hot path.
   double facet_slack = -1;
+  /// The squared radius of a ball about hull_center inside every facet (-1: none known): a reading
+  /// in it is inside without testing the facets one by one (a hull of 500 scattered stations has
+  /// a few hundred), which was most of a correction's time. Computed by finish().
+  double inner_radius2 = -1;
 
-  void finish() { facet_slack = slack(); }
+  void finish() {
+    facet_slack = slack();
+    inner_radius2 = -1;
+    if (hull.empty()) return;
+    double r = std::numeric_limits<double>::infinity();
+    const Eigen::Vector3d c = hull_center.template cast<double>();
+    for (const auto& h : hull) {  // distances to the facets (a file's normals need not be unit)
+      const double n = h.template head<3>().norm();
+      r = n > 0 ? std::min(r, (h[3] - h.template head<3>().dot(c)) / n) : -1;
+    }
+    // Shrunk by a millionth: rounding of the dot products in contains() must not matter.
+    if (r > 0) inner_radius2 = (r * (1 - 1e-6)) * (r * (1 - 1e-6));
+  }
 
   /// A station on a facet is inside: facets are tested with a tolerance of 1e-9 of the box.
   bool contains(const Vector3& p) const {
     const Scalar m = Scalar(margin);
     if (!((p.array() >= box.min().array() - m).all() && (p.array() <= box.max().array() + m).all())) return false;
     const double slack = facet_slack >= 0 ? facet_slack : this->slack();
+    if (inner_radius2 > 0 && (p.template cast<double>() - hull_center.template cast<double>()).squaredNorm() <= inner_radius2) return true;
     for (const auto& h : hull) {
       if (h[0] * double(p.x()) + h[1] * double(p.y()) + h[2] * double(p.z()) > h[3] + slack) return false;
     }

@@ -179,7 +179,7 @@ class TfCorrector {
   Result process(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose, std::int64_t now_ns = 0) {
     Result r;
     Pending q;
-    if (admit(parent, child, stamp_ns, get_pose, now_ns, &r, &q)) return r;
+    if (admit(sensorIndex(child), parent, child, stamp_ns, get_pose, now_ns, &r, &q)) return r;
     finish(q, q.calibration->correct(q.in_calibration, config_.out_of_volume), &r);
     return r;
   }
@@ -209,7 +209,7 @@ class TfCorrector {
       Result& r = results_[k];
       r = Result{};
       Pending q;
-      if (admit(h.parent, h.child, h.stamp_ns, [&] { return pose(k); }, now_ns, &r, &q)) continue;
+      if (admit(i, h.parent, h.child, h.stamp_ns, [&] { return pose(k); }, now_ns, &r, &q)) continue;
       q.result = k;
       queued_[q.sensor] = 1;
       pending_.push_back(q);
@@ -268,12 +268,12 @@ class TfCorrector {
     const Calibrationd* calibration = nullptr;
   };
 
-  /// Every check before the correction: true when *r is final (ignored, passed through, dropped,
-  /// or published as measured without a calibration); false when *q is to be corrected.
+  /// Every check before the correction of `child` (sensor i, or npos): true when *r is final
+  /// (ignored, passed through, dropped, or published as measured without a calibration); false
+  /// when *q is to be corrected.
   template <typename GetPose>
-  bool admit(std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose, std::int64_t now_ns, Result* r,
-             Pending* q) {
-    const std::size_t i = sensorIndex(child);
+  bool admit(std::size_t i, std::string_view parent, std::string_view child, std::int64_t stamp_ns, GetPose&& get_pose, std::int64_t now_ns,
+             Result* r, Pending* q) {
     if (i == npos) {
       // Our own corrected frames, read back when listening on the output topic: never again.
       r->outcome = !config_.republish_others || isOutputFrame(child) ? Outcome::Ignored : Outcome::PassedThrough;
