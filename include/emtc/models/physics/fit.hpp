@@ -24,10 +24,6 @@ struct PhysicsSpec {
   int planes = 2;      ///< image planes, normal along the hemisphere axis
   int starts = 12;     ///< random starting places tried for each new dipole
   int iterations = 80; ///< Levenberg-Marquardt iterations per fit
-  /// Successive halving of the starts: every start runs this many iterations, and only the best
-  /// quarter of them (at least one) runs the rest; 0 runs every start in full. Most random starts
-  /// fall into a poor basin within a few steps, and full runs of those were most of the fit's time.
-  int screen_iterations = 10;
   unsigned seed = 1;
   /// The transmitter pose in the table's frame (a tracker that reports in its own frame: the
   /// origin and identity, the default).
@@ -141,14 +137,14 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
   double cost = r.squaredNorm(), mu = 1e-3;
   const long n = x.size();
   for (int it = 0; it < iterations && n > 0; ++it) {
-    // Forward differences from the residuals already at hand: half the evaluations of central
-    // ones, and the step a Gauss-Newton model needs does not gain from the extra digits.
     Eigen::MatrixXd j(r.size(), n);
     for (long k = 0; k < n; ++k) {
-      const double h = 1.5e-8 * std::max(1.0, std::abs(x[k]));
-      Eigen::VectorXd xp = x;
+      const double h = 1e-6 * std::max(1.0, std::abs(x[k]));
+      Eigen::VectorXd xp = x, xm = x;
       xp[k] += h;
-      j.col(k) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) - r) / (xp[k] - x[k]);
+      xm[k] -= h;
+      j.col(k) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) -
+                  physicsResiduals<Forward>(table, unpackPhysics(shape, xm, bounds), rotation_weight)) / (2 * h);
     }
     Eigen::VectorXd d = j.colwise().norm().transpose().cwiseMax(1e-12);
     bool improved = false;
@@ -180,27 +176,12 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
 }
 
 /// Fits every start (on all cores) and keeps the best in *p if it lowers *cost by at least 1%.
-/// With `screen` > 0 every start first runs `screen` iterations and only the best quarter of them
-/// continues (successive halving).
 template <typename Forward = PhysicsForward>
 bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
-                          int iterations, int screen, const PhysicsBounds& bounds, PhysicsParameters* p, double* cost) {
+                          int iterations, const PhysicsBounds& bounds, PhysicsParameters* p, double* cost) {
   std::vector<double> costs(tries.size());
-  std::vector<std::size_t> running(tries.size());
-  for (std::size_t i = 0; i < tries.size(); ++i) running[i] = i;
-  const int first = screen > 0 && screen < iterations && tries.size() > 1 ? screen : iterations;
-  parallelFor(running.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, first, bounds); });
-  if (first < iterations) {
-    std::sort(running.begin(), running.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b]; });
-    running.resize(std::max<std::size_t>(1, (running.size() + 3) / 4));
-    parallelFor(running.size(), [&](std::size_t i) {
-      const std::size_t t = running[i];
-      costs[t] = levenbergMarquardt<Forward>(table, &tries[t], rotation_weight, iterations - first, bounds);
-    });
-  }
-  std::size_t best = running[0];
-  for (std::size_t t : running)
-    if (costs[t] < costs[best]) best = t;
+  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, iterations, bounds); });
+  const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
   if (!(costs[best] < 0.99 * *cost)) return false;
   *p = tries[best];
   *cost = costs[best];
@@ -295,7 +276,7 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
         pl.strength = 0.1;
         tries[i].planes.push_back(pl);
       }
-      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, po.screen_iterations, bounds, &p, &cost)) break;  // another plane explains nothing more
+      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another plane explains nothing more
     }
     // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
     // calibrated volume), the best fit kept.
@@ -314,7 +295,7 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
         d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
         t.dipoles.push_back(d);
       }
-      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, po.screen_iterations, bounds, &p, &cost)) break;  // another dipole explains nothing more
+      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another dipole explains nothing more
     }
     // A last joint refinement of everything.
     cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds);
