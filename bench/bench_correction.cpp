@@ -360,7 +360,7 @@ class RatioReporter : public benchmark::ConsoleReporter {
     // basis 2n, six sums 12n, exp series and quaternion product, normalisation ~70. The limit:
     // AVX2 + FMA (the batch kernel's choice where the CPU has it): 2 FMAs a cycle on 4 doubles =
     // 16 flops (32 in float); SSE2 without FMA: 2 multiplications and 2 additions on 2 = 8 (16).
-    const double cycle_ns = ns_["BM_ClockCycle"] / 1000;
+    const double cycle_ns = ns_.count("BM_ClockCycle") ? ns_.at("BM_ClockCycle") / 1000 : 0;
 #if EMTC_AVX2_DISPATCH
     const bool avx2 = detail::cpuHasAvx2Fma();
 #else
@@ -368,33 +368,48 @@ class RatioReporter : public benchmark::ConsoleReporter {
 #endif
     const double peak_double = avx2 ? 16 : 8;
     auto flops = [](int order) { return 6 + 3 * (order - 1) + 14 * termCount(order) + 70; };
-    std::printf("\nemtc against the plain seed-literal baseline (each monomial once, std::pow, the seed's M, M* and\n"
-                "angle extraction) and the term-by-term one (three std::pow a term, each output its own sum);\n"
-                "same process, same calibration, same poses. Clock: %.2f GHz (dependent additions); batch kernel: %s.\n",
-                cycle_ns > 0 ? 1 / cycle_ns : 0.0, avx2 ? "AVX2 + FMA" : "SSE2");
-    std::printf("%-31s %11s %11s %11s %11s %9s %9s %8s\n", "case", "emtc double", "emtc float", "literal", "term-wise", "x literal",
-                "x termwise", "of limit");
+    // A filtered run (--benchmark_filter) times only some cases: rows and cells without their
+    // runs are left out or shown as "-", never as 0 ns and NaN ratios.
+    auto nsOf = [&](const std::string& key, double per) { return ns_.count(key) ? ns_.at(key) / per : -1.0; };
+    auto cell = [](double v, const char* unit) {
+      char buf[32];
+      if (v > 0) std::snprintf(buf, sizeof buf, "%8.1f%s", v, unit); else std::snprintf(buf, sizeof buf, "%8s%s", "-", unit[0] == 'x' ? " " : "   ");
+      return std::string(buf);
+    };
+    bool header = false;
     for (const char* kind : {"one pose", "batch of 4096 (per pose)"}) {
       for (int order : {3, 5}) {
         for (int mode : {int(RotationMode::RotVec), int(RotationMode::Euler)}) {
           const std::string args = "/order:" + std::to_string(order) + "/mode:" + std::to_string(mode);
           const bool batch = kind[0] == 'b';
           const double per = batch ? 4096 : 1;
-          const double d = ns_[(batch ? "BM_CorrectBatch<double>" : "BM_Correct<double>") + args] / per;
-          const double f = ns_[(batch ? "BM_CorrectBatch<float>" : "BM_Correct<float>") + args] / per;
-          const double lit = ns_[(batch ? "BM_CorrectBatchBaseline<SeedLiteral>" : "BM_CorrectSeedLiteral") + args] / per;
-          const double b = ns_[(batch ? "BM_CorrectBatchBaseline<SeedBaseline>" : "BM_CorrectSeedBaseline") + args] / per;
+          const double d = nsOf((batch ? "BM_CorrectBatch<double>" : "BM_Correct<double>") + args, per);
+          if (d <= 0) continue;
+          const double f = nsOf((batch ? "BM_CorrectBatch<float>" : "BM_Correct<float>") + args, per);
+          const double lit = nsOf((batch ? "BM_CorrectBatchBaseline<SeedLiteral>" : "BM_CorrectSeedLiteral") + args, per);
+          const double b = nsOf((batch ? "BM_CorrectBatchBaseline<SeedBaseline>" : "BM_CorrectSeedBaseline") + args, per);
+          if (!header) {
+            std::printf("\nemtc against the plain seed-literal baseline (each monomial once, std::pow, the seed's M, M* and\n"
+                        "angle extraction) and the term-by-term one (three std::pow a term, each output its own sum);\n"
+                        "same process, same calibration, same poses. Clock: %s; batch kernel: %s.\n",
+                        cycle_ns > 0 ? (std::to_string(1 / cycle_ns).substr(0, 4) + " GHz (dependent additions)").c_str() : "not timed (BM_ClockCycle not run)",
+                        avx2 ? "AVX2 + FMA" : "SSE2");
+            std::printf("%-31s %11s %11s %11s %11s %9s %9s %8s\n", "case", "emtc double", "emtc float", "literal", "term-wise", "x literal",
+                        "x termwise", "of limit");
+            header = true;
+          }
           const std::string name = std::string(batch ? "batch, per pose" : "one pose") + ", order " + std::to_string(order) + ", " +
                                    std::string(toString(RotationMode(mode)));
           char limit[32] = "-";
           if (batch && mode == int(RotationMode::RotVec) && cycle_ns > 0) {
             std::snprintf(limit, sizeof limit, "%.0f%%", 100 * (flops(order) / peak_double * cycle_ns) / d);
           }
-          std::printf("%-31s %8.1f ns %8.1f ns %8.1f ns %8.1f ns %8.1fx %8.1fx %8s\n", name.c_str(), d, f, lit, b, lit / d, b / d, limit);
+          std::printf("%-31s %s %s %s %s %s %s %8s\n", name.c_str(), cell(d, " ns").c_str(), cell(f, " ns").c_str(), cell(lit, " ns").c_str(),
+                      cell(b, " ns").c_str(), cell(lit > 0 ? lit / d : -1, "x").c_str(), cell(b > 0 ? b / d : -1, "x").c_str(), limit);
         }
       }
     }
-    const double poly3 = ns_["BM_Correct<double>/order:3/mode:" + std::to_string(int(RotationMode::RotVec))];
+    const double poly3 = nsOf("BM_Correct<double>/order:3/mode:" + std::to_string(int(RotationMode::RotVec)), 1);
     for (int m = 0; m < kModels; ++m) {
       const std::string key = "BM_CorrectModel/model:" + std::to_string(m) + "/compiled:";
       if (!ns_.count(key + "0") || poly3 <= 0) continue;
