@@ -3,9 +3,11 @@
 // count. Ratios are printed at the end, from runs in this same process.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <map>
 #include <random>
 #include <string>
@@ -14,6 +16,7 @@
 #include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/stream/tf_corrector.hpp"
+#include "recording_reporter.hpp"
 
 namespace {
 
@@ -344,23 +347,15 @@ BENCHMARK(BM_Fit)->ArgNames({"stations", "order"})
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
 // --- ratio table -----------------------------------------------------------------------------
-class RatioReporter : public benchmark::ConsoleReporter {
+class RatioReporter : public bench::RecordingReporter {
  public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs) {
-      if (r.run_type == Run::RT_Aggregate && r.aggregate_name != "median") continue;
-      ns_[r.benchmark_name()] = r.GetAdjustedRealTime() *
-                                (r.time_unit == benchmark::kMillisecond ? 1e6 : r.time_unit == benchmark::kMicrosecond ? 1e3 : 1);
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
   void Finalize() override {
     ConsoleReporter::Finalize();
     // The order-r rotvec correction's arithmetic, per pose: normalisation 6, axis powers 3(r-1),
     // basis 2n, six sums 12n, exp series and quaternion product, normalisation ~70. The limit:
     // AVX2 + FMA (the batch kernel's choice where the CPU has it): 2 FMAs a cycle on 4 doubles =
     // 16 flops (32 in float); SSE2 without FMA: 2 multiplications and 2 additions on 2 = 8 (16).
-    const double cycle_ns = ns_.count("BM_ClockCycle") ? ns_.at("BM_ClockCycle") / 1000 : 0;
+    const double cycle_ns = std::max(0.0, realNs("BM_ClockCycle") / 1000);
 #if EMTC_AVX2_DISPATCH
     const bool avx2 = detail::cpuHasAvx2Fma();
 #else
@@ -370,10 +365,17 @@ class RatioReporter : public benchmark::ConsoleReporter {
     auto flops = [](int order) { return 6 + 3 * (order - 1) + 14 * termCount(order) + 70; };
     // A filtered run (--benchmark_filter) times only some cases: rows and cells without their
     // runs are left out or shown as "-", never as 0 ns and NaN ratios.
-    auto nsOf = [&](const std::string& key, double per) { return ns_.count(key) ? ns_.at(key) / per : -1.0; };
+    auto nsOf = [&](const std::string& key, double per) {
+      const double v = realNs(key);
+      return v > 0 ? v / per : -1.0;
+    };
     auto cell = [](double v, const char* unit) {
       char buf[32];
-      if (v > 0) std::snprintf(buf, sizeof buf, "%8.1f%s", v, unit); else std::snprintf(buf, sizeof buf, "%8s%s", "-", unit[0] == 'x' ? " " : "   ");
+      if (v > 0) {
+        std::snprintf(buf, sizeof buf, "%8.1f%s", v, unit);
+      } else {
+        std::snprintf(buf, sizeof buf, "%8s%*s", "-", int(std::strlen(unit)), "");  // as wide as a number and its unit
+      }
       return std::string(buf);
     };
     bool header = false;
@@ -389,10 +391,12 @@ class RatioReporter : public benchmark::ConsoleReporter {
           const double lit = nsOf((batch ? "BM_CorrectBatchBaseline<SeedLiteral>" : "BM_CorrectSeedLiteral") + args, per);
           const double b = nsOf((batch ? "BM_CorrectBatchBaseline<SeedBaseline>" : "BM_CorrectSeedBaseline") + args, per);
           if (!header) {
+            char clock[64] = "not timed (BM_ClockCycle not run)";
+            if (cycle_ns > 0) std::snprintf(clock, sizeof clock, "%.2f GHz (dependent additions)", 1 / cycle_ns);
             std::printf("\nemtc against the plain seed-literal baseline (each monomial once, std::pow, the seed's M, M* and\n"
                         "angle extraction) and the term-by-term one (three std::pow a term, each output its own sum);\n"
                         "same process, same calibration, same poses. Clock: %s; batch kernel: %s.\n",
-                        cycle_ns > 0 ? (std::to_string(1 / cycle_ns).substr(0, 4) + " GHz (dependent additions)").c_str() : "not timed (BM_ClockCycle not run)",
+                        clock,
                         avx2 ? "AVX2 + FMA" : "SSE2");
             std::printf("%-31s %11s %11s %11s %11s %9s %9s %8s\n", "case", "emtc double", "emtc float", "literal", "term-wise", "x literal",
                         "x termwise", "of limit");
@@ -412,20 +416,21 @@ class RatioReporter : public benchmark::ConsoleReporter {
     const double poly3 = nsOf("BM_Correct<double>/order:3/mode:" + std::to_string(int(RotationMode::RotVec)), 1);
     for (int m = 0; m < kModels; ++m) {
       const std::string key = "BM_CorrectModel/model:" + std::to_string(m) + "/compiled:";
-      if (!ns_.count(key + "0") || poly3 <= 0) continue;
+      const double exact = realNs(key + "0"), compiled = realNs(key + "1");
+      if (exact <= 0 || poly3 <= 0) continue;
       const ModelCase& c = modelCalibration(m);
-      std::printf("one pose, %-24s exact %8.1f ns (%6.2fx the order-3 polynomial)", kModelNames[m], ns_[key + "0"], ns_[key + "0"] / poly3);
-      if (c.compiled.compiled() && ns_.count(key + "1")) {
+      std::printf("one pose, %-24s exact %8.1f ns (%6.2fx the order-3 polynomial)", kModelNames[m], exact, exact / poly3);
+      if (c.compiled.compiled() && compiled > 0) {
         const auto& cells = c.compiled.compiled()->cells();
-        std::printf("; compiled %6.1f ns (%4.2fx), %dx%dx%d cells, deviation %.2g%% of the largest correction, %.3g deg\n", ns_[key + "1"],
-                    ns_[key + "1"] / poly3, cells[0], cells[1], cells[2], 100 * c.deviation.max_position / c.largest,
+        std::printf("; compiled %6.1f ns (%4.2fx), %dx%dx%d cells, deviation %.2g%% of the largest correction, %.3g deg\n", compiled,
+                    compiled / poly3, cells[0], cells[1], cells[2], 100 * c.deviation.max_position / c.largest,
                     c.deviation.max_rotation * 180 / M_PI);
       } else {
         std::printf("; %s\n", c.compiled.notCompiled().empty() ? "not compiled (O(1) already)" : c.compiled.notCompiled().c_str());
       }
     }
-    if (ns_.count("BM_TfMessage/batched:0") && ns_.count("BM_TfMessage/batched:1")) {
-      const double one = ns_["BM_TfMessage/batched:0"], batch = ns_["BM_TfMessage/batched:1"];
+    const double one = realNs("BM_TfMessage/batched:0"), batch = realNs("BM_TfMessage/batched:1");
+    if (one > 0 && batch > 0) {
       std::printf("a message of 16 sensors (order 3, rotvec) and 16 other frames through TfCorrector: transform by transform %.0f ns, "
                   "processMessage (the node's path) %.0f ns, %.2fx\n", one, batch, one / batch);
     }
@@ -433,13 +438,11 @@ class RatioReporter : public benchmark::ConsoleReporter {
       for (long n : {100L, 10000L, 1000000L}) {
         const std::string key = "BM_Fit/stations:" + std::to_string(n) + "/order:" + std::to_string(order) +
                                 "/iterations:1/repeats:3_median";
-        if (ns_.count(key)) std::printf("fit, order %d, %8ld stations: %10.3f ms (median of 3)\n", order, n, ns_[key] / 1e6);
+        const double fit = realNs(key);
+        if (fit > 0) std::printf("fit, order %d, %8ld stations: %10.3f ms (median of 3)\n", order, n, fit / 1e6);
       }
     }
   }
-
- private:
-  std::map<std::string, double> ns_;
 };
 
 }  // namespace

@@ -18,6 +18,7 @@
 #include "emtc/online/self_calibrator.hpp"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
+#include "recording_reporter.hpp"
 
 namespace {
 
@@ -152,31 +153,19 @@ BENCHMARK(BM_SelfCalibrationStreamSecond)->Unit(benchmark::kMillisecond)->Iterat
 BENCHMARK(BM_OfflinePairingSecond)->Unit(benchmark::kMillisecond);
 
 // Prints the ratios of the pairs above from this process's runs.
-class RatioReporter : public benchmark::ConsoleReporter {
+class RatioReporter : public bench::RecordingReporter {
  public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& r : runs) cpu_[r.benchmark_name()] = r.GetAdjustedCPUTime();
-    ConsoleReporter::ReportRuns(runs);
-  }
   void Finalize() override {
     ConsoleReporter::Finalize();
     auto ratio = [&](const char* a, const char* b, const char* what) {
-      const auto ia = find(a), ib = find(b);
+      const double ia = cpuNsOfPrefix(a), ib = cpuNsOfPrefix(b);
       if (ia > 0 && ib > 0) std::printf("%s: %.2fx %s\n", what, ia / ib, b);
     };
     ratio("BM_SelfCalibrationRefit500", "BM_OfflineFit500", "refit on 500 stations, CPU time");
     ratio("BM_SelfCalibrationStreamSecond", "BM_OfflinePairingSecond", "one second of streams (two collect steps), CPU time");
-    const double second = find("BM_SelfCalibrationStreamSecond");
+    const double second = cpuNsOfPrefix("BM_SelfCalibrationStreamSecond") / 1e6;
     if (second > 0) std::printf("self-calibration CPU per second of use: %.1f ms (%.2f%% of one core)\n", second, second / 10);
   }
-
- private:
-  double find(const std::string& prefix) const {
-    for (const auto& [k, v] : cpu_)
-      if (k.rfind(prefix, 0) == 0) return v;
-    return -1;
-  }
-  std::map<std::string, double> cpu_;
 };
 
 }  // namespace

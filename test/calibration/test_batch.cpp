@@ -152,3 +152,53 @@ TEST(BatchCorrection, EveryInstructionSetGivesTheSinglePoseResult) {
 #endif
   }
 }
+
+namespace {
+
+// The paper's sums from the basis itself, and the rotation by exp and a full normalisation: what
+// a correction must give, whichever code computes it.
+template <typename Scalar>
+Pose<Scalar> referenceCorrection(const Calibration<Scalar>& cal, const Pose<Scalar>& m) {
+  const Eigen::Matrix<Scalar, 3, 1> u = (m.position - cal.normalization().center).cwiseQuotient(cal.normalization().half_extent);
+  const PolynomialBasis b(cal.order(), cal.basis().type());
+  const BasisVector<Scalar> phi = b.evaluate(u);
+  const Eigen::Matrix<Scalar, 6, 1> e = cal.coefficients().transpose() * phi;
+  Pose<Scalar> out;
+  out.position = m.position + e.template head<3>();
+  out.orientation = cal.rotationMode() == RotationMode::None ? m.orientation
+                                                             : (expRotation(Eigen::Matrix<Scalar, 3, 1>(e.template tail<3>())) * m.orientation).normalized();
+  return out;
+}
+
+}  // namespace
+
+// One reading by a polynomial alone takes a kernel compiled per order (AVX2 + FMA where the CPU
+// has it, orders 1-5) or the generic loop: either gives the paper's sums and the exp rotation.
+// Readings past the series' range or not unit are handed back to the generic code.
+TEST(SingleCorrection, EveryOrderBasisAndScalarGivesThePapersSumsAndTheRotation) {
+  std::mt19937 rng(11);
+  for (BasisType basis : {BasisType::Monomial, BasisType::Legendre}) {
+    for (RotationMode mode : {RotationMode::RotVec, RotationMode::None}) {
+      for (int order = 0; order <= 7; ++order) {
+        for (double rotation : {0.1, 3.0}) {  // 3 rad: many error rotations past the series' 1 rad
+          // Copies (the kernel's coefficients must follow each copy to its own storage).
+          const std::vector<Calibrationd> copies(3, randomCalibration<double>(order, basis, mode, rng, rotation));
+          std::vector<Calibrationd> moved;
+          for (const Calibrationd& c : copies) moved.push_back(c);
+          const Calibrationd cal = std::move(moved.back());
+          const Calibrationf calf = cal.cast<float>();
+          auto in = readings<double>(300, rng, 0.2);
+          for (std::size_t i = 0; i < in.size(); i += 7) in[i].orientation.coeffs() *= 1.001;  // not unit
+          const std::string what = std::string(toString(basis)) + " " + std::string(toString(mode)) + " order " + std::to_string(order) +
+                                   " rotation " + std::to_string(rotation);
+          for (const Posed& m : in) {
+            expectSame(cal.correct(m), referenceCorrection(cal, m), 1e-12, what);
+            expectSame(cal.correct(m, OutOfVolume::Extrapolate).pose, referenceCorrection(cal, m), 1e-12, what + ", extrapolate");
+            const Posef mf = m.cast<float>();
+            expectSame(calf.correct(mf), referenceCorrection(calf, mf), 1e-5, what + ", float");  // 3 rad in float: a few ulp
+          }
+        }
+      }
+    }
+  }
+}

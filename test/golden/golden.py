@@ -105,8 +105,13 @@ def canonical_yaml(path):
     return json.dumps(as_format_1(tree), sort_keys=True, indent=1)
 
 
+# The tools take emtc's portable (SSE2) code: its results are the same bits on every x86-64 CPU,
+# where the AVX2 + FMA kernels round differently (tests hold them to the portable code to 1e-12).
+TOOL_ENV = dict(os.environ, EMTC_NO_AVX2="1")
+
+
 def run(cmd, cwd):
-    p = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    p = subprocess.run(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=TOOL_ENV)
     return "exit %d\n%s" % (p.returncode, p.stdout)
 
 

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <cstddef>
+#include <cstdlib>
 #include <cstring>
 
 #include "emtc/calibration/policies.hpp"
@@ -219,14 +220,175 @@ __attribute__((target("avx2,fma"))) void polynomialBlockAvx2(const PolynomialBat
   polynomialBlockBody<Scalar, 2>(v, in, out, m);
 }
 
+/// Whether the CPU has AVX2 and FMA, and EMTC_NO_AVX2 is unset (or 0): with EMTC_NO_AVX2=1 every
+/// correction takes the SSE2 code, whose results are the same bits on every x86-64 CPU (the golden
+/// outputs are checked that way; the AVX2 kernels are held to them by tests to 1e-12).
 inline bool cpuHasAvx2Fma() {
   static const bool has = [] {
+    const char* off = std::getenv("EMTC_NO_AVX2");
+    if (off && *off && std::strcmp(off, "0") != 0) return false;
     __builtin_cpu_init();
     return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
   }();
   return has;
 }
 #endif
+
+/// Highest order the single-reading AVX2 kernels below are compiled for (56 terms); higher
+/// orders take the generic loop.
+inline constexpr int kSingleKernelMaxOrder = 5;
+
+/// One term's six coefficients padded to eight lanes (the last two zero), on 32 bytes.
+template <typename Scalar>
+struct alignas(32) PaddedTerm {
+  Scalar c[8] = {};
+};
+
+/// What the single-reading kernels need of a polynomial calibration (a view: nothing owned).
+template <typename Scalar>
+struct PolynomialPoseView {
+  const Scalar* padded;  ///< n x 8, 32-byte aligned: term j's six coefficients, then two zeros
+  BasisType basis;
+  RotationMode rotation;
+  Eigen::Matrix<Scalar, 3, 1> center, inverse_half_extent;
+};
+
+/// The six error values of one reading, e8[0..6), from its per-axis basis values px, py, pz
+/// (P_k(u_a), k = 0..Order; P_0 = 1) and the padded coefficients, the terms in
+/// PolynomialBasis's graded order. Each term's value times its eight lanes: two fused
+/// multiply-adds in double, one in float. Order is a template parameter so that the loops
+/// unroll, the axis values stay in registers and no exponent table is read.
+template <typename Scalar, int Order, typename V>
+#if EMTC_VECTOR_EXTENSIONS
+__attribute__((always_inline))
+#endif
+inline void polynomialSumBody(const Scalar* padded, const Scalar* px, const Scalar* py, const Scalar* pz, V* out) {
+  constexpr bool two = sizeof(Scalar) == 8;  // 8 doubles are two vectors of 32 bytes, 8 floats one
+  const V* c = reinterpret_cast<const V*>(padded);
+  // Four chains of additions, terms taken in turn: a chain's latency is a quarter of the sum's.
+  V a0{}, a1{}, b0{}, b1{}, c0{}, c1{}, d0{}, d1{};
+  int j = 0;
+#pragma GCC unroll 8
+  for (int d = 0; d <= Order; ++d) {
+#pragma GCC unroll 8
+    for (int p = d; p >= 0; --p) {
+#pragma GCC unroll 8
+      for (int q = d - p; q >= 0; --q, ++j) {
+        const int r = d - p - q;  // (constants once unrolled: the factors P_0 = 1 are left out)
+        const Scalar yz = q == 0 ? pz[r] : r == 0 ? py[q] : py[q] * pz[r];
+        const Scalar t = p == 0 ? yz : px[p] * yz;
+        const V* cj = c + (two ? 2 * j : j);
+        V& s0 = (j & 3) == 0 ? a0 : (j & 3) == 1 ? b0 : (j & 3) == 2 ? c0 : d0;
+        V& s1 = (j & 3) == 0 ? a1 : (j & 3) == 1 ? b1 : (j & 3) == 2 ? c1 : d1;
+        s0 += t * cj[0];
+        if constexpr (two) s1 += t * cj[1];
+      }
+    }
+  }
+  out[0] = (a0 + b0) + (c0 + d0);
+  if constexpr (two) out[1] = (a1 + b1) + (c1 + d1);
+}
+
+/// The single-reading kernels' entry points (null: the generic code runs).
+using PolynomialSumKernel = void (*)(const void* padded, const void* px, const void* py, const void* pz, void* e8);
+template <typename Scalar>
+using PolynomialPoseKernel = bool (*)(const PolynomialPoseView<Scalar>& v, const Pose<Scalar>& in, Pose<Scalar>& out);
+
+#if EMTC_AVX2_DISPATCH
+template <typename Scalar, int Order>
+__attribute__((target("avx2,fma"), noinline)) void polynomialSumAvx2(const void* padded, const void* px, const void* py, const void* pz, void* e8) {
+  typedef Scalar V __attribute__((vector_size(32), aligned(32)));
+  polynomialSumBody<Scalar, Order, V>(static_cast<const Scalar*>(padded), static_cast<const Scalar*>(px), static_cast<const Scalar*>(py),
+                                      static_cast<const Scalar*>(pz), static_cast<V*>(e8));
+}
+
+/// A whole correction of one reading by a polynomial calibration alone: normalisation, basis,
+/// the six sums, then (RotVec) the exponential's series, the quaternion product and the
+/// one-step renormalisation of Calibration::correctOrientation, all with fused multiply-adds.
+/// Returns false, with `out` unspecified, where the generic code must decide: a rotation of
+/// 1 rad or more (trigonometry), a reading that is not unit to rounding, Euler angles.
+template <typename Scalar, int Order>
+__attribute__((target("avx2,fma"))) bool polynomialPoseAvx2(const PolynomialPoseView<Scalar>& v, const Pose<Scalar>& in, Pose<Scalar>& out) {
+  if (v.rotation == RotationMode::Euler) return false;
+  Scalar pw[3][Order + 1];
+  for (int a = 0; a < 3; ++a) {
+    const Scalar u = (in.position[a] - v.center[a]) * v.inverse_half_extent[a];
+    pw[a][0] = Scalar(1);
+    pw[a][1] = u;
+#pragma GCC unroll 8
+    for (int k = 1; k < Order; ++k) {
+      if (v.basis == BasisType::Legendre) {
+        // Bonnet: (k+1) P_{k+1} = (2k+1) u P_k - k P_{k-1}.
+        pw[a][k + 1] = (Scalar(2 * k + 1) / Scalar(k + 1)) * u * pw[a][k] - (Scalar(k) / Scalar(k + 1)) * pw[a][k - 1];
+      } else {
+        pw[a][k + 1] = pw[a][k] * u;
+      }
+    }
+  }
+  alignas(32) Scalar e[8];
+  // (A call, not inlined here: inlined, the compiler hoists the terms' broadcasts and spills them.)
+  polynomialSumAvx2<Scalar, Order>(v.padded, pw[0], pw[1], pw[2], e);
+  out.position = Eigen::Matrix<Scalar, 3, 1>(in.position.x() + e[0], in.position.y() + e[1], in.position.z() + e[2]);
+  if (v.rotation == RotationMode::None) {
+    out.orientation = in.orientation;
+    return true;
+  }
+  const Scalar rx = e[3], ry = e[4], rz = e[5];
+  const Scalar t2 = rx * rx + ry * ry + rz * rz;
+  if (!(t2 < Scalar(1))) return false;
+  Scalar re, k;
+  expRotationSeries<Scalar>(t2, re, k);
+  const Scalar ex = k * rx, ey = k * ry, ez = k * rz;
+  const Scalar w0 = in.orientation.w(), x0 = in.orientation.x(), y0 = in.orientation.y(), z0 = in.orientation.z();
+  const Scalar w = re * w0 - ex * x0 - ey * y0 - ez * z0;
+  const Scalar x = re * x0 + ex * w0 + ey * z0 - ez * y0;
+  const Scalar y = re * y0 - ex * z0 + ey * w0 + ez * x0;
+  const Scalar z = re * z0 + ex * y0 - ey * x0 + ez * w0;
+  const Scalar n2 = w * w + x * x + y * y + z * z, d = n2 - Scalar(1);
+  if (!(d * d < Scalar(2) * Eigen::NumTraits<Scalar>::epsilon())) return false;
+  const Scalar s = Scalar(1.5) - Scalar(0.5) * n2;  // 1/|q| by one Newton step from 1
+  out.orientation = Eigen::Quaternion<Scalar>(w * s, x * s, y * s, z * s);
+  return true;
+}
+#endif
+
+/// The single-reading kernels for a polynomial of this order, or null (no AVX2 + FMA on this
+/// CPU, or an order they are not compiled for).
+template <typename Scalar>
+PolynomialSumKernel polynomialSumKernel(int order) {
+#if EMTC_AVX2_DISPATCH
+  static_assert(kSingleKernelMaxOrder == 5, "one case per order");
+  if (cpuHasAvx2Fma()) {
+    switch (order) {
+      case 1: return &polynomialSumAvx2<Scalar, 1>;
+      case 2: return &polynomialSumAvx2<Scalar, 2>;
+      case 3: return &polynomialSumAvx2<Scalar, 3>;
+      case 4: return &polynomialSumAvx2<Scalar, 4>;
+      case 5: return &polynomialSumAvx2<Scalar, 5>;
+      default: break;
+    }
+  }
+#endif
+  (void)order;
+  return nullptr;
+}
+template <typename Scalar>
+PolynomialPoseKernel<Scalar> polynomialPoseKernel(int order) {
+#if EMTC_AVX2_DISPATCH
+  if (cpuHasAvx2Fma()) {
+    switch (order) {
+      case 1: return &polynomialPoseAvx2<Scalar, 1>;
+      case 2: return &polynomialPoseAvx2<Scalar, 2>;
+      case 3: return &polynomialPoseAvx2<Scalar, 3>;
+      case 4: return &polynomialPoseAvx2<Scalar, 4>;
+      case 5: return &polynomialPoseAvx2<Scalar, 5>;
+      default: break;
+    }
+  }
+#endif
+  (void)order;
+  return nullptr;
+}
 
 /// Corrects m <= kBatchBlock readings (tracker frame, calibration unit); in and out may alias.
 template <typename Scalar>

@@ -222,6 +222,14 @@ class Calibration {
     if (!p_.provenance.empty() && p_.provenance.back() != '\n') p_.provenance += '\n';  // round-trips through YAML
     p_.volume.finish();
     inverse_half_extent_ = p_.normalization.half_extent.cwiseInverse();
+    // The single-reading kernel's coefficients: each term's six padded to eight lanes.
+    if ((sum_kernel_ = detail::polynomialSumKernel<Scalar>(p_.order))) {
+      padded_coefficients_.assign(std::size_t(basis_.size()), detail::PaddedTerm<Scalar>{});
+      for (int j = 0; j < basis_.size(); ++j)
+        for (int k = 0; k < 6; ++k) padded_coefficients_[std::size_t(j)].c[k] = p_.coefficients(j, k);
+      // A polynomial alone (no field, no compiled form) is corrected whole by one kernel.
+      if (p_.field.index() == 0 && !p_.compiled && p_.rotation != RotationMode::Euler) pose_kernel_ = detail::polynomialPoseKernel<Scalar>(p_.order);
+    }
   }
 
   /// A polynomial calibration from its coefficients (rows in PolynomialBasis order), with the
@@ -326,6 +334,13 @@ class Calibration {
     using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
     Scalar px[kMaxOrder + 1], py[kMaxOrder + 1], pz[kMaxOrder + 1];
     basis_.axisValues(u, px, py, pz);
+    if (sum_kernel_) {
+      alignas(32) Scalar e8[8];
+      sum_kernel_(paddedCoefficients(), px, py, pz, e8);
+      Vector6 s = Eigen::Map<const Vector6>(e8);
+      if (p_.field.index() != 0) addField(u, s.data());
+      return s;
+    }
     const int n = basis_.size();
     const Exponents* x = basis_.exponents().data();
     const Scalar* c = p_.coefficients.data();
@@ -339,13 +354,15 @@ class Calibration {
     }
     if (j < n) a += (px[x[j][0]] * py[x[j][1]] * pz[x[j][2]]) * Eigen::Map<const Vector6>(c + 6 * j);
     a += b;
-    Scalar* e = a.data();
-    if (p_.field.index() != 0) {
-      std::visit([&](const auto& f) {
-        if constexpr (!std::is_same_v<std::decay_t<decltype(f)>, NoField<Scalar>>) f.addTo(u, e);
-      }, p_.field);
-    }
+    if (p_.field.index() != 0) addField(u, a.data());
     return a;
+  }
+
+  /// Adds the model field's six values at normalised point u to e.
+  void addField(const Vector3& u, Scalar* e) const {
+    std::visit([&](const auto& f) {
+      if constexpr (!std::is_same_v<std::decay_t<decltype(f)>, NoField<Scalar>>) f.addTo(u, e);
+    }, p_.field);
   }
 
  public:
@@ -379,7 +396,11 @@ class Calibration {
 
   /// Corrected pose for a measured one (tracker frame, calibration length unit), the model
   /// evaluated wherever the reading is (as fitted, = OutOfVolume::Extrapolate). No heap use.
-  Pose<Scalar> correct(const Pose<Scalar>& measured) const { return applyError(measured, errorAt(measured.position)); }
+  Pose<Scalar> correct(const Pose<Scalar>& measured) const {
+    Pose<Scalar> out;
+    if (pose_kernel_ && pose_kernel_(poseView(), measured, out)) return out;
+    return applyError(measured, errorAt(measured.position));
+  }
 
   /// Correction under an out-of-volume policy. No heap use.
   Correction<Scalar> correct(const Pose<Scalar>& measured, OutOfVolume policy) const {
@@ -387,6 +408,11 @@ class Calibration {
   }
   /// The same, with whether the reading is inside the volume already known.
   Correction<Scalar> correct(const Pose<Scalar>& measured, OutOfVolume policy, bool inside) const {
+    if (pose_kernel_ && (inside || policy == OutOfVolume::Extrapolate)) {
+      Correction<Scalar> out;
+      out.inside = inside;
+      if (pose_kernel_(poseView(), measured, out.pose)) return out;
+    }
     const ErrorValues<Scalar> ev = errorFor(measured.position, policy, inside);
     Correction<Scalar> out;
     out.inside = ev.inside;
@@ -523,6 +549,16 @@ class Calibration {
   Parts p_;
   PolynomialBasis basis_;
   Vector3 inverse_half_extent_;  ///< of the normalisation, so that errorAt multiplies
+  /// The single-reading AVX2 + FMA kernel for this order (null: the generic loop) and the
+  /// coefficients it reads, 8 lanes a term.
+  detail::PolynomialSumKernel sum_kernel_ = nullptr;
+  detail::PolynomialPoseKernel<Scalar> pose_kernel_ = nullptr;  ///< the whole correction, for a polynomial alone
+  detail::PolynomialPoseView<Scalar> poseView() const {
+    return {paddedCoefficients(), p_.basis, p_.rotation, p_.normalization.center, inverse_half_extent_};
+  }
+  /// (A vector of an over-aligned type: C++17's allocator keeps every copy on 32 bytes.)
+  std::vector<detail::PaddedTerm<Scalar>> padded_coefficients_;
+  const Scalar* paddedCoefficients() const { return padded_coefficients_.empty() ? nullptr : padded_coefficients_.front().c; }
 };
 
 using Calibrationd = Calibration<double>;

@@ -50,8 +50,8 @@ struct CalibratedVolume {
   bool contains(const Vector3& p) const {
     const Scalar m = Scalar(margin);
     if (!((p.array() >= box.min().array() - m).all() && (p.array() <= box.max().array() + m).all())) return false;
-    const double slack = facet_slack >= 0 ? facet_slack : this->slack();
     if (inner_radius2 > 0 && (p.template cast<double>() - hull_center.template cast<double>()).squaredNorm() <= inner_radius2) return true;
+    const double slack = facet_slack >= 0 ? facet_slack : this->slack();
     for (const auto& h : hull) {
       if (h[0] * double(p.x()) + h[1] * double(p.y()) + h[2] * double(p.z()) > h[3] + slack) return false;
     }
