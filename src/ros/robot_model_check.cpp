@@ -52,7 +52,14 @@ std::optional<Posed> fixedTransformFromUrdf(const std::string& urdf_xml, const s
     urdf::LinkConstSharedPtr link = model->getLink(name);
     if (!link) return std::nullopt;
     Posed pose;  // identity
+    // urdfdom accepts a joint whose parent is its own child: a chain longer than the model's
+    // links has gone round a cycle (found by fuzz_urdf_check: it looped for ever).
+    std::size_t steps = 0;
     while (link->parent_joint && link->parent_joint->type == urdf::Joint::FIXED) {
+      if (++steps > model->links_.size()) {
+        throw InputError(source_name + ": the fixed joints above link '" + name + "' form a cycle (through joint '" +
+                         link->parent_joint->name + "')");
+      }
       const urdf::Pose& o = link->parent_joint->parent_to_joint_origin_transform;
       Posed joint;
       joint.position = {o.position.x, o.position.y, o.position.z};
