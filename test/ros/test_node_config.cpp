@@ -5,8 +5,10 @@
 #include "emtc/core/error.hpp"
 #include "emtc/ros/calibration_exchange.h"
 #include "emtc/ros/node_config.h"
+#include "emtc/ros/robot_model_check.h"
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <thread>
 
@@ -189,4 +191,36 @@ TEST(CalibrationExchange, UnsubscribeWaitsForACallInFlightAndNoneComesAfter) {
   EXPECT_EQ(x.publish(where, nullptr), 1u);
   EXPECT_EQ(x.publish(where, nullptr), 0u);
   EXPECT_EQ(self_calls, 1);
+}
+
+// The robot model's fixed joints compose into the calibration-frame transform; a cycle of fixed
+// joints (which urdfdom accepts) is refused naming the source and the joint, not walked for ever.
+TEST(RobotModel, FixedJointsComposeAndACycleIsRefusedByName) {
+  const std::string chain =
+      "<robot name='cave'><link name='room'/><link name='mount'/><link name='tracker'/>"
+      "<joint name='room_to_mount' type='fixed'><parent link='room'/><child link='mount'/>"
+      "<origin xyz='1 0 0' rpy='0 0 1.5707963267948966'/></joint>"
+      "<joint name='mount_to_tracker' type='fixed'><parent link='mount'/><child link='tracker'/>"
+      "<origin xyz='0 2 0' rpy='0 0 0'/></joint></robot>";
+  const auto room_from_tracker = emtc::fixedTransformFromUrdf(chain, "chain.urdf", "room", "tracker");
+  ASSERT_TRUE(room_from_tracker.has_value());
+  // mount's +y is room's -x after the quarter turn: tracker origin at (1 - 2, 0, 0) in room.
+  EXPECT_NEAR(room_from_tracker->position.x(), -1.0, 1e-12);
+  EXPECT_NEAR(room_from_tracker->position.y(), 0.0, 1e-12);
+  EXPECT_NEAR(room_from_tracker->position.z(), 0.0, 1e-12);
+  EXPECT_NEAR(std::abs(room_from_tracker->orientation.z()), std::sqrt(0.5), 1e-12);
+  EXPECT_FALSE(emtc::fixedTransformFromUrdf(chain, "chain.urdf", "room", "no_such_link").has_value());
+
+  const std::string cycle =
+      "<robot name='arm'><link name='world'/><link name='link1'/>"
+      "<joint name='j2' type='fixed'><parent link='world'/><child link='world'/></joint></robot>";
+  std::string error;
+  try {
+    (void)emtc::fixedTransformFromUrdf(cycle, "cycle.urdf", "world", "link1");
+  } catch (const InputError& e) {
+    error = e.what();
+  }
+  EXPECT_NE(error.find("cycle.urdf"), std::string::npos) << error;
+  EXPECT_NE(error.find("'j2'"), std::string::npos) << error;
+  EXPECT_NE(error.find("cycle"), std::string::npos) << error;
 }
