@@ -69,6 +69,12 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
   o.pairing.still_speed = numberParam(pnh_, "still_speed", 0.01 * per_m, 0);
   o.pairing.still_rate = numberParam(pnh_, "still_rate", 3, 0);
   o.pairing.max_gap = numberParam(pnh_, "max_gap", 0.05, 0);
+  // A changed region: how long it is relearnt (s; 0: probed again at the next swap), and whether
+  // moving samples there are stations too.
+  o.relearn_s = numberParam(pnh_, "relearn", 120, -1e-9);
+  if (pnh_.hasParam("relearn_moving") && !pnh_.getParam("relearn_moving", o.relearn_moving)) {
+    throw InputError("parameter '" + pnh_.resolveName("relearn_moving") + "' must be true or false");
+  }
   XmlRpc::XmlRpcValue offset;
   if (pnh_.getParam("time_offset", offset)) {
     if (offset.getType() == XmlRpc::XmlRpcValue::TypeString && static_cast<std::string>(offset) == "auto") {

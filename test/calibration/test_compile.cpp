@@ -301,3 +301,83 @@ TEST(CompileCalibration, AGivenUpCompileIsRecordedSoThatNoReaderTriesAgain) {
   EXPECT_EQ(c.attempts, 0);
   EXPECT_NE(c.calibration.notCompiled().find("no member"), std::string::npos) << c.note;
 }
+
+namespace {
+
+// The generic correction of `measured` by six error values (AngleAxis exponential, full normalisation).
+template <typename Scalar>
+Pose<Scalar> reference(const Pose<Scalar>& measured, const Eigen::Matrix<Scalar, 6, 1>& e, RotationMode mode) {
+  Pose<Scalar> out;
+  out.position = measured.position + e.template head<3>();
+  out.orientation = measured.orientation;
+  if (mode == RotationMode::RotVec) {
+    const Eigen::Matrix<Scalar, 3, 1> w = e.template tail<3>();
+    const Scalar a = w.norm();
+    const Eigen::Quaternion<Scalar> r = a > Scalar(0) ? Eigen::Quaternion<Scalar>(Eigen::AngleAxis<Scalar>(a, w / a)) : Eigen::Quaternion<Scalar>::Identity();
+    out.orientation = (r * measured.orientation).normalized();
+  }
+  return out;
+}
+
+template <typename Scalar>
+void expectPose(const Pose<Scalar>& a, const Pose<Scalar>& b, double tol, const std::string& what) {
+  EXPECT_LE(double((a.position - b.position).norm()), tol * std::max(1.0, double(b.position.norm()))) << what;
+  EXPECT_LE(double((a.orientation.coeffs() - b.orientation.coeffs()).norm()), tol) << what;
+}
+
+}  // namespace
+
+// A compiled form alone is corrected whole by one kernel (AVX2 + FMA where the CPU has them):
+// its corrections are the lattice's error values (errorAt) applied by the exponential, to
+// rounding, inside and outside the lattice, for unit and non-unit readings, rotations past the
+// series' 1 rad, in copies, in float, under every out-of-volume policy.
+TEST(CompiledCorrection, IsTheLatticesErrorValuesAppliedByTheExponential) {
+  std::mt19937 rng(45);
+  const CalibrationTabled table = smoothTable(150);
+  const CompileResult<double> rbf = compileCalibration(fitModel(table, RbfSpec{RbfKernel::Cubic, 1e-3}, FitOptions{}).calibration);
+  ASSERT_TRUE(rbf.compiled) << rbf.note;
+  // A quadratic polynomial given a lattice of its own field scaled to rotations to 3 rad.
+  const Calibrationd quad = quadratic(rng);
+  const std::array<int, 3> cells{{4, 3, 3}};
+  const Eigen::Vector3d lo(-1.1, -1.1, -1.1), hi(1.1, 1.1, 1.1);
+  TricubicLattice<double>::Values v(long(TricubicLattice<double>::nodeCount(cells)), 6);
+  const TricubicLattice<double> probe(lo, hi, cells, TricubicLattice<double>::Values::Zero(v.rows(), 6), {});
+  long row = 0;
+  for (int k = 0; k < cells[2] + 3; ++k)
+    for (int j = 0; j < cells[1] + 3; ++j)
+      for (int i = 0; i < cells[0] + 3; ++i, ++row) {
+        v.row(row) = quad.errorAt(quad.normalization().denormalise(probe.nodePoint(i, j, k))).transpose();
+        v.row(row).tail<3>() *= 30;
+      }
+  const Calibrationd big = quad.withCompiled(std::make_shared<const TricubicLattice<double>>(lo, hi, cells, v, CompiledDeviation{}));
+  for (const Calibrationd* c : {&rbf.calibration, &big}) {
+    const std::vector<Calibrationd> copies(2, *c);  // the kernel must follow each copy's lattice
+    const Calibrationd& cal = copies.back();
+    const Calibrationf calf = cal.cast<float>();
+    const Eigen::AlignedBox3d& box = cal.volume().box;
+    const Eigen::Vector3d spill = 0.3 * box.sizes();
+    for (int n = 0; n < 3000; ++n) {
+      Posed m(Eigen::Quaterniond(Eigen::Vector4d::Random()).normalized(), test::randomPoint(rng, box.min() - spill, box.max() + spill));
+      if (n % 7 == 0) m.orientation.coeffs() *= 1.001;  // not unit
+      const std::string what = std::string(c == &big ? "big rotations" : "rbf") + " reading " + std::to_string(n);
+      const Posed expected = reference(m, cal.errorAt(m.position), RotationMode::RotVec);
+      expectPose(cal.correct(m), expected, 1e-12, what);
+      expectPose(cal.correct(m, OutOfVolume::Extrapolate).pose, expected, 1e-12, what + ", extrapolate");
+      const Posef mf = m.cast<float>();
+      expectPose(calf.correct(mf), reference(mf, calf.errorAt(mf.position), RotationMode::RotVec), 2e-5, what + ", float");
+      for (OutOfVolume policy : {OutOfVolume::Clamp, OutOfVolume::Passthrough, OutOfVolume::Drop}) {
+        const Correction<double> got = cal.correct(m, policy);
+        const ErrorValues<double> ev = cal.errorFor(m.position, policy);
+        EXPECT_EQ(got.kept, ev.kept) << what;
+        EXPECT_EQ(got.inside, ev.inside) << what;
+        if (ev.kept && ev.inside) expectPose(got.pose, expected, 1e-12, what + ", inside under a policy");
+        if (ev.kept && !ev.inside && policy == OutOfVolume::Clamp) {
+          expectPose(got.pose, reference(m, ev.e, RotationMode::RotVec), 1e-12, what + ", clamped");
+        }
+        if (!ev.inside && policy == OutOfVolume::Passthrough) {
+          EXPECT_EQ(got.pose.position, m.position) << what;
+        }
+      }
+    }
+  }
+}

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -153,6 +154,11 @@ TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
   o = SelfCalibrationOptions();
   o.refit_every = 0;
   EXPECT_THROW(SelfCalibrator{o}, InputError);
+  o = SelfCalibrationOptions();
+  o.relearn_s = -1;
+  EXPECT_THROW(SelfCalibrator{o}, InputError);
+  o.relearn_s = NAN;
+  EXPECT_THROW(SelfCalibrator{o}, InputError);
   SelfCalibrator sc(caveOptions());
   EXPECT_THROW(sc.fitCandidate(), FitError);  // no stations
 }
@@ -196,9 +202,46 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   // box's centre is.
   EXPECT_LT((changes[0].region.center() - metal).norm(), (box.center() - metal).norm()) << changes[0].region.center().transpose();
   EXPECT_GT(changes[0].residual, changes[0].threshold);
-  EXPECT_EQ(sc.changedRegions().size(), 1u);
+  ASSERT_EQ(sc.changedRegions().size(), 1u);
   std::printf("change reported %.1f s into the walk with the metal, region centre %.2f ft from it\n",
               changes[0].t - changed.em.samples.front().t, (changes[0].region.center() - metal).norm());
+
+  // Relearning: the rest of the walk (feed skips what was fed: out of order for the streams).
+  const EnvironmentChange first_change = changes[0];
+  const Fed rest = feed(sc, changed, 0.3048);
+  auto grownBox = [](const EnvironmentChange& c) {
+    const Eigen::Vector3d r = c.region.sizes();
+    return Eigen::AlignedBox3d(c.region.min() - r, c.region.max() + r);
+  };
+  const std::vector<LiveStation> live = sc.stations();
+  std::map<long, const LiveStation*> by_id;
+  for (const LiveStation& l : live) by_id[l.id] = &l;
+  // Moving samples became stations, only in a changed region and only after its change.
+  std::size_t moving = 0;
+  for (const LiveStation& l : live) {
+    if (!l.moving) continue;
+    ++moving;
+    bool in_change = false;
+    for (const EnvironmentChange& c : sc.changedRegions()) in_change = in_change || (l.t > c.t && grownBox(c).contains(l.station.measured.position));
+    EXPECT_TRUE(in_change) << "moving station " << l.id << " at " << l.station.measured.position.transpose();
+  }
+  EXPECT_GT(moving, 10u);
+  // A later change elsewhere retires none of the stations recorded around the first since it
+  // (each one is still there, or superseded by a later one of its voxel).
+  const Eigen::AlignedBox3d grown = grownBox(first_change);
+  std::size_t kept = 0;
+  for (const LiveStation& s : rest.stations) {
+    if (!(s.t > first_change.t) || !grown.contains(s.station.measured.position)) continue;
+    bool superseded = false;
+    for (const LiveStation& l : live) {
+      superseded = superseded || (l.id > s.id && l.moving == s.moving && sc.voxelOf(l.station.measured.position) == sc.voxelOf(s.station.measured.position));
+    }
+    EXPECT_TRUE(by_id.count(s.id) || superseded) << "station " << s.id << " recorded after the change was retired";
+    kept += by_id.count(s.id);
+  }
+  EXPECT_GT(kept, 10u);
+  std::printf("relearning: %zu changes in all, %zu moving stations, %zu stations kept around the first change since it\n",
+              sc.changedRegions().size(), moving, kept);
 }
 
 // ---- The demo scene replayed as the node runs it (sim/self_calibration_replay.hpp) ----------
@@ -383,10 +426,15 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
               "%.4f ft; %zu swaps after\n",
               metal_at, first_in, first_pause_in, detected, detected - first_pause_in, pre, hit, post, post / pre, post120,
               std::size_t(std::count_if(run.swaps.begin(), run.swaps.end(), [&](const sim::ReplaySwap& s) { return s.t > detected; })));
+  for (const EnvironmentChange& c : run.changes) {
+    std::printf("  change at %.1f s: region centre (%.2f, %.2f, %.2f) ft, residual %.3f ft over threshold %.3f, %zu stations retired\n",
+                c.t - start, c.region.center().x(), c.region.center().y(), c.region.center().z(), c.residual, c.threshold, c.retired);
+  }
   EXPECT_LE(detected - first_pause_in, 5.0);
   EXPECT_GT(hit, 1.2 * pre);  // the cart matters there
-  // Issue 12's target is back within 20% of `pre` within 60 s; measured 1.64 ft against 0.059
-  // (from 2.18 with the old calibration), 0.81 after 120 s: under way, not done (README).
+  // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.59 ft against 0.041
+  // (from 2.18 with the old calibration; 1.64 before the relearning kept the new stations and
+  // took moving ones), 0.26 after 120 s: under way, not done (README).
   EXPECT_LT(post, hit);
   EXPECT_LT(post120, post);
 }

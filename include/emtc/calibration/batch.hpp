@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdlib>
 #include <cstring>
+#include <type_traits>
 
 #include "emtc/calibration/policies.hpp"
 #include "emtc/core/pose.hpp"
@@ -89,12 +90,11 @@ inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose
       const Scalar* cur = pw[a][k];
       const Scalar* prev = pw[a][k - 1];
       const Scalar* u = pw[a][1];
+      // (The basis as a constant in each loop: no branch inside, so that it vectorises at -O2.)
       if (v.basis == BasisType::Legendre) {
-        // Bonnet: (k+1) P_{k+1} = (2k+1) u P_k - k P_{k-1}.
-        const Scalar p = Scalar(2 * k + 1) / Scalar(k + 1), q = Scalar(k) / Scalar(k + 1);
-        for (int i = 0; i < B; ++i) next[i] = p * u[i] * cur[i] - q * prev[i];
+        for (int i = 0; i < B; ++i) next[i] = nextBasisValue<Scalar>(BasisType::Legendre, k, u[i], cur[i], prev[i]);
       } else {
-        for (int i = 0; i < B; ++i) next[i] = cur[i] * u[i];
+        for (int i = 0; i < B; ++i) next[i] = nextBasisValue<Scalar>(BasisType::Monomial, k, u[i], cur[i], prev[i]);
       }
     }
   }
@@ -289,6 +289,41 @@ inline void polynomialSumBody(const Scalar* padded, const Scalar* px, const Scal
   if constexpr (two) out[1] = (a1 + b1) + (c1 + d1);
 }
 
+/// The rest of a single-reading correction once its six error values e[0..6) are known: the
+/// position added, then (RotVec) the exponential's series, the quaternion product and the
+/// one-step renormalisation of Calibration::correctOrientation. Returns false, with `out`
+/// unspecified, where the generic code must decide: a rotation of 1 rad or more
+/// (trigonometry), a reading that is not unit to rounding, Euler angles. Inlined into each
+/// AVX2 kernel, so that it is compiled with FMA there.
+template <typename Scalar>
+#if EMTC_VECTOR_EXTENSIONS
+__attribute__((always_inline))
+#endif
+inline bool applySmallError(RotationMode rotation, const Scalar* e, const Pose<Scalar>& in, Pose<Scalar>& out) {
+  if (rotation == RotationMode::Euler) return false;
+  out.position = Eigen::Matrix<Scalar, 3, 1>(in.position.x() + e[0], in.position.y() + e[1], in.position.z() + e[2]);
+  if (rotation == RotationMode::None) {
+    out.orientation = in.orientation;
+    return true;
+  }
+  const Scalar rx = e[3], ry = e[4], rz = e[5];
+  const Scalar t2 = rx * rx + ry * ry + rz * rz;
+  if (!(t2 < Scalar(1))) return false;
+  Scalar re, k;
+  expRotationSeries<Scalar>(t2, re, k);
+  const Scalar ex = k * rx, ey = k * ry, ez = k * rz;
+  const Scalar w0 = in.orientation.w(), x0 = in.orientation.x(), y0 = in.orientation.y(), z0 = in.orientation.z();
+  const Scalar w = re * w0 - ex * x0 - ey * y0 - ez * z0;
+  const Scalar x = re * x0 + ex * w0 + ey * z0 - ez * y0;
+  const Scalar y = re * y0 - ex * z0 + ey * w0 + ez * x0;
+  const Scalar z = re * z0 + ex * y0 - ey * x0 + ez * w0;
+  const Scalar n2 = w * w + x * x + y * y + z * z, d = n2 - Scalar(1);
+  if (!(d * d < Scalar(2) * Eigen::NumTraits<Scalar>::epsilon())) return false;
+  const Scalar s = Scalar(1.5) - Scalar(0.5) * n2;  // 1/|q| by one Newton step from 1
+  out.orientation = Eigen::Quaternion<Scalar>(w * s, x * s, y * s, z * s);
+  return true;
+}
+
 /// The single-reading kernels' entry points (null: the generic code runs).
 using PolynomialSumKernel = void (*)(const void* padded, const void* px, const void* py, const void* pz, void* e8);
 template <typename Scalar>
@@ -317,38 +352,30 @@ __attribute__((target("avx2,fma"))) bool polynomialPoseAvx2(const PolynomialPose
     pw[a][1] = u;
 #pragma GCC unroll 8
     for (int k = 1; k < Order; ++k) {
-      if (v.basis == BasisType::Legendre) {
-        // Bonnet: (k+1) P_{k+1} = (2k+1) u P_k - k P_{k-1}.
-        pw[a][k + 1] = (Scalar(2 * k + 1) / Scalar(k + 1)) * u * pw[a][k] - (Scalar(k) / Scalar(k + 1)) * pw[a][k - 1];
-      } else {
-        pw[a][k + 1] = pw[a][k] * u;
-      }
+      pw[a][k + 1] = nextBasisValue<Scalar>(v.basis, k, u, pw[a][k], pw[a][k - 1]);
     }
   }
   alignas(32) Scalar e[8];
   // (A call, not inlined here: inlined, the compiler hoists the terms' broadcasts and spills them.)
   polynomialSumAvx2<Scalar, Order>(v.padded, pw[0], pw[1], pw[2], e);
-  out.position = Eigen::Matrix<Scalar, 3, 1>(in.position.x() + e[0], in.position.y() + e[1], in.position.z() + e[2]);
-  if (v.rotation == RotationMode::None) {
-    out.orientation = in.orientation;
-    return true;
+  return applySmallError<Scalar>(v.rotation, e, in, out);
+}
+#endif
+
+#if EMTC_AVX2_DISPATCH
+/// f(std::integral_constant<int, order>) for the orders the single-reading kernels are compiled
+/// for, else null: the one switch of both kernels' look-ups.
+template <typename F>
+auto byKernelOrder(int order, F f) -> decltype(f(std::integral_constant<int, 1>{})) {
+  static_assert(kSingleKernelMaxOrder == 5, "one case per order");
+  switch (order) {
+    case 1: return f(std::integral_constant<int, 1>{});
+    case 2: return f(std::integral_constant<int, 2>{});
+    case 3: return f(std::integral_constant<int, 3>{});
+    case 4: return f(std::integral_constant<int, 4>{});
+    case 5: return f(std::integral_constant<int, 5>{});
+    default: return nullptr;
   }
-  const Scalar rx = e[3], ry = e[4], rz = e[5];
-  const Scalar t2 = rx * rx + ry * ry + rz * rz;
-  if (!(t2 < Scalar(1))) return false;
-  Scalar re, k;
-  expRotationSeries<Scalar>(t2, re, k);
-  const Scalar ex = k * rx, ey = k * ry, ez = k * rz;
-  const Scalar w0 = in.orientation.w(), x0 = in.orientation.x(), y0 = in.orientation.y(), z0 = in.orientation.z();
-  const Scalar w = re * w0 - ex * x0 - ey * y0 - ez * z0;
-  const Scalar x = re * x0 + ex * w0 + ey * z0 - ez * y0;
-  const Scalar y = re * y0 - ex * z0 + ey * w0 + ez * x0;
-  const Scalar z = re * z0 + ex * y0 - ey * x0 + ez * w0;
-  const Scalar n2 = w * w + x * x + y * y + z * z, d = n2 - Scalar(1);
-  if (!(d * d < Scalar(2) * Eigen::NumTraits<Scalar>::epsilon())) return false;
-  const Scalar s = Scalar(1.5) - Scalar(0.5) * n2;  // 1/|q| by one Newton step from 1
-  out.orientation = Eigen::Quaternion<Scalar>(w * s, x * s, y * s, z * s);
-  return true;
 }
 #endif
 
@@ -357,17 +384,7 @@ __attribute__((target("avx2,fma"))) bool polynomialPoseAvx2(const PolynomialPose
 template <typename Scalar>
 PolynomialSumKernel polynomialSumKernel(int order) {
 #if EMTC_AVX2_DISPATCH
-  static_assert(kSingleKernelMaxOrder == 5, "one case per order");
-  if (cpuHasAvx2Fma()) {
-    switch (order) {
-      case 1: return &polynomialSumAvx2<Scalar, 1>;
-      case 2: return &polynomialSumAvx2<Scalar, 2>;
-      case 3: return &polynomialSumAvx2<Scalar, 3>;
-      case 4: return &polynomialSumAvx2<Scalar, 4>;
-      case 5: return &polynomialSumAvx2<Scalar, 5>;
-      default: break;
-    }
-  }
+  if (cpuHasAvx2Fma()) return byKernelOrder(order, [](auto o) -> PolynomialSumKernel { return &polynomialSumAvx2<Scalar, decltype(o)::value>; });
 #endif
   (void)order;
   return nullptr;
@@ -376,14 +393,7 @@ template <typename Scalar>
 PolynomialPoseKernel<Scalar> polynomialPoseKernel(int order) {
 #if EMTC_AVX2_DISPATCH
   if (cpuHasAvx2Fma()) {
-    switch (order) {
-      case 1: return &polynomialPoseAvx2<Scalar, 1>;
-      case 2: return &polynomialPoseAvx2<Scalar, 2>;
-      case 3: return &polynomialPoseAvx2<Scalar, 3>;
-      case 4: return &polynomialPoseAvx2<Scalar, 4>;
-      case 5: return &polynomialPoseAvx2<Scalar, 5>;
-      default: break;
-    }
+    return byKernelOrder(order, [](auto o) -> PolynomialPoseKernel<Scalar> { return &polynomialPoseAvx2<Scalar, decltype(o)::value>; });
   }
 #endif
   (void)order;

@@ -230,6 +230,8 @@ class Calibration {
       // A polynomial alone (no field, no compiled form) is corrected whole by one kernel.
       if (p_.field.index() == 0 && !p_.compiled && p_.rotation != RotationMode::Euler) pose_kernel_ = detail::polynomialPoseKernel<Scalar>(p_.order);
     }
+    // A compiled form without exact members is corrected whole by one kernel where it covers the reading.
+    if (p_.compiled && p_.compiled_exact_members.empty() && p_.rotation != RotationMode::Euler) compiled_kernel_ = detail::compiledPoseKernel<Scalar>();
   }
 
   /// A polynomial calibration from its coefficients (rows in PolynomialBasis order), with the
@@ -399,6 +401,7 @@ class Calibration {
   Pose<Scalar> correct(const Pose<Scalar>& measured) const {
     Pose<Scalar> out;
     if (pose_kernel_ && pose_kernel_(poseView(), measured, out)) return out;
+    if (compiled_kernel_ && compiled_kernel_(*p_.compiled, p_.normalization.center, inverse_half_extent_, p_.rotation, measured, out)) return out;
     return applyError(measured, errorAt(measured.position));
   }
 
@@ -412,6 +415,11 @@ class Calibration {
       Correction<Scalar> out;
       out.inside = inside;
       if (pose_kernel_(poseView(), measured, out.pose)) return out;
+    }
+    if (compiled_kernel_ && (inside || policy == OutOfVolume::Extrapolate)) {
+      Correction<Scalar> out;
+      out.inside = inside;
+      if (compiled_kernel_(*p_.compiled, p_.normalization.center, inverse_half_extent_, p_.rotation, measured, out.pose)) return out;
     }
     const ErrorValues<Scalar> ev = errorFor(measured.position, policy, inside);
     Correction<Scalar> out;
@@ -553,6 +561,7 @@ class Calibration {
   /// coefficients it reads, 8 lanes a term.
   detail::PolynomialSumKernel sum_kernel_ = nullptr;
   detail::PolynomialPoseKernel<Scalar> pose_kernel_ = nullptr;  ///< the whole correction, for a polynomial alone
+  detail::CompiledPoseKernel<Scalar> compiled_kernel_ = nullptr;  ///< the whole correction, for a compiled form alone
   detail::PolynomialPoseView<Scalar> poseView() const {
     return {paddedCoefficients(), p_.basis, p_.rotation, p_.normalization.center, inverse_half_extent_};
   }

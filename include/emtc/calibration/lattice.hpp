@@ -155,6 +155,17 @@ class TricubicLattice {
   /// Sets e[0..6) to the interpolated error values at u, which covers() must accept.
   void evaluate(const Vector3& u, Scalar* e) const {
     Scalar w[3][4];
+    long nx, nxy;
+    const Scalar* base = stencil(u, w, &nx, &nxy);
+#if EMTC_AVX2_DISPATCH
+    if (detail::cpuHasAvx2Fma()) return detail::tricubicSumAvx2(base, nx, nxy, w, e);
+#endif
+    detail::tricubicSumDefault(base, nx, nxy, w, e);
+  }
+
+  /// The 4 x 4 x 4 stencil of u (which covers() must accept): its per-axis weights, its first
+  /// node's padded values, and the strides of j and k in nodes.
+  const Scalar* stencil(const Vector3& u, Scalar (&w)[3][4], long* nx, long* nxy) const {
     long first[3];
     for (int a = 0; a < 3; ++a) {
       const Scalar t = (u[a] - lower_[a]) * inverse_step_[a];
@@ -163,12 +174,9 @@ class TricubicLattice {
       detail::catmullRomWeights(t - Scalar(c), w[a]);
       first[a] = c;  // stencil nodes c .. c + 3
     }
-    const long nx = nodes_[0], nxy = long(nodes_[0]) * nodes_[1];
-    const Scalar* base = padded_.data() + 8 * (first[0] + nx * first[1] + nxy * first[2]);
-#if EMTC_AVX2_DISPATCH
-    if (detail::cpuHasAvx2Fma()) return detail::tricubicSumAvx2(base, nx, nxy, w, e);
-#endif
-    detail::tricubicSumDefault(base, nx, nxy, w, e);
+    *nx = nodes_[0];
+    *nxy = long(nodes_[0]) * nodes_[1];
+    return padded_.data() + 8 * (first[0] + *nx * first[1] + *nxy * first[2]);
   }
 
   template <typename Other>
@@ -186,4 +194,43 @@ class TricubicLattice {
   CompiledDeviation deviation_;
 };
 
+namespace detail {
+
+/// A single-reading kernel for a compiled calibration (no exact members): the whole correction.
+template <typename Scalar>
+using CompiledPoseKernel = bool (*)(const TricubicLattice<Scalar>& lattice, const Eigen::Matrix<Scalar, 3, 1>& center,
+                                    const Eigen::Matrix<Scalar, 3, 1>& inverse_half_extent, RotationMode rotation,
+                                    const Pose<Scalar>& in, Pose<Scalar>& out);
+
+#if EMTC_AVX2_DISPATCH
+/// A whole correction of one reading by a compiled form alone: normalisation, stencil, the
+/// 64-node sum (the same call errorAt makes), then applySmallError, all with FMA. Returns false
+/// where the generic code decides: a reading the lattice does not cover, and applySmallError's cases.
+template <typename Scalar>
+__attribute__((target("avx2,fma"))) bool compiledPoseAvx2(const TricubicLattice<Scalar>& lattice, const Eigen::Matrix<Scalar, 3, 1>& center,
+                                                         const Eigen::Matrix<Scalar, 3, 1>& inverse_half_extent, RotationMode rotation,
+                                                         const Pose<Scalar>& in, Pose<Scalar>& out) {
+  if (rotation == RotationMode::Euler) return false;
+  // (As errorAt normalises: a product by the inverse half extent.)
+  const Eigen::Matrix<Scalar, 3, 1> u = (in.position - center).cwiseProduct(inverse_half_extent);
+  if (!lattice.covers(u)) return false;
+  Scalar w[3][4];
+  long nx, nxy;
+  const Scalar* base = lattice.stencil(u, w, &nx, &nxy);
+  alignas(32) Scalar e[8];
+  tricubicSumAvx2(base, nx, nxy, w, e);
+  return applySmallError<Scalar>(rotation, e, in, out);
+}
+#endif
+
+/// The compiled single-reading kernel, or null (no AVX2 + FMA on this CPU).
+template <typename Scalar>
+CompiledPoseKernel<Scalar> compiledPoseKernel() {
+#if EMTC_AVX2_DISPATCH
+  if (cpuHasAvx2Fma()) return &compiledPoseAvx2<Scalar>;
+#endif
+  return nullptr;
+}
+
+}  // namespace detail
 }  // namespace emtc

@@ -36,6 +36,15 @@ enum class BasisType { Monomial, Legendre };
 
 inline std::string_view toString(BasisType t) { return t == BasisType::Legendre ? "legendre" : "monomial"; }
 
+/// The next per-axis basis value P_{k+1}(u) from P_k and P_{k-1} (k >= 1): u^{k+1}, or
+/// Legendre's by Bonnet's recurrence (k+1) P_{k+1} = (2k+1) u P_k - k P_{k-1}. T is a Scalar or
+/// a vector of them; the one recurrence of the single, batch and AVX2 paths.
+template <typename Scalar, typename T>
+inline T nextBasisValue(BasisType type, int k, const T& u, const T& cur, const T& prev) {
+  if (type == BasisType::Legendre) return (Scalar(2 * k + 1) / Scalar(k + 1)) * u * cur - (Scalar(k) / Scalar(k + 1)) * prev;
+  return cur * u;
+}
+
 /// The terms of total degree <= order, in graded order: degree 0, then 1 (x, y, z),
 /// then 2 (x^2, xy, xz, y^2, yz, z^2), ...; within a degree by descending p, then q. A lower
 /// order's basis is a prefix of a higher one's.
@@ -84,17 +93,9 @@ class PolynomialBasis {
       pz[1] = u.z();
     }
     for (int k = 1; k < order_; ++k) {
-      if (type_ == BasisType::Legendre) {
-        // Bonnet: (k+1) P_{k+1} = (2k+1) u P_k - k P_{k-1}.
-        const Scalar a = Scalar(2 * k + 1) / Scalar(k + 1), b = Scalar(k) / Scalar(k + 1);
-        px[k + 1] = a * u.x() * px[k] - b * px[k - 1];
-        py[k + 1] = a * u.y() * py[k] - b * py[k - 1];
-        pz[k + 1] = a * u.z() * pz[k] - b * pz[k - 1];
-      } else {
-        px[k + 1] = px[k] * u.x();
-        py[k + 1] = py[k] * u.y();
-        pz[k + 1] = pz[k] * u.z();
-      }
+      px[k + 1] = nextBasisValue<Scalar>(type_, k, u.x(), px[k], px[k - 1]);
+      py[k + 1] = nextBasisValue<Scalar>(type_, k, u.y(), py[k], py[k - 1]);
+      pz[k + 1] = nextBasisValue<Scalar>(type_, k, u.z(), pz[k], pz[k - 1]);
     }
   }
 

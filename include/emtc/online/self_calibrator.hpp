@@ -45,6 +45,19 @@ struct SelfCalibrationOptions {
   int change_region = 3;
   int change_probes = 2;
   double change_factor = 2.5;
+  /// s (EM clock) a changed region is being relearnt: its grown box (the region and its
+  /// neighbours) is not probed again, and a later change elsewhere does not retire the stations
+  /// recorded there since, which are the new environment's; 0: probed again at the next swap.
+  double relearn_s = 120;
+  /// While a region is relearnt, moving samples there are stations too (the reference
+  /// interpolated at the EM stamp, as for a still sample), one per relearn_voxel (unit; <= 0:
+  /// voxel), the latest: the new field is sampled along the whole path, not only at the pauses.
+  /// Only below relearn_speed (unit/s; NaN: 0.5 m/s) and relearn_rate (deg/s), both streams, so
+  /// that a millisecond of clock error costs at most half a millimetre.
+  bool relearn_moving = true;
+  double relearn_voxel = 0;
+  double relearn_speed = NAN;
+  double relearn_rate = 90;
   FitRequest request;                   ///< the model (default: auto)
   SelectionOptions selection;
   FitOptions fit;
@@ -56,6 +69,7 @@ struct LiveStation {
   double t = 0;  ///< EM clock, s: the end of its still segment
   long id = 0;
   bool held_out = false;
+  bool moving = false;  ///< a moving sample in a region being relearnt (relearn_moving), not a still segment
 };
 
 /// A changed environment: where the active calibration stopped fitting the reference.
@@ -90,6 +104,7 @@ class SelfCalibrator {
     if (o_.min_stations < 4) throw InputError("min_stations must be at least 4");
     if (o_.refit_every < 1) throw InputError("refit_every must be at least 1");
     if (o_.holdout_every < 2) throw InputError("holdout_every must be at least 2");
+    if (!(o_.relearn_s >= 0)) throw InputError("relearn_s must be at least 0");
   }
 
   const SelfCalibrationOptions& options() const { return o_; }
@@ -150,6 +165,7 @@ class SelfCalibrator {
       if (stationCount() == before) ++replaced;
     }
     if (!out.empty()) last_accepted_t_ = out.back().t;
+    if (o_.relearn_moving) collectMoving(em, ref, *offset_, end - po.still_window, &out, &replaced);
     if (superseded) *superseded = replaced;
     return out;
   }
@@ -275,11 +291,14 @@ class SelfCalibrator {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     live_.clear();
     by_voxel_.clear();
+    by_moving_voxel_.clear();
+    last_moving_t_ = -1e300;
     active_.reset();
     fitted_since_ = 0;
     next_id_ = 0;
     active_stations_.clear();
     changed_.clear();
+    relearning_.clear();
     strikes_.clear();
     threshold_ = NAN;
   }
@@ -406,6 +425,13 @@ class SelfCalibrator {
     for (const EnvironmentChange& c : changed_) {
       if (c.region.contains(s.measured.position)) return;  // already reported
     }
+    // Being relearnt: a calibration fitted on few new stations there misses by much, which is
+    // not a new change, and retiring would throw away the new environment's stations.
+    relearning_.erase(std::remove_if(relearning_.begin(), relearning_.end(), [&](const Relearning& r) { return t > r.t + o_.relearn_s; }),
+                      relearning_.end());
+    for (const Relearning& r : relearning_) {
+      if (r.box.contains(s.measured.position)) return;
+    }
     // Only where the calibration had stations: elsewhere a large error is extrapolation, not a change.
     const double r0 = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
     const Eigen::Vector3d lo0(double(std::get<0>(cell)) * r0, double(std::get<1>(cell)) * r0, double(std::get<2>(cell)) * r0);
@@ -425,9 +451,17 @@ class SelfCalibrator {
     const Eigen::Vector3d lo(double(std::get<0>(cell)) * r, double(std::get<1>(cell)) * r, double(std::get<2>(cell)) * r);
     c.region = Eigen::AlignedBox3d(lo, lo + Eigen::Vector3d::Constant(r));
     Eigen::AlignedBox3d grown(c.region.min() - Eigen::Vector3d::Constant(r), c.region.max() + Eigen::Vector3d::Constant(r));
+    // (Not those recorded since an earlier change around them: they are of the new environment.)
+    auto recordedSinceAChange = [&](const LiveStation& l) {
+      for (const Relearning& r : relearning_) {
+        if (l.t > r.t && r.box.contains(l.station.measured.position)) return true;
+      }
+      return false;
+    };
     for (auto it = live_.begin(); it != live_.end();) {
-      if (grown.contains(it->second.station.measured.position) && it->second.t <= t) {
-        by_voxel_.erase(voxelOf(it->second.station.measured.position));
+      if (grown.contains(it->second.station.measured.position) && it->second.t <= t && !recordedSinceAChange(it->second)) {
+        const auto v = by_voxel_.find(voxelOf(it->second.station.measured.position));
+        if (v != by_voxel_.end() && v->second == it->first) by_voxel_.erase(v);
         it = live_.erase(it);
         ++c.retired;
       } else {
@@ -435,22 +469,67 @@ class SelfCalibrator {
       }
     }
     fitted_since_ = o_.refit_every;  // refit as soon as new stations come
+    if (o_.relearn_s > 0) relearning_.push_back({grown, t});
     changed_.push_back(c);
     strikes_.erase(cell);
     if (changes) changes->push_back(c);
   }
 
-  LiveStation accept(const Stationd& s, double t) {
+  // Moving samples in the regions being relearnt, up to `until` (EM clock), as stations.
+  void collectMoving(const PoseStream& em, const PoseStream& ref, double offset, double until, std::vector<LiveStation>* out, long* replaced) {
+    std::vector<Relearning> boxes;
+    {
+      std::lock_guard<std::mutex> lock(stations_mutex_);
+      boxes = relearning_;
+    }
+    const double from = last_moving_t_;
+    last_moving_t_ = std::max(last_moving_t_, until);
+    if (boxes.empty()) return;
+    const double vmax = std::isnan(o_.relearn_speed) ? 0.5 / metresPer(o_.unit) : o_.relearn_speed;
+    const double wmax = o_.relearn_rate * EIGEN_PI / 180, gap = o_.pairing.max_gap;
+    for (std::size_t i = 1; i + 1 < em.samples.size(); ++i) {
+      const StampedPose& a = em.samples[i];
+      if (!(a.t > from) || a.t > until) continue;
+      bool inside = false;
+      for (const Relearning& b : boxes) inside = inside || (a.t > b.t && a.t <= b.t + o_.relearn_s && b.box.contains(a.pose.position));
+      if (!inside) continue;
+      const StampedPose &lo = em.samples[i - 1], &hi = em.samples[i + 1];
+      const double dt = hi.t - lo.t;
+      if (!(dt > 0 && dt <= 2 * gap)) continue;
+      const std::optional<Posed> r = ref.at(a.t - offset, gap), rlo = ref.at(lo.t - offset, gap), rhi = ref.at(hi.t - offset, gap);
+      if (!r || !rlo || !rhi) continue;
+      // Both streams' speeds over the neighbouring samples (the reference as paired).
+      if ((hi.pose.position - lo.pose.position).norm() > vmax * dt || (rhi->position - rlo->position).norm() > vmax * dt) continue;
+      if (rotationAngle(hi.pose.orientation, lo.pose.orientation) > wmax * dt || rotationAngle(rhi->orientation, rlo->orientation) > wmax * dt) {
+        continue;
+      }
+      Stationd st;
+      st.measured = a.pose;
+      st.true_pose = *r;
+      const std::size_t before = stationCount();
+      out->push_back(accept(st, a.t, true));
+      if (stationCount() == before) ++*replaced;
+    }
+  }
+
+  // A station: one per voxel, the later superseding the older there; a moving one (relearning)
+  // one per relearn voxel, beside the still ones.
+  LiveStation accept(const Stationd& s, double t, bool moving = false) {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     LiveStation l;
     l.station = s;
     l.t = t;
     l.id = next_id_++;
     l.held_out = l.id % o_.holdout_every == o_.holdout_every - 1;
-    const auto key = voxelOf(s.measured.position);
-    const auto it = by_voxel_.find(key);
-    if (it != by_voxel_.end()) live_.erase(it->second);  // later supersedes older in a voxel
-    by_voxel_[key] = l.id;
+    l.moving = moving;
+    const double rv = o_.relearn_voxel > 0 ? o_.relearn_voxel : (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1e-9);
+    const Cell key = moving ? Cell{long(std::floor(s.measured.position.x() / rv)), long(std::floor(s.measured.position.y() / rv)),
+                                   long(std::floor(s.measured.position.z() / rv))}
+                            : voxelOf(s.measured.position);
+    auto& by_voxel = moving ? by_moving_voxel_ : by_voxel_;
+    const auto it = by_voxel.find(key);
+    if (it != by_voxel.end()) live_.erase(it->second);
+    by_voxel[key] = l.id;
     live_[l.id] = l;
     if (!l.held_out) ++fitted_since_;
     return l;
@@ -481,6 +560,7 @@ class SelfCalibrator {
   mutable std::mutex stations_mutex_;
   std::map<long, LiveStation> live_;  ///< by id: recording order
   std::map<std::tuple<long, long, long>, long> by_voxel_;
+  std::map<std::tuple<long, long, long>, long> by_moving_voxel_;  ///< moving stations, by relearn voxel
   std::shared_ptr<const Calibrationd> active_;
   std::optional<double> offset_;
   std::vector<std::pair<double, double>> estimates_;  ///< (span, offset) of each estimate
@@ -488,10 +568,16 @@ class SelfCalibrator {
   double last_accepted_t_ = -1e300;
   double next_window_start_ = -1e300;  ///< EM clock: where the next collect's window begins at the latest
   double last_probe_t_ = -1e300;
+  double last_moving_t_ = -1e300;  ///< EM clock: moving samples up to here have been considered
   std::vector<Eigen::Vector3d> active_stations_;  ///< where the stations were when the active calibration was set
   double threshold_ = NAN;
   std::map<Cell, int> strikes_;
   std::vector<EnvironmentChange> changed_;
+  struct Relearning {
+    Eigen::AlignedBox3d box;  ///< the changed region and its neighbours, unit
+    double t = 0;             ///< EM clock: when the change was detected
+  };
+  std::vector<Relearning> relearning_;  ///< changes being relearnt (kept across swaps, for relearn_s)
   std::size_t fitted_since_ = 0;
   long next_id_ = 0;
 };
