@@ -32,6 +32,12 @@ if(EMTC_BUILD_TESTS)
   emtc_add_gtest(test_hand_eye calibration/test_hand_eye.cpp)
   emtc_add_gtest(test_pairing reference/test_pairing.cpp)
   emtc_add_gtest(test_self_calibrator online/test_self_calibrator.cpp)
+  # The metal-cart replay (minutes: a refit of the node's default model every 4 s of its use) is
+  # a test of its own, started first, so that ctest -j runs it beside all the others.
+  set_tests_properties(test_self_calibrator PROPERTIES ENVIRONMENT "GTEST_FILTER=-SelfCalibrationReplay.AMetalCart*")
+  add_test(NAME test_self_calibrator_metal COMMAND test_self_calibrator --gtest_filter=SelfCalibrationReplay.AMetalCart*
+           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(test_self_calibrator_metal PROPERTIES COST 100000)
   emtc_add_gtest(test_no_alloc calibration/test_no_alloc.cpp)
   emtc_add_gtest(test_batch calibration/test_batch.cpp)
   # The same suite on the portable code the dispatch would give a CPU without AVX2 + FMA.

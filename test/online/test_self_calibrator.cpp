@@ -229,12 +229,16 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   // A later change elsewhere retires none of the stations recorded around the first since it
   // (each one is still there, or superseded by a later one of its voxel).
   const Eigen::AlignedBox3d grown = grownBox(first_change);
+  auto voxel = [&](const LiveStation& l) {  // a moving station's voxel is twice a still one's (the default)
+    const Eigen::Vector3d v = (l.station.measured.position / (l.moving ? 2 * caveOptions().pairing.voxel : caveOptions().pairing.voxel)).array().floor();
+    return std::make_tuple(long(v.x()), long(v.y()), long(v.z()));
+  };
   std::size_t kept = 0;
   for (const LiveStation& s : rest.stations) {
     if (!(s.t > first_change.t) || !grown.contains(s.station.measured.position)) continue;
     bool superseded = false;
     for (const LiveStation& l : live) {
-      superseded = superseded || (l.id > s.id && l.moving == s.moving && sc.voxelOf(l.station.measured.position) == sc.voxelOf(s.station.measured.position));
+      superseded = superseded || (l.id > s.id && l.moving == s.moving && voxel(l) == voxel(s));
     }
     EXPECT_TRUE(by_id.count(s.id) || superseded) << "station " << s.id << " recorded after the change was retired";
     kept += by_id.count(s.id);
@@ -367,7 +371,9 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
   const double start = all.em.samples.front().t, metal_at = after.em.samples.front().t - start;
 
   SelfCalibrator sc(demoNode());
-  const sim::ReplayResult run = sim::replaySelfCalibration(sc, all, 0.3048);
+  sim::ReplayOptions ro;
+  ro.until_s = metal_at + 126;  // the calibrations 60 and 120 s after the detection are all it needs
+  const sim::ReplayResult run = sim::replaySelfCalibration(sc, all, 0.3048, ro);
   ASSERT_FALSE(run.swaps.empty());
   const auto old_cal = run.activeAt(metal_at);
   ASSERT_TRUE(old_cal);
@@ -420,6 +426,7 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
   const double hit = regionError(after, region_after, old_cal.get());
   const auto recovered_cal = run.activeAt(detected + 60);
   const double post = regionError(after, region_after, recovered_cal.get());
+  ASSERT_LE(detected + 120, ro.until_s);
   const double post120 = regionError(after, region_after, run.activeAt(detected + 120).get());
   std::printf("metal at %.1f s: region entered %.1f s, first pause there %.1f s, detected %.1f s (%.1f s after the pause); region error "
               "before %.4f ft, with the old calibration after %.4f ft, 60 s after detection %.4f ft (%.2f of before), 120 s after "
@@ -432,9 +439,9 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
   }
   EXPECT_LE(detected - first_pause_in, 5.0);
   EXPECT_GT(hit, 1.2 * pre);  // the cart matters there
-  // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.59 ft against 0.041
+  // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.67 ft against 0.041
   // (from 2.18 with the old calibration; 1.64 before the relearning kept the new stations and
-  // took moving ones), 0.26 after 120 s: under way, not done (README).
+  // took moving ones), 0.29 after 120 s: under way, not done (README).
   EXPECT_LT(post, hit);
   EXPECT_LT(post120, post);
 }

@@ -51,7 +51,8 @@ struct SelfCalibrationOptions {
   double relearn_s = 120;
   /// While a region is relearnt, moving samples there are stations too (the reference
   /// interpolated at the EM stamp, as for a still sample), one per relearn_voxel (unit; <= 0:
-  /// voxel), the latest: the new field is sampled along the whole path, not only at the pauses.
+  /// twice voxel: each refit's cost grows with the stations), the latest: the new field is
+  /// sampled along the whole path, not only at the pauses.
   /// Only below relearn_speed (unit/s; NaN: 0.5 m/s) and relearn_rate (deg/s), both streams, so
   /// that a millisecond of clock error costs at most half a millimetre.
   bool relearn_moving = true;
@@ -522,7 +523,7 @@ class SelfCalibrator {
     l.id = next_id_++;
     l.held_out = l.id % o_.holdout_every == o_.holdout_every - 1;
     l.moving = moving;
-    const double rv = o_.relearn_voxel > 0 ? o_.relearn_voxel : (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1e-9);
+    const double rv = o_.relearn_voxel > 0 ? o_.relearn_voxel : (o_.pairing.voxel > 0 ? 2 * o_.pairing.voxel : 1e-9);
     const Cell key = moving ? Cell{long(std::floor(s.measured.position.x() / rv)), long(std::floor(s.measured.position.y() / rv)),
                                    long(std::floor(s.measured.position.z() / rv))}
                             : voxelOf(s.measured.position);
