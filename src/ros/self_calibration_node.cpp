@@ -5,6 +5,7 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <filesystem>
+#include <limits>
 #include <fstream>
 
 #include "emtc/io/atomic_file.hpp"
@@ -71,7 +72,8 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
   o.pairing.max_gap = numberParam(pnh_, "max_gap", 0.05, 0);
   // A changed region: how long it is relearnt (s; 0: probed again at the next swap), and whether
   // moving samples there are stations too.
-  o.relearn_s = numberParam(pnh_, "relearn", 120, -1e-9);
+  o.relearn_s = numberParam(pnh_, "relearn", 120, -std::numeric_limits<double>::infinity());
+  if (o.relearn_s < 0) throw InputError("parameter '" + pnh_.resolveName("relearn") + "' must be at least 0 (s; 0: probed again at the next swap)");
   if (pnh_.hasParam("relearn_moving") && !pnh_.getParam("relearn_moving", o.relearn_moving)) {
     throw InputError("parameter '" + pnh_.resolveName("relearn_moving") + "' must be true or false");
   }

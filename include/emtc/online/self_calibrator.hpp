@@ -344,10 +344,7 @@ class SelfCalibrator {
     return t;
   }
   /// The voxel (integer cell of size pairing.voxel) of a position in `unit`.
-  std::tuple<long, long, long> voxelOf(const Eigen::Vector3d& p) const {
-    const double v = o_.pairing.voxel > 0 ? o_.pairing.voxel : 1e-9;
-    return {long(std::floor(p.x() / v)), long(std::floor(p.y() / v)), long(std::floor(p.z() / v))};
-  }
+  std::tuple<long, long, long> voxelOf(const Eigen::Vector3d& p) const { return cellOf(p, o_.pairing.voxel > 0 ? o_.pairing.voxel : 1e-9); }
 
  private:
   struct Buffer {
@@ -411,10 +408,11 @@ class SelfCalibrator {
   }
 
   using Cell = std::tuple<long, long, long>;
-  Cell regionOf(const Eigen::Vector3d& p) const {
-    const double r = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
-    return {long(std::floor(p.x() / r)), long(std::floor(p.y() / r)), long(std::floor(p.z() / r))};
+  /// The integer cell of size `size` holding p (voxels, regions, relearn voxels).
+  static Cell cellOf(const Eigen::Vector3d& p, double size) {
+    return {long(std::floor(p.x() / size)), long(std::floor(p.y() / size)), long(std::floor(p.z() / size))};
   }
+  Cell regionOf(const Eigen::Vector3d& p) const { return cellOf(p, (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region); }
 
   // One probe: the active calibration's error at a still place. A region whose probes exceed
   // the threshold change_probes times in a row has changed: reported once, its stations (and
@@ -524,9 +522,7 @@ class SelfCalibrator {
     l.held_out = l.id % o_.holdout_every == o_.holdout_every - 1;
     l.moving = moving;
     const double rv = o_.relearn_voxel > 0 ? o_.relearn_voxel : (o_.pairing.voxel > 0 ? 2 * o_.pairing.voxel : 1e-9);
-    const Cell key = moving ? Cell{long(std::floor(s.measured.position.x() / rv)), long(std::floor(s.measured.position.y() / rv)),
-                                   long(std::floor(s.measured.position.z() / rv))}
-                            : voxelOf(s.measured.position);
+    const Cell key = moving ? cellOf(s.measured.position, rv) : voxelOf(s.measured.position);
     auto& by_voxel = moving ? by_moving_voxel_ : by_voxel_;
     const auto it = by_voxel.find(key);
     if (it != by_voxel.end()) live_.erase(it->second);
