@@ -254,14 +254,15 @@ void SelfCalibrationNode::refit() {
     last_fit_error_.clear();
     ++refits_;
   }
-  ROS_INFO("emtc self-calibration: candidate on %zu stations (%.1f s): held-out error %.5f, active %.5f %s", c.stations, c.fit_seconds,
-           c.holdout_error, c.active_holdout_error, toString(unit_).data());
+  ROS_INFO("emtc self-calibration: candidate on %zu stations (%.1f s): held-out error %.5f, active %.5f %s, on %zu held-out stations%s",
+           c.stations, c.fit_seconds, c.holdout_error, c.active_holdout_error, toString(unit_).data(), c.judged,
+           std::isnan(c.judged_since) ? "" : " recorded since the change");
   if (!c.better()) return;
   // The chosen model refitted to every station is what the correction uses; the one fitted
   // without the held-out stations stays the calibrator's yardstick for the next candidates.
   const std::shared_ptr<const Calibrationd> use = c.deployed ? c.deployed : c.calibration;
   io::writeCalibration(calibration_path_, *use, &c.report);  // atomic: temporary, then rename
-  calibrator_->setActive(c.calibration);
+  calibrator_->setActive(c.calibration, c.newest_station_t);
   const std::size_t took = CalibrationExchange::instance().publish(calibration_path_, use);
   if (took == 0 && !correction_node_.empty()) {
     std_srvs::Trigger call;
@@ -311,6 +312,7 @@ void SelfCalibrationNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& 
     const CalibrationCandidate& c = *last_candidate_;
     stat.add("candidate held-out error (" + std::string(toString(unit_)) + ")", c.holdout_error);
     stat.add("active held-out error before it (" + std::string(toString(unit_)) + ")", c.active_holdout_error);
+    stat.add("judged on", std::to_string(c.judged) + " held-out stations" + (std::isnan(c.judged_since) ? " (the most recent)" : " recorded since the change"));
     stat.add("hand-eye residual (" + std::string(toString(unit_)) + ")", c.hand_eye_rms);
     stat.add("last fit (s)", c.fit_seconds);
   }

@@ -131,6 +131,8 @@ TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheS
   const CalibrationCandidate again = sc.fitCandidate();
   EXPECT_NEAR(again.active_holdout_error, first.holdout_error, 1e-12);
   EXPECT_FALSE(again.better());  // deterministic: the same stations give the same fit
+  EXPECT_TRUE(std::isnan(again.judged_since));  // no change: the recent held-out stations judge
+  EXPECT_EQ(again.judged, sc.heldOutCount());
 
   // The rows as the node appends them, then a restart: the same stations, in the same voxels.
   std::string text = io::tableHeader(OrientationColumns::Quaternion);
@@ -246,6 +248,38 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   EXPECT_GT(kept, 10u);
   std::printf("relearning: %zu changes in all, %zu moving stations, %zu stations kept around the first change since it\n",
               sc.changedRegions().size(), moving, kept);
+
+  // While relearning, a candidate is judged on the held-out stations recorded since the earliest
+  // change still being relearnt, the active calibration on the same ones.
+  const double now = changed.em.samples.back().t;
+  double since = INFINITY;
+  for (const EnvironmentChange& c : sc.changedRegions()) {
+    if (now <= c.t + caveOptions().relearn_s) since = std::min(since, c.t);
+  }
+  ASSERT_TRUE(std::isfinite(since));
+  CalibrationTabled judged;
+  for (const LiveStation& l : sc.stations()) {
+    if (l.held_out && l.t > since) judged.stations.push_back(l.station);
+  }
+  ASSERT_GE(judged.size(), caveOptions().judge_since_change);
+  const CalibrationCandidate c = sc.fitCandidate();
+  EXPECT_EQ(c.judged_since, since);
+  EXPECT_EQ(c.judged, judged.size());
+  EXPECT_NEAR(c.active_holdout_error, SelfCalibrator::holdoutError(*sc.active(), judged), 1e-12);
+  EXPECT_NEAR(c.holdout_error, SelfCalibrator::holdoutError(*c.calibration, judged), 1e-12);
+  // The old environment's calibration is worse on them than on the recent held-out stations,
+  // most of which are from before the change: what made it win against every candidate.
+  const CalibrationTabled recent = [&] {
+    CalibrationTabled t;
+    std::vector<Stationd> h;
+    for (const LiveStation& l : sc.stations()) if (l.held_out) h.push_back(l.station);
+    const std::size_t n = std::min(h.size(), caveOptions().holdout_recent);
+    t.stations.assign(h.end() - long(n), h.end());
+    return t;
+  }();
+  EXPECT_GT(c.active_holdout_error, SelfCalibrator::holdoutError(*sc.active(), recent));
+  std::printf("judged on %zu held-out stations since the change: active %.4f ft (%.4f on the %zu recent), candidate %.4f ft\n", c.judged,
+              c.active_holdout_error, SelfCalibrator::holdoutError(*sc.active(), recent), recent.size(), c.holdout_error);
 }
 
 // ---- The demo scene replayed as the node runs it (sim/self_calibration_replay.hpp) ----------
@@ -433,15 +467,34 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
               "%.4f ft; %zu swaps after\n",
               metal_at, first_in, first_pause_in, detected, detected - first_pause_in, pre, hit, post, post / pre, post120,
               std::size_t(std::count_if(run.swaps.begin(), run.swaps.end(), [&](const sim::ReplaySwap& s) { return s.t > detected; })));
+  // The region error along the minutes after the detection, each 10 s with the calibration then.
+  std::printf("  region error after the detection, every 10 s:");
+  for (int k = 0; k <= 12; ++k) std::printf(" %.3f", regionError(after, region_after, run.activeAt(detected + 10 * k).get()));
+  std::printf(" ft\n");
   for (const EnvironmentChange& c : run.changes) {
     std::printf("  change at %.1f s: region centre (%.2f, %.2f, %.2f) ft, residual %.3f ft over threshold %.3f, %zu stations retired\n",
                 c.t - start, c.region.center().x(), c.region.center().y(), c.region.center().z(), c.residual, c.threshold, c.retired);
   }
+  // A changed region is probed again once a calibration fitted since its change is in use: a
+  // later change is reported inside an earlier one's grown box, after a swap that followed it.
+  bool reprobed = false;
+  for (std::size_t a = 0; a < run.changes.size(); ++a) {
+    const EnvironmentChange& c = run.changes[a];
+    const Eigen::Vector3d r = c.region.sizes();
+    const Eigen::AlignedBox3d grown(c.region.min() - r, c.region.max() + r);
+    for (std::size_t b = a + 1; b < run.changes.size(); ++b) {
+      const bool swapped_between = std::any_of(run.swaps.begin(), run.swaps.end(), [&](const sim::ReplaySwap& s) {
+        return s.t + start > c.t && s.t + start < run.changes[b].t;
+      });
+      reprobed = reprobed || (swapped_between && grown.contains(run.changes[b].region.center()));
+    }
+  }
+  EXPECT_TRUE(reprobed);
   EXPECT_LE(detected - first_pause_in, 5.0);
   EXPECT_GT(hit, 1.2 * pre);  // the cart matters there
-  // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.67 ft against 0.041
+  // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.85 ft against 0.041
   // (from 2.18 with the old calibration; 1.64 before the relearning kept the new stations and
-  // took moving ones), 0.29 after 120 s: under way, not done (README).
+  // took moving ones), 0.25 after 120 s: under way, not done (README).
   EXPECT_LT(post, hit);
   EXPECT_LT(post120, post);
 }

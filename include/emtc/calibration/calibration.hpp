@@ -331,6 +331,13 @@ class Calibration {
   }
 
  private:
+  /// The single-reading kernels (the polynomial's, or the compiled form alone): true when one
+  /// corrected `measured` as the model evaluated at it would (false: the generic code decides).
+  bool kernelCorrect(const Pose<Scalar>& measured, Pose<Scalar>& out) const {
+    if (pose_kernel_ && pose_kernel_(poseView(), measured, out)) return true;
+    return compiled_kernel_ && compiled_kernel_(*p_.compiled, p_.normalization.center, inverse_half_extent_, p_.rotation, measured, out);
+  }
+
   /// The model at normalised point u.
   Eigen::Matrix<Scalar, 6, 1> modelErrorAt(const Vector3& u) const {
     using Vector6 = Eigen::Matrix<Scalar, 6, 1>;
@@ -400,8 +407,7 @@ class Calibration {
   /// evaluated wherever the reading is (as fitted, = OutOfVolume::Extrapolate). No heap use.
   Pose<Scalar> correct(const Pose<Scalar>& measured) const {
     Pose<Scalar> out;
-    if (pose_kernel_ && pose_kernel_(poseView(), measured, out)) return out;
-    if (compiled_kernel_ && compiled_kernel_(*p_.compiled, p_.normalization.center, inverse_half_extent_, p_.rotation, measured, out)) return out;
+    if (kernelCorrect(measured, out)) return out;
     return applyError(measured, errorAt(measured.position));
   }
 
@@ -411,15 +417,10 @@ class Calibration {
   }
   /// The same, with whether the reading is inside the volume already known.
   Correction<Scalar> correct(const Pose<Scalar>& measured, OutOfVolume policy, bool inside) const {
-    if (pose_kernel_ && (inside || policy == OutOfVolume::Extrapolate)) {
+    if (inside || policy == OutOfVolume::Extrapolate) {
       Correction<Scalar> out;
       out.inside = inside;
-      if (pose_kernel_(poseView(), measured, out.pose)) return out;
-    }
-    if (compiled_kernel_ && (inside || policy == OutOfVolume::Extrapolate)) {
-      Correction<Scalar> out;
-      out.inside = inside;
-      if (compiled_kernel_(*p_.compiled, p_.normalization.center, inverse_half_extent_, p_.rotation, measured, out.pose)) return out;
+      if (kernelCorrect(measured, out.pose)) return out;
     }
     const ErrorValues<Scalar> ev = errorFor(measured.position, policy, inside);
     Correction<Scalar> out;

@@ -30,50 +30,52 @@ inline void catmullRomWeights(Scalar f, Scalar* w) {
   w[3] = Scalar(0.5) * (f3 - f2);
 }
 
-/// The 64-node sum: nodes padded to 8 scalars (one 64-byte line in double, so a row of 4 nodes
-/// is 4 lines), summed 32 bytes of lanes at a time; each row along x first, then weighted by y, z.
+/// The 64-node sum. Nodes hold their six values unpadded, so a row of 4 nodes along x is 24
+/// contiguous scalars: each row is summed as it is, weighted along y (one product per vector of
+/// lanes), the rows of a z layer added, the layers weighted along z, and only then the x weights
+/// applied, once, to the 24 sums (fewer loads and products than node by node; w[n][a] is node n's
+/// weight along axis a).
 template <typename Scalar>
 #if EMTC_VECTOR_EXTENSIONS
 __attribute__((always_inline))
 #endif
-inline void tricubicSumBody(const Scalar* base, long nx, long nxy, const Scalar (&w)[3][4], Scalar* e) {
+inline void tricubicSumBody(const Scalar* base, long nx, long nxy, const Scalar (&w)[4][4], Scalar* e) {
   using V = typename Lanes<Scalar>::type;
-  constexpr int L = Lanes<Scalar>::size, K = 8 / L;
-  // Two accumulators (even and odd k) so that the additions form two short chains; read out
-  // lane by lane (no memcpy: the accumulators stay in registers).
-  V acc[2][K];
-  for (int q = 0; q < K; ++q) acc[0][q] = acc[1][q] = V{} * Scalar(0);
+  constexpr int L = Lanes<Scalar>::size, M = 24 / L;
+  V acc[M];
 #pragma GCC unroll 4
   for (int k = 0; k < 4; ++k) {
+    // (A fresh sum per layer: four short chains of additions instead of one long.)
+    V layer[M];
 #pragma GCC unroll 4
     for (int j = 0; j < 4; ++j) {
-      const Scalar* v = base + 8 * (nx * j + nxy * k);
-      const Scalar wjk = w[1][j] * w[2][k];
-      for (int q = 0; q < K; ++q) {
-        V n0, n1, n2, n3;  // (memcpy: unaligned loads, no aliasing question)
-        std::memcpy(&n0, v + q * L, sizeof n0);
-        std::memcpy(&n1, v + 8 + q * L, sizeof n1);
-        std::memcpy(&n2, v + 16 + q * L, sizeof n2);
-        std::memcpy(&n3, v + 24 + q * L, sizeof n3);
-        acc[k & 1][q] += (n0 * w[0][0] + n1 * w[0][1] + n2 * w[0][2] + n3 * w[0][3]) * wjk;
+      const Scalar* v = base + 6 * (nx * j + nxy * k);
+      const Scalar wj = w[j][1];
+#pragma GCC unroll 24
+      for (int m = 0; m < M; ++m) {
+        V r;  // (memcpy: an unaligned load, no aliasing question)
+        std::memcpy(&r, v + m * L, sizeof r);
+        layer[m] = j == 0 ? r * wj : layer[m] + r * wj;
       }
     }
+    const Scalar wk = w[k][2];
+#pragma GCC unroll 24
+    for (int m = 0; m < M; ++m) acc[m] = k == 0 ? layer[m] * wk : acc[m] + layer[m] * wk;
   }
-#if EMTC_VECTOR_EXTENSIONS
-  for (int o = 0; o < 6; ++o) e[o] = acc[0][o / L][o % L] + acc[1][o / L][o % L];
-#else
-  for (int o = 0; o < 6; ++o) e[o] = acc[0][o] + acc[1][o];
-#endif
+  Scalar row[24];  // the y-z weighted sum of each of a row's 24 values
+#pragma GCC unroll 24
+  for (int m = 0; m < M; ++m) std::memcpy(row + m * L, &acc[m], sizeof acc[m]);
+  for (int o = 0; o < 6; ++o) e[o] = row[o] * w[0][0] + row[6 + o] * w[1][0] + row[12 + o] * w[2][0] + row[18 + o] * w[3][0];
 }
 
 template <typename Scalar>
-void tricubicSumDefault(const Scalar* base, long nx, long nxy, const Scalar (&w)[3][4], Scalar* e) {
+void tricubicSumDefault(const Scalar* base, long nx, long nxy, const Scalar (&w)[4][4], Scalar* e) {
   tricubicSumBody(base, nx, nxy, w, e);
 }
 
 #if EMTC_AVX2_DISPATCH
 template <typename Scalar>
-__attribute__((target("avx2,fma"))) void tricubicSumAvx2(const Scalar* base, long nx, long nxy, const Scalar (&w)[3][4], Scalar* e) {
+__attribute__((target("avx2,fma"))) void tricubicSumAvx2(const Scalar* base, long nx, long nxy, const Scalar (&w)[4][4], Scalar* e) {
   tricubicSumBody(base, nx, nxy, w, e);
 }
 #endif
@@ -112,6 +114,9 @@ class TricubicLattice {
       nodes_[std::size_t(a)] = cells_[std::size_t(a)] + 3;
       step_[a] = (upper_[a] - lower_[a]) / Scalar(cells_[std::size_t(a)]);
       inverse_step_[a] = Scalar(1) / step_[a];
+      stencil_lower_[a] = lower_[a];
+      stencil_inverse_step_[a] = inverse_step_[a];
+      last_cell_[a] = cells_[std::size_t(a)] - 1;
     }
     if (values.rows() != long(nodeCount(cells_))) {
       throw InputError("compiled: " + std::to_string(nodeCount(cells_)) + " nodes need as many value rows, got " +
@@ -121,10 +126,7 @@ class TricubicLattice {
     if (!values.allFinite() || !(values.cwiseAbs().maxCoeff() <= Scalar(1e100))) {
       throw InputError("compiled: every value must be finite and at most 1e100 in magnitude");
     }
-    padded_.assign(8 * std::size_t(values.rows()), Scalar(0));
-    for (long i = 0; i < values.rows(); ++i) {
-      for (int o = 0; o < 6; ++o) padded_[std::size_t(8 * i + o)] = values(i, o);
-    }
+    node_values_.assign(values.data(), values.data() + values.size());
   }
 
   static std::size_t nodeCount(const std::array<int, 3>& cells) {
@@ -134,14 +136,8 @@ class TricubicLattice {
   const Vector3& lower() const { return lower_; }
   const Vector3& upper() const { return upper_; }
   const std::array<int, 3>& cells() const { return cells_; }
-  /// The node values, one row per node (a copy: the lattice keeps them padded to 8 a node).
-  Values values() const {
-    Values v(long(padded_.size() / 8), 6);
-    for (long i = 0; i < v.rows(); ++i) {
-      for (int o = 0; o < 6; ++o) v(i, o) = padded_[std::size_t(8 * i + o)];
-    }
-    return v;
-  }
+  /// The node values, one row per node (a copy).
+  Values values() const { return Eigen::Map<const Values>(node_values_.data(), long(node_values_.size() / 6), 6); }
   const CompiledDeviation& deviation() const { return deviation_; }
 
   /// The normalised point of node (i, j, k).
@@ -154,7 +150,7 @@ class TricubicLattice {
 
   /// Sets e[0..6) to the interpolated error values at u, which covers() must accept.
   void evaluate(const Vector3& u, Scalar* e) const {
-    Scalar w[3][4];
+    Scalar w[4][4];
     long nx, nxy;
     const Scalar* base = stencil(u, w, &nx, &nxy);
 #if EMTC_AVX2_DISPATCH
@@ -163,20 +159,49 @@ class TricubicLattice {
     detail::tricubicSumDefault(base, nx, nxy, w, e);
   }
 
-  /// The 4 x 4 x 4 stencil of u (which covers() must accept): its per-axis weights, its first
-  /// node's padded values, and the strides of j and k in nodes.
-  const Scalar* stencil(const Vector3& u, Scalar (&w)[3][4], long* nx, long* nxy) const {
+  /// The 4 x 4 x 4 stencil of u (which covers() must accept): w[n][a], the weight of its node n
+  /// along axis a, its first node's values, and the strides of j and k in nodes. The three axes
+  /// in the lanes of one vector (the fourth: lower, step 0, so cell 0).
+#if EMTC_VECTOR_EXTENSIONS
+  __attribute__((always_inline))
+#endif
+  inline const Scalar* stencil(const Vector3& u, Scalar (&w)[4][4], long* nx, long* nxy) const {
     long first[3];
+#if EMTC_VECTOR_EXTENSIONS
+    typedef Scalar V4 __attribute__((vector_size(4 * sizeof(Scalar))));
+    typedef int I4 __attribute__((vector_size(16)));
+    V4 lo, inverse_step;
+    I4 last;
+    std::memcpy(&lo, stencil_lower_, sizeof lo);
+    std::memcpy(&inverse_step, stencil_inverse_step_, sizeof inverse_step);
+    std::memcpy(&last, last_cell_, sizeof last);
+    const V4 p = {u[0], u[1], u[2], stencil_lower_[3]};
+    const V4 t = (p - lo) * inverse_step;  // >= 0: covers() holds
+    I4 c = __builtin_convertvector(t, I4);  // truncation, as int(t)
+    c += (c > last) & (last - c);           // the last cell takes the upper face
+    const V4 f = t - __builtin_convertvector(c, V4), f2 = f * f, f3 = f2 * f;
+    // (catmullRomWeights, lane by lane.)
+    const V4 w0 = Scalar(0.5) * (-f3 + Scalar(2) * f2 - f), w1 = Scalar(0.5) * (Scalar(3) * f3 - Scalar(5) * f2 + Scalar(2));
+    const V4 w2 = Scalar(0.5) * (Scalar(-3) * f3 + Scalar(4) * f2 + f), w3 = Scalar(0.5) * (f3 - f2);
+    std::memcpy(w[0], &w0, sizeof w0);
+    std::memcpy(w[1], &w1, sizeof w1);
+    std::memcpy(w[2], &w2, sizeof w2);
+    std::memcpy(w[3], &w3, sizeof w3);
+    for (int a = 0; a < 3; ++a) first[a] = c[a];  // stencil nodes c .. c + 3
+#else
     for (int a = 0; a < 3; ++a) {
       const Scalar t = (u[a] - lower_[a]) * inverse_step_[a];
       int c = int(t);
-      if (c > cells_[std::size_t(a)] - 1) c = cells_[std::size_t(a)] - 1;
-      detail::catmullRomWeights(t - Scalar(c), w[a]);
+      if (c > last_cell_[a]) c = last_cell_[a];
+      Scalar wa[4];
+      detail::catmullRomWeights(t - Scalar(c), wa);
+      for (int n = 0; n < 4; ++n) w[n][a] = wa[n];
       first[a] = c;  // stencil nodes c .. c + 3
     }
+#endif
     *nx = nodes_[0];
     *nxy = long(nodes_[0]) * nodes_[1];
-    return padded_.data() + 8 * (first[0] + *nx * first[1] + *nxy * first[2]);
+    return node_values_.data() + 6 * (first[0] + *nx * first[1] + *nxy * first[2]);
   }
 
   template <typename Other>
@@ -190,7 +215,11 @@ class TricubicLattice {
   std::array<int, 3> cells_{{1, 1, 1}};
   std::array<int, 3> nodes_{{4, 4, 4}};
   Vector3 step_ = Vector3::Constant(Scalar(2)), inverse_step_ = Vector3::Constant(Scalar(0.5));
-  std::vector<Scalar> padded_ = std::vector<Scalar>(8 * 64, Scalar(0));  ///< 8 a node: the six values, two zeros
+  // The stencil's per-axis constants as four lanes (the fourth: lower, step 0, cell 0).
+  Scalar stencil_lower_[4] = {Scalar(-1), Scalar(-1), Scalar(-1), Scalar(-1)};
+  Scalar stencil_inverse_step_[4] = {Scalar(0.5), Scalar(0.5), Scalar(0.5), Scalar(0)};
+  int last_cell_[4] = {0, 0, 0, 0};
+  std::vector<Scalar> node_values_ = std::vector<Scalar>(6 * 64, Scalar(0));  ///< six a node, row i + nx (j + ny k)
   CompiledDeviation deviation_;
 };
 
@@ -214,7 +243,7 @@ __attribute__((target("avx2,fma"))) bool compiledPoseAvx2(const TricubicLattice<
   // (As errorAt normalises: a product by the inverse half extent.)
   const Eigen::Matrix<Scalar, 3, 1> u = (in.position - center).cwiseProduct(inverse_half_extent);
   if (!lattice.covers(u)) return false;
-  Scalar w[3][4];
+  Scalar w[4][4];
   long nx, nxy;
   const Scalar* base = lattice.stencil(u, w, &nx, &nxy);
   alignas(32) Scalar e[8];

@@ -45,9 +45,12 @@ struct SelfCalibrationOptions {
   int change_region = 3;
   int change_probes = 2;
   double change_factor = 2.5;
-  /// s (EM clock) a changed region is being relearnt: its grown box (the region and its
-  /// neighbours) is not probed again, and a later change elsewhere does not retire the stations
-  /// recorded there since, which are the new environment's; 0: probed again at the next swap.
+  /// s (EM clock) a changed region is being relearnt: a later change elsewhere does not retire
+  /// the stations recorded there (its grown box: the region and its neighbours) since, which are
+  /// the new environment's, and its grown box is not probed again until a calibration fitted on
+  /// stations recorded since the change is active (one fitted on a few new stations there still
+  /// misses by much, which is not a new change; but neither a false alarm nor an early change
+  /// may blind the box to the next one for long); 0: probed again at the next swap.
   double relearn_s = 120;
   /// While a region is relearnt, moving samples there are stations too (the reference
   /// interpolated at the EM stamp, as for a still sample), one per relearn_voxel (unit; <= 0:
@@ -59,6 +62,12 @@ struct SelfCalibrationOptions {
   double relearn_voxel = 0;
   double relearn_speed = NAN;
   double relearn_rate = 90;
+  /// While a change is relearnt (relearn_s after its detection), the candidates are judged on the
+  /// held-out stations recorded since it, once there are judge_since_change of them: those from
+  /// before were measured in the old environment (outside the changed region too, as far as the
+  /// new metal reaches), and the most recent holdout_recent are mostly them for a while, so the
+  /// calibration that learnt the old environment would win on them however wrong it is now.
+  std::size_t judge_since_change = 3;
   FitRequest request;                   ///< the model (default: auto)
   SelectionOptions selection;
   FitOptions fit;
@@ -94,6 +103,9 @@ struct CalibrationCandidate {
   double holdout_error = NAN;         ///< mean position error on the held-out stations, unit
   double active_holdout_error = NAN;  ///< the active calibration's on the same stations (NaN: none)
   double hand_eye_rms = NAN;          ///< registration residual on corrected readings, unit
+  std::size_t judged = 0;             ///< held-out stations the two errors are means over
+  double judged_since = NAN;          ///< EM clock: judged on those recorded since this change (NaN: the recent ones)
+  double newest_station_t = -INFINITY;  ///< EM clock: the newest station it was fitted on
   double fit_seconds = 0;
   bool better() const { return std::isfinite(holdout_error) && !(active_holdout_error <= holdout_error); }
 };
@@ -137,6 +149,10 @@ class SelfCalibrator {
     // clock offset pairs all that is kept, and the pauses of the wait for the offset (30 s of
     // both streams) are stations too.
     const double end = em.end();
+    {
+      std::lock_guard<std::mutex> lock(stations_mutex_);
+      now_ = end;
+    }
     trimFront(&em, std::min(end - o_.window_s, next_window_start_));
     next_window_start_ = end - o_.window_s;
     PairingOptions po = o_.pairing;
@@ -188,13 +204,16 @@ class SelfCalibrator {
   /// background thread.
   CalibrationCandidate fitCandidate() const {
     const auto start = std::chrono::steady_clock::now();
-    CalibrationTabled fitted, held;
+    CalibrationTabled fitted, held, judged;
     std::shared_ptr<const Calibrationd> active;
+    double since = NAN, newest = -INFINITY;
     {
       std::lock_guard<std::mutex> lock(stations_mutex_);
       fitted = tableOf(false);
       held = tableOf(true);
       active = active_;
+      judged = judgedTable(&since);
+      for (const auto& [id, l] : live_) newest = std::max(newest, l.t);
     }
     if (fitted.size() < o_.min_stations) {
       throw FitError(std::to_string(fitted.size()) + " stations, fewer than min_stations " + std::to_string(o_.min_stations));
@@ -211,7 +230,10 @@ class SelfCalibrator {
     FitResult<double> fit = specs.size() == 1 ? fitModel(registered, specs[0], fo) : fitSelected(registered, specs, fo, o_.selection);
     c.report = fit.report;
     const Calibrationd cal = fit.calibration.withRegistration(reg);
-    c.holdout_error = holdoutError(cal, held);
+    c.newest_station_t = newest;
+    c.judged = judged.size();
+    c.judged_since = since;
+    c.holdout_error = holdoutError(cal, judged);
     // The per-place error estimate the correction node publishes: from these held-out stations.
     double rms2 = 0, angle = 0;
     for (const Stationd& s : held.stations) {
@@ -244,7 +266,7 @@ class SelfCalibrator {
     if (worthCompiling(c.deployed->modelType())) {
       c.deployed = std::make_shared<const Calibrationd>(compileCalibration(*c.deployed).calibration);
     }
-    if (active) c.active_holdout_error = holdoutError(*active, held);
+    if (active) c.active_holdout_error = holdoutError(*active, judged);
     c.fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return c;
   }
@@ -255,9 +277,12 @@ class SelfCalibrator {
     return active_;
   }
   /// Makes `c` the calibration in use; its errors on the held-out stations set the change
-  /// threshold, and changed regions are cleared (the new calibration has learnt them).
-  void setActive(std::shared_ptr<const Calibrationd> c) {
+  /// threshold, and changed regions are cleared. `learnt_until` (EM clock; the candidate's
+  /// newest_station_t): the regions changed before it are probed again (it has learnt from them
+  /// since their change).
+  void setActive(std::shared_ptr<const Calibrationd> c, double learnt_until = -INFINITY) {
     std::lock_guard<std::mutex> lock(stations_mutex_);
+    for (Relearning& r : relearning_) r.learnt = r.learnt || learnt_until > r.t;
     active_ = std::move(c);
     active_stations_.clear();
     for (const auto& [id, l] : live_) active_stations_.push_back(l.station.measured.position);
@@ -429,7 +454,7 @@ class SelfCalibrator {
     relearning_.erase(std::remove_if(relearning_.begin(), relearning_.end(), [&](const Relearning& r) { return t > r.t + o_.relearn_s; }),
                       relearning_.end());
     for (const Relearning& r : relearning_) {
-      if (r.box.contains(s.measured.position)) return;
+      if (!r.learnt && r.box.contains(s.measured.position)) return;
     }
     // Only where the calibration had stations: elsewhere a large error is extrapolation, not a change.
     const double r0 = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
@@ -468,7 +493,7 @@ class SelfCalibrator {
       }
     }
     fitted_since_ = o_.refit_every;  // refit as soon as new stations come
-    if (o_.relearn_s > 0) relearning_.push_back({grown, t});
+    if (o_.relearn_s > 0) relearning_.push_back({grown, t, false});
     changed_.push_back(c);
     strikes_.erase(cell);
     if (changes) changes->push_back(c);
@@ -538,6 +563,30 @@ class SelfCalibrator {
     for (const auto& [id, s] : live_) n += s.held_out ? 0 : 1;
     return n;
   }
+  // What the candidates are judged on: the recent held-out stations, or while a change is
+  // relearnt those recorded since the earliest such change, once there are enough of them
+  // (*since: that change's time, else NaN).
+  CalibrationTabled judgedTable(double* since) const {
+    double t0 = INFINITY;
+    for (const Relearning& r : relearning_) {
+      if (now_ <= r.t + o_.relearn_s) t0 = std::min(t0, r.t);
+    }
+    if (std::isfinite(t0)) {
+      CalibrationTabled t;
+      t.length_unit = o_.unit;
+      t.orientation = OrientationColumns::Quaternion;
+      t.source = "held-out stations since the change";
+      for (const auto& [id, s] : live_) {
+        if (s.held_out && s.t > t0) t.stations.push_back(s.station);
+      }
+      if (t.size() >= std::max<std::size_t>(1, o_.judge_since_change)) {
+        *since = t0;
+        return t;
+      }
+    }
+    return tableOf(true);
+  }
+
   CalibrationTabled tableOf(bool held_out) const {
     CalibrationTabled t;
     t.length_unit = o_.unit;
@@ -566,6 +615,7 @@ class SelfCalibrator {
   double next_window_start_ = -1e300;  ///< EM clock: where the next collect's window begins at the latest
   double last_probe_t_ = -1e300;
   double last_moving_t_ = -1e300;  ///< EM clock: moving samples up to here have been considered
+  double now_ = -1e300;            ///< EM clock: the end of the streams at the last collect()
   std::vector<Eigen::Vector3d> active_stations_;  ///< where the stations were when the active calibration was set
   double threshold_ = NAN;
   std::map<Cell, int> strikes_;
@@ -573,6 +623,7 @@ class SelfCalibrator {
   struct Relearning {
     Eigen::AlignedBox3d box;  ///< the changed region and its neighbours, unit
     double t = 0;             ///< EM clock: when the change was detected
+    bool learnt = false;      ///< an active calibration was fitted on stations recorded since: probed again
   };
   std::vector<Relearning> relearning_;  ///< changes being relearnt (kept across swaps, for relearn_s)
   std::size_t fitted_since_ = 0;

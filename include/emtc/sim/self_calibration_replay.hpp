@@ -17,9 +17,9 @@ namespace emtc::sim {
 
 struct ReplayOptions {
   double step_s = 0.5;     ///< the node's worker period (its collect() and refit checks)
-  bool fit_latency = true; ///< a candidate is swapped in some time after its refit started (the node fits in the background)
-  /// That time, s: fixed (the demo's refits take 3-7 s), so that a replay does not depend on how
-  /// busy the machine is; negative: each fit's own measured time.
+  /// A candidate is swapped in this long after its refit started (the node fits in the
+  /// background), s: fixed (the demo's refits take 3-7 s), so that a replay does not depend on
+  /// how busy the machine is; 0: at once; negative: each fit's own measured time.
   double fit_latency_s = 4.0;
   double window_s = 10;    ///< error windows along the path
   double until_s = std::numeric_limits<double>::infinity();  ///< stop after this much of the recording
@@ -125,7 +125,7 @@ inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRec
   std::optional<CalibrationCandidate> pending;  // fitting "in the background"
   double pending_ready = 0;
   const auto swapIn = [&](const CalibrationCandidate& c, double s) {
-    sc.setActive(c.calibration);
+    sc.setActive(c.calibration, c.newest_station_t);
     out.active.push_back({s, c.deployed ? c.deployed : c.calibration});  // what the node writes and corrects with
     out.swaps.push_back({s, c.stations, c.holdout_error, c.fit_seconds, sc.changeThreshold()});
   };
@@ -155,9 +155,9 @@ inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRec
         ++out.refits;
         out.longest_fit_s = std::max(out.longest_fit_s, c.fit_seconds);
         // The node keeps collecting while it fits: the swap comes when the fit would have ended.
-        pending_ready = t - start + (o.fit_latency ? (o.fit_latency_s >= 0 ? o.fit_latency_s : c.fit_seconds) : 0.0);
+        pending_ready = t - start + (o.fit_latency_s >= 0 ? o.fit_latency_s : c.fit_seconds);
         pending = std::move(c);
-        if (!o.fit_latency) {
+        if (o.fit_latency_s == 0) {
           if (pending->better()) swapIn(*pending, t - start);
           pending.reset();
         }
