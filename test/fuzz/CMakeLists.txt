@@ -11,6 +11,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(urdfdom REQUIRED)
+find_package(console_bridge REQUIRED)  # (urdfdom's logging, silenced by fuzz_urdf_check)
 set(EMTC_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../../include)
 # -O2 (Eigen at -O1 under ASan runs a format-1 physics read 400 times slower than natively, which
 # libFuzzer reports as a timeout) and no recovery: any sanitizer report is a crash libFuzzer keeps.
@@ -30,4 +31,4 @@ emtc_add_fuzzer(fuzz_pose_stream fuzz_pose_stream.cpp)
 emtc_add_fuzzer(fuzz_tf_corrector fuzz_tf_corrector.cpp)
 emtc_add_fuzzer(fuzz_urdf_check fuzz_urdf_check.cpp ${CMAKE_CURRENT_SOURCE_DIR}/../../src/ros/robot_model_check.cpp)
 target_include_directories(fuzz_urdf_check SYSTEM PRIVATE ${urdfdom_INCLUDE_DIRS})
-target_link_libraries(fuzz_urdf_check PRIVATE ${urdfdom_LIBRARIES})
+target_link_libraries(fuzz_urdf_check PRIVATE ${urdfdom_LIBRARIES} console_bridge::console_bridge)
