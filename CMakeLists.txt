@@ -20,6 +20,17 @@ endif()
 option(EMTC_BUILD_TOOLS "Build emtc_fit and emtc_eval" ${EMTC_TOP_LEVEL})
 option(EMTC_BUILD_TESTS "Build the GoogleTest tests" ${EMTC_TOP_LEVEL})
 option(EMTC_BUILD_BENCHMARKS "Build the Google Benchmark benchmarks (bench/)" ${EMTC_TOP_LEVEL})
+# The library's GoogleTest suites (with EMTC_BUILD_TESTS). scripts/run_tests.sh builds them in a
+# sanitized build of their own and turns them off in the catkin build, which keeps the tests that
+# need its tools, nodes or optimised code (test/CMakeLists.txt).
+option(EMTC_BUILD_LIBRARY_TESTS "Build the library's GoogleTest suites" ON)
+# Sanitizers for every target of this build, e.g. address,undefined (scripts/run_tests.sh, clang):
+# any report fails the program, none is only printed.
+set(EMTC_SANITIZE "" CACHE STRING "-fsanitize= list for every target (empty: none)")
+if(EMTC_SANITIZE)
+  add_compile_options(-fsanitize=${EMTC_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${EMTC_SANITIZE})
+endif()
 
 # catkin_make passes CATKIN_DEVEL_PREFIX; without it this is a plain CMake build.
 set(EMTC_CATKIN OFF)

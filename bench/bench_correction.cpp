@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "emtc/calibration/compile.hpp"
+#include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/stream/tf_corrector.hpp"
 #include "recording_reporter.hpp"
@@ -123,7 +124,7 @@ CalibrationTabled makeTable(long stations, std::uint32_t seed) {
   t.orientation = OrientationColumns::Quaternion;
   t.stations.resize(std::size_t(stations));
   for (auto& s : t.stations) {
-    const Eigen::Vector3d p(4 * u(rng), 5 + 3 * u(rng), 4 * u(rng));
+    const Eigen::Vector3d d = drawVector3(u, rng), p(4 * d.x(), 5 + 3 * d.y(), 4 * d.z());
     s.measured.position = p;
     s.true_pose.position = p + 0.1 * Eigen::Vector3d(std::sin(p.x()), std::cos(p.y()), p.z() * p.x() / 16);
     s.measured.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.1 * std::sin(p.z()), Eigen::Vector3d::UnitY()));
@@ -145,7 +146,8 @@ std::vector<Posed> queries(std::size_t n) {
   std::vector<Posed> q(n);
   for (auto& p : q) {
     p.position = {4 * u(rng), 5 + 3 * u(rng), 4 * u(rng)};
-    p.orientation = Eigen::Quaterniond(u(rng), 0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng)).normalized();
+    const Eigen::Quaterniond r = drawQuaternion(u, rng);
+    p.orientation = Eigen::Quaterniond(r.w(), 0.3 * r.x(), 0.3 * r.y(), 0.3 * r.z()).normalized();
   }
   return q;
 }

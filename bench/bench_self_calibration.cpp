@@ -15,6 +15,7 @@
 #include <random>
 #include <string>
 
+#include "emtc/core/random.hpp"
 #include "emtc/online/self_calibrator.hpp"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
@@ -50,7 +51,8 @@ const CalibrationTabled& stations500() {
     SelfCalibrator voxels(caveNode());
     std::map<std::tuple<long, long, long>, bool> taken;
     while (table.size() < 500) {
-      const Posed truth(sim::detail::uniformRotation(rng), box.min() + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(box.sizes()));
+      const Eigen::Vector3d at = box.min() + drawVector3(u, rng).cwiseProduct(box.sizes());  // (before the rotation)
+      const Posed truth(sim::detail::uniformRotation(rng), at);
       const Posed reading = sc.toRoom(sc.tracker.measure(sc.toTransmitter(truth), rng));
       if (!reading.position.allFinite() || !taken.emplace(voxels.voxelOf(reading.position), true).second) continue;
       Stationd s;

@@ -25,14 +25,29 @@ emtc_link_package() {
 }
 
 # The catkin workspace in $EMTC_BUILD/catkin_ws, built (Release): the nodes and tools, and with
-# `tests` also every test and the benchmarks (what run_tests.sh runs; the demo needs neither).
+# `tests` also every test and the benchmarks (the demo needs neither). With `ci`, what
+# run_tests.sh runs there: the same without the library's suites, which it runs sanitized
+# (emtc_build_sanitized), keeping the metal replay (minutes at -O3) and the header check.
 emtc_build_catkin() {
-  local what=${1:-nodes} tests=OFF
+  local what=${1:-nodes} tests=OFF library_tests=ON
   [ "$what" = tests ] && tests=ON
+  [ "$what" = ci ] && tests=ON && library_tests=OFF
   EMTC_WS=$EMTC_BUILD/catkin_ws
   emtc_link_package "$EMTC_WS"
-  (cd "$EMTC_WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_TESTS=$tests -DEMTC_BUILD_BENCHMARKS=$tests -j"$JOBS" \
-    >"$EMTC_WS/build.log" 2>&1) || { tail -40 "$EMTC_WS/build.log"; return 1; }
+  (cd "$EMTC_WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_TESTS=$tests -DEMTC_BUILD_BENCHMARKS=$tests \
+    -DEMTC_BUILD_LIBRARY_TESTS=$library_tests -j"$JOBS" >"$EMTC_WS/build.log" 2>&1) || { tail -40 "$EMTC_WS/build.log"; return 1; }
+}
+
+# The library's GoogleTest suites (no tools, nodes or benchmarks) built by clang under
+# AddressSanitizer and UndefinedBehaviorSanitizer, at -O2 and with Eigen's own assertions (no
+# NDEBUG), in $EMTC_BUILD/sanitized: a plain CMake build, since the suites need no ROS.
+emtc_build_sanitized() {
+  local out=$EMTC_BUILD/sanitized
+  mkdir -p "$out"
+  (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Sanitize \
+    -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
+    -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
+    cmake --build "$out" -j "$JOBS") >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
 }
 
 # The plain CMake configuration a C++ engine consumes, header-only (no tools, tests or

@@ -15,7 +15,8 @@ PACKAGES=(
   python3-rostest python3-rosmaster python3-roslaunch tf2-tools liburdfdom-dev topic-tools
   # rosservice call of ~reload, ~refit, ~reset (std_srvs/Trigger) from the shell
   python3-std-srvs
-  # the fuzzers (scripts/fuzz.sh): clang with libFuzzer and the sanitizers' runtimes
+  # the fuzzers (scripts/fuzz.sh) and the sanitized suites: clang with libFuzzer and the sanitizers' runtimes
+  # (llvm-symbolizer, for their reports, comes with clang)
   clang libclang-rt-14-dev
 )
 

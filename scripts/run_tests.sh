@@ -1,22 +1,35 @@
 #!/usr/bin/env bash
 # emtc's test command (the README's, and the only thing .ci/run calls): installs what is missing,
-# builds the package once, with catkin (everything: library tests, tools, nodes, benchmarks), runs
-# the library, tool and golden tests with ctest side by side, then the ROS tests (rostests against
-# a real roscore, launch file checks, a master restart), the fuzzers (briefly) and a 2-minute soak, then checks the plain CMake package a C++ engine installs
-# (find_package and add_subdirectory) and that `rosrun emtc ...` works.
+# builds twice, each configuration once: with catkin (gcc, Release: the tools, nodes, benchmarks
+# and the tests that need them) and the library's GoogleTest suites under AddressSanitizer and
+# UndefinedBehaviorSanitizer (clang, a plain CMake build); runs both builds' ctest tests side by
+# side, then the ROS tests (rostests against a real roscore, launch file checks, a master
+# restart), the fuzzers (briefly) and a 2-minute soak, then checks the plain CMake package a C++
+# engine installs (find_package and add_subdirectory) and that `rosrun emtc ...` works.
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
 "$HERE/install_deps.sh"
 source "$HERE/env.sh"
 
-echo "== catkin: one build of everything (library tests, tools, nodes, benchmarks)"
-emtc_build_catkin tests
+echo "== catkin (gcc, Release): the tools, nodes and benchmarks, and the tests that need them"
+emtc_build_catkin ci
+echo "== sanitized (clang, ASan + UBSan, -O2, Eigen's assertions on): the library's suites"
+emtc_build_sanitized
 # The fuzzers (clang, ASan + UBSan), 15 s each, in the background at the lowest priority: they
 # take the cores the tests leave idle (the rostests mostly wait), and are waited for below.
 nice -n 19 "$HERE/fuzz.sh" 15 >"$EMTC_BUILD/fuzz.log" 2>&1 &
 FUZZ_PID=$!
-echo "== library, tool and golden tests (ctest, side by side)"
-(cd "$EMTC_WS/build" && ctest --output-on-failure -j "$JOBS" -E '^_ctest_')
+echo "== library suites (sanitized), tool, golden and metal-replay tests (catkin): ctest, side by side"
+# Any sanitizer report fails its test (-fno-sanitize-recover); leaks are reported at exit.
+export ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1
+(cd "$EMTC_WS/build" && ctest --output-on-failure -j "$JOBS" -E '^_ctest_' >"$EMTC_WS/ctest.log" 2>&1) &
+CATKIN_CTEST_PID=$!
+status=0
+(cd "$EMTC_BUILD/sanitized" && ctest --output-on-failure -j "$JOBS") || status=1
+wait "$CATKIN_CTEST_PID" || { cat "$EMTC_WS/ctest.log"; status=1; }
+grep -E "tests passed|Total Test time" "$EMTC_WS/ctest.log"
+[ "$status" = 0 ] || exit 1
+unset ASAN_OPTIONS UBSAN_OPTIONS
 echo "== ROS tests (rostests against a real roscore, one at a time; launch file checks)"
 (cd "$EMTC_WS" && catkin_make run_tests -j"$JOBS" >"$EMTC_WS/run_tests.log" 2>&1) || { tail -50 "$EMTC_WS/run_tests.log"; exit 1; }
 catkin_test_results "$EMTC_WS/build/test_results"

@@ -23,39 +23,51 @@ if(EMTC_BUILD_TESTS)
     list(APPEND EMTC_HEADER_TUS ${tu})
   endforeach()
 
-  # One folder per layer of include/emtc/.
-  emtc_add_gtest(test_rotation core/test_rotation.cpp)
-  emtc_add_gtest(test_pose core/test_pose.cpp)
-  emtc_add_gtest(test_polynomial_basis numerics/test_polynomial_basis.cpp)
-  emtc_add_gtest(test_volume calibration/test_volume.cpp)
-  emtc_add_gtest(test_registration calibration/test_registration.cpp)
-  emtc_add_gtest(test_hand_eye calibration/test_hand_eye.cpp)
-  emtc_add_gtest(test_pairing reference/test_pairing.cpp)
-  emtc_add_gtest(test_self_calibrator online/test_self_calibrator.cpp)
   # The metal-cart replay (minutes: a refit of the node's default model every 4 s of its use) is
-  # a test of its own, started first, so that ctest -j runs it beside all the others.
+  # a test of its own, started first, so that ctest -j runs it beside all the others. The catkin
+  # build of run_tests.sh keeps it and nothing else of the suite (EMTC_BUILD_LIBRARY_TESTS off);
+  # the sanitized build runs the rest of the suite and not it: there it would take longer than
+  # all the other suites together, on the code of the suite's other replays.
+  emtc_add_gtest(test_self_calibrator online/test_self_calibrator.cpp)
   set_tests_properties(test_self_calibrator PROPERTIES ENVIRONMENT "GTEST_FILTER=-SelfCalibrationReplay.AMetalCart*")
-  add_test(NAME test_self_calibrator_metal COMMAND test_self_calibrator --gtest_filter=SelfCalibrationReplay.AMetalCart*
-           WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(test_self_calibrator_metal PROPERTIES COST 100000)
-  emtc_add_gtest(test_no_alloc calibration/test_no_alloc.cpp)
-  emtc_add_gtest(test_batch calibration/test_batch.cpp)
-  # The same suite on the portable code the dispatch would give a CPU without AVX2 + FMA.
-  add_test(NAME test_batch_portable COMMAND test_batch WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(test_batch_portable PROPERTIES ENVIRONMENT EMTC_NO_AVX2=1)
-  emtc_add_gtest(test_compile calibration/test_compile.cpp)
-  emtc_add_gtest(test_polynomial_fit models/test_polynomial_fit.cpp)
-  emtc_add_gtest(test_models models/test_models.cpp)
-  emtc_add_gtest(test_model_contract models/test_model_contract.cpp)
-  emtc_add_gtest(test_selection selection/test_selection.cpp)
-  emtc_add_gtest(test_robust_selection selection/test_robust_selection.cpp)
-  emtc_add_gtest(test_gp models/test_gp.cpp)
-  emtc_add_gtest(test_io io/test_io.cpp)
-  emtc_add_gtest(test_tf_corrector stream/test_tf_corrector.cpp)
-  emtc_add_gtest(test_tf_corrector_no_alloc stream/test_tf_corrector_no_alloc.cpp)
-  emtc_add_gtest(test_frame_mappings stream/test_frame_mappings.cpp)
-  emtc_add_gtest(test_sim sim/test_sim.cpp)
-  # Every public header compiles alone, and the float templates instantiate (one TU each).
+  if(NOT EMTC_BUILD_LIBRARY_TESTS)
+    set_tests_properties(test_self_calibrator PROPERTIES DISABLED TRUE)
+  endif()
+  if(NOT EMTC_SANITIZE)
+    add_test(NAME test_self_calibrator_metal COMMAND test_self_calibrator --gtest_filter=SelfCalibrationReplay.AMetalCart*
+             WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(test_self_calibrator_metal PROPERTIES COST 100000)
+  endif()
+
+  # The library's suites, one folder per layer of include/emtc/.
+  if(EMTC_BUILD_LIBRARY_TESTS)
+    emtc_add_gtest(test_rotation core/test_rotation.cpp)
+    emtc_add_gtest(test_pose core/test_pose.cpp)
+    emtc_add_gtest(test_polynomial_basis numerics/test_polynomial_basis.cpp)
+    emtc_add_gtest(test_volume calibration/test_volume.cpp)
+    emtc_add_gtest(test_registration calibration/test_registration.cpp)
+    emtc_add_gtest(test_hand_eye calibration/test_hand_eye.cpp)
+    emtc_add_gtest(test_pairing reference/test_pairing.cpp)
+    emtc_add_gtest(test_no_alloc calibration/test_no_alloc.cpp)
+    emtc_add_gtest(test_batch calibration/test_batch.cpp)
+    # The same suite on the portable code the dispatch would give a CPU without AVX2 + FMA.
+    add_test(NAME test_batch_portable COMMAND test_batch WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(test_batch_portable PROPERTIES ENVIRONMENT EMTC_NO_AVX2=1)
+    emtc_add_gtest(test_compile calibration/test_compile.cpp)
+    emtc_add_gtest(test_polynomial_fit models/test_polynomial_fit.cpp)
+    emtc_add_gtest(test_models models/test_models.cpp)
+    emtc_add_gtest(test_model_contract models/test_model_contract.cpp)
+    emtc_add_gtest(test_selection selection/test_selection.cpp)
+    emtc_add_gtest(test_robust_selection selection/test_robust_selection.cpp)
+    emtc_add_gtest(test_gp models/test_gp.cpp)
+    emtc_add_gtest(test_io io/test_io.cpp)
+    emtc_add_gtest(test_tf_corrector stream/test_tf_corrector.cpp)
+    emtc_add_gtest(test_tf_corrector_no_alloc stream/test_tf_corrector_no_alloc.cpp)
+    emtc_add_gtest(test_frame_mappings stream/test_frame_mappings.cpp)
+    emtc_add_gtest(test_sim sim/test_sim.cpp)
+  endif()
+  # Every public header compiles alone, and the float templates instantiate (one TU each): in
+  # every build, so that each compiler of run_tests.sh compiles every header.
   emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
   # A compile check: the instantiations must compile and run, not be fast (-O0 halves its build).
   target_compile_options(test_headers PRIVATE -O0)
@@ -143,7 +155,7 @@ if(EMTC_BUILD_TOOLS)
     -P ${CMAKE_CURRENT_SOURCE_DIR}/plot_residuals.cmake)
 endif()
 
-if(NOT EMTC_CATKIN)
+if(NOT EMTC_CATKIN AND NOT EMTC_SANITIZE)  # (run_tests.sh checks the package unsanitized)
   # An engine's own CMake project, consuming emtc by find_package after install and by add_subdirectory.
   add_test(NAME consumer_find_package COMMAND ${CMAKE_COMMAND}
     -DEMTC_SOURCE=${PROJECT_SOURCE_DIR} -DEMTC_BUILD=${PROJECT_BINARY_DIR}

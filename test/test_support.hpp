@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "emtc/core/calibration_table.hpp"
+#include "emtc/core/random.hpp"
 
 namespace emtc::test {
 
@@ -39,12 +40,12 @@ struct RawPolynomial {
 
 inline Eigen::Vector3d randomPoint(std::mt19937& rng, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
   std::uniform_real_distribution<double> u(0, 1);
-  return lo + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo);
+  return lo + emtc::drawVector3(u, rng).cwiseProduct(hi - lo);
 }
 
 inline Eigen::Quaterniond randomRotation(std::mt19937& rng) {
   std::normal_distribution<double> n(0, 1);
-  return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
+  return emtc::drawQuaternion(n, rng).normalized();
 }
 
 /// Rotation vector to quaternion via Eigen's AngleAxis (independent of emtc::expRotation).
@@ -89,7 +90,7 @@ struct Affine {
   Affine(double scale, std::mt19937& rng) {
     std::uniform_real_distribution<double> u(-1, 1);
     for (int i = 0; i < 9; ++i) a.data()[i] = scale * u(rng) / 8;
-    c = scale * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    c = scale * emtc::drawVector3(u, rng);
   }
   Eigen::Vector3d operator()(const Eigen::Vector3d& x) const { return a * x + c; }
 };

@@ -29,6 +29,7 @@
 #include <mutex>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/ros/msg_conversions.h"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
@@ -170,9 +171,9 @@ int main(int argc, char** argv) {
   };
   std::vector<Path> paths(static_cast<std::size_t>(sensors));
   for (auto& p : paths) {
-    p.w = 2 * EIGEN_PI * Eigen::Vector3d(0.05 + 0.1 * u(rng), 0.05 + 0.1 * u(rng), 0.05 + 0.1 * u(rng));
-    p.phase = 2 * EIGEN_PI * Eigen::Vector3d(u(rng), u(rng), u(rng));
-    p.axis = Eigen::Vector3d(u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5).normalized();
+    p.w = 2 * EIGEN_PI * (0.05 + 0.1 * emtc::drawVector3(u, rng).array()).matrix();
+    p.phase = 2 * EIGEN_PI * emtc::drawVector3(u, rng);
+    p.axis = (emtc::drawVector3(u, rng).array() - 0.5).matrix().normalized();
     p.spin = 0.2 + 0.3 * u(rng);
     p.walk.lo = centre - half;
     p.walk.hi = centre + half;
@@ -283,8 +284,8 @@ int main(int argc, char** argv) {
         if (reference_now && t >= dropout_until) {
           // The marker as the camera saw it `latency` ago, stamped now (drivers stamp on arrival).
           emtc::Posed a = y_inv * truthAt(p, std::max(0.0, t - latency)) * p.x_inv;
-          a.position += 0.0002 / to_m * Eigen::Vector3d(g(rng), g(rng), g(rng));
-          a.orientation = (emtc::expRotation(Eigen::Vector3d(noise_rad * Eigen::Vector3d(g(rng), g(rng), g(rng)))) * a.orientation).normalized();
+          a.position += 0.0002 / to_m * emtc::drawVector3(g, rng);
+          a.orientation = (emtc::expRotation(Eigen::Vector3d(noise_rad * emtc::drawVector3(g, rng))) * a.orientation).normalized();
           a.position *= to_m;
           ref_msg.transforms.push_back(emtc::transformToMsg(a, reference_frame, marker_prefix + std::to_string(i + 1), stamp));
         }

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "emtc/calibration/calibration.hpp"
+#include "emtc/core/random.hpp"
 
 using namespace emtc;
 
@@ -33,9 +34,10 @@ std::vector<Pose<Scalar>> readings(std::size_t n, std::mt19937& rng, double spil
   std::vector<Pose<Scalar>> q(n);
   for (auto& p : q) {
     // spill > 0: some readings fall outside the box by up to that fraction of it
-    p.position = Eigen::Vector3d(-2 + 5 * (u(rng) * (1 + 2 * spill) - spill), 4 + 2 * (u(rng) * (1 + 2 * spill) - spill),
-                                 -1 + 2 * (u(rng) * (1 + 2 * spill) - spill)).cast<Scalar>();
-    p.orientation = Eigen::Quaterniond(s(rng), s(rng), s(rng), s(rng)).normalized().cast<Scalar>();
+    const Eigen::Vector3d d = emtc::drawVector3(u, rng);
+    p.position = Eigen::Vector3d(-2 + 5 * (d.x() * (1 + 2 * spill) - spill), 4 + 2 * (d.y() * (1 + 2 * spill) - spill),
+                                 -1 + 2 * (d.z() * (1 + 2 * spill) - spill)).cast<Scalar>();
+    p.orientation = emtc::drawQuaternion(s, rng).normalized().cast<Scalar>();
   }
   return q;
 }

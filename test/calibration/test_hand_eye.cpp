@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "test_support.hpp"
@@ -36,8 +37,8 @@ CalibrationTabled pairs(const Truth& t, int n, std::mt19937& rng, double noise_m
     s.true_pose.position = test::randomPoint(rng, Eigen::Vector3d(-0.3, -0.3, 0.2), Eigen::Vector3d(0.3, 0.3, 0.6));
     s.true_pose.orientation = test::randomRotation(rng);
     s.measured = t.y * s.true_pose * t.x;
-    s.measured.position += noise_m * Eigen::Vector3d(g(rng), g(rng), g(rng));
-    s.measured.orientation = (expRotation(Eigen::Vector3d(noise_rad * Eigen::Vector3d(g(rng), g(rng), g(rng)))) * s.measured.orientation).normalized();
+    s.measured.position += noise_m * emtc::drawVector3(g, rng);
+    s.measured.orientation = (expRotation(Eigen::Vector3d(noise_rad * emtc::drawVector3(g, rng))) * s.measured.orientation).normalized();
     s.line = i + 2;
     table.stations.push_back(s);
   }

@@ -15,7 +15,10 @@ Eigen::Isometry3d iso(const Posed& p) {
   t.translation() = p.position;
   return t;
 }
-Posed randomPose(std::mt19937& rng) { return Posed(test::randomRotation(rng), test::randomPoint(rng, {-3, -3, -3}, {3, 3, 3})); }
+Posed randomPose(std::mt19937& rng) {
+  const Eigen::Vector3d at = test::randomPoint(rng, {-3, -3, -3}, {3, 3, 3});  // (before the rotation: core/random.hpp)
+  return Posed(test::randomRotation(rng), at);
+}
 }  // namespace
 
 TEST(Pose, ComposesInvertsAndActsAsIsometries) {

@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/core/rotation.hpp"
 #include "test_support.hpp"
 
@@ -44,7 +45,7 @@ TEST(RotationVector, ExpAndLogAgreeWithAngleAxis) {
   std::normal_distribution<double> n(0, 1);
   for (double scale : {1e-9, 1e-5, 1e-3, 0.5, 2.0, 3.1}) {
     for (int i = 0; i < 50; ++i) {
-      Eigen::Vector3d w(n(rng), n(rng), n(rng));
+      Eigen::Vector3d w = emtc::drawVector3(n, rng);
       w *= scale / w.norm();
       const Eigen::Quaterniond q = expRotation(w);
       EXPECT_NEAR(q.norm(), 1.0, 1e-15);

@@ -427,7 +427,8 @@ TEST(CalibrationYaml, APhysicsFileStoresItsInverseAndAMissingInverseIsNamed) {
   std::string v2 = io::calibrationToYaml(v1.calibration, &*v1.report);
   ASSERT_NE(v2.find("inverse:"), std::string::npos);
   const auto& a = std::get<PhysicsField<double>>(v1.calibration.field());
-  const auto& b = std::get<PhysicsField<double>>(io::calibrationFromYaml(v2, "p.yaml").field());
+  const Calibrationd read_back = io::calibrationFromYaml(v2, "p.yaml");  // (a named object: field() refers into it)
+  const auto& b = std::get<PhysicsField<double>>(read_back.field());
   EXPECT_EQ(a.inverse().values(), b.inverse().values());  // read back, not recomputed: bit for bit
   v2.replace(v2.find("inverse:"), 8, "inverted:");
   try {

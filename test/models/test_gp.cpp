@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/emtc.hpp"
 #include "emtc/fitting.hpp"
 #include "test_support.hpp"
@@ -44,7 +45,7 @@ TEST(GaussianProcess, ItsStandardDeviationIsCalibratedOnDataFromItsPrior) {
   // its predictive standard deviations about as often as a Gaussian's.
   std::mt19937 rng(32);
   std::normal_distribution<double> noise(0, 0.01);
-  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(smoothDp(x) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng))); };
+  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(smoothDp(x) + emtc::drawVector3(noise, rng)); };
   const test::Affine w(0.02, rng);
   const CalibrationTabled table = test::poseTable(noisy, w, 250, rng);
   const CalibrationTabled val = test::poseTable(noisy, w, 400, rng, {-3.5, 2.5, -3.5}, {3.5, 7.5, 3.5});

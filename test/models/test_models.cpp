@@ -9,6 +9,7 @@
 #include <limits>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/sim/scenarios.hpp"
@@ -87,7 +88,7 @@ TEST(RbfModel, SmoothingStopsInterpolatingNoise) {
   std::mt19937 rng(4);
   std::normal_distribution<double> noise(0, 0.01);
   const test::Affine dp(0.3, rng), w(0.05, rng);
-  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(dp(x) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng))); };
+  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(dp(x) + emtc::drawVector3(noise, rng)); };
   const auto table = test::poseTable(noisy, w, 200, rng);
   const RbfSpec exact, smooth{RbfKernel::Cubic, 0.1};
   const Calibrationd ce = fitModel(table, exact, FitOptions{}).calibration, cs = fitModel(table, smooth, FitOptions{}).calibration;
@@ -158,15 +159,15 @@ TEST(LookupModel, TheCellGridGivesTheFullScanBitForBit) {
       LookupField<double>::Values val(stations, 6);
       for (int i = 0; i < stations; ++i) {
         // A third of them in one tight cluster: a cell holds hundreds.
-        c.row(i) = i % 3 == 0 ? Eigen::Vector3d(0.5 + 0.01 * u(rng), 0.5 + 0.01 * u(rng), 0.01 * u(rng)).transpose()
-                              : Eigen::Vector3d(u(rng), u(rng), u(rng)).transpose();
+        c.row(i) = i % 3 == 0 ? Eigen::Vector3d(Eigen::Vector3d(0.5, 0.5, 0) + 0.01 * emtc::drawVector3(u, rng)).transpose()
+                              : emtc::drawVector3(u, rng).transpose();
         for (int o = 0; o < 6; ++o) val(i, o) = v(rng);
       }
       for (LookupWeight wt : {LookupWeight::Linear, LookupWeight::Bump}) {
         const LookupField<double> f(c, val, wt, radius);
         for (int n = 0; n < 400; ++n) {
           const double reach = n < 300 ? 1.1 : 5.0;
-          const Eigen::Vector3d x = n % 7 == 0 ? Eigen::Vector3d(c.row(n % stations).transpose()) : Eigen::Vector3d(reach * u(rng), reach * u(rng), reach * u(rng));
+          const Eigen::Vector3d x = n % 7 == 0 ? Eigen::Vector3d(c.row(n % stations).transpose()) : Eigen::Vector3d(reach * emtc::drawVector3(u, rng));
           Eigen::Matrix<double, 6, 1> e = Eigen::Matrix<double, 6, 1>::Zero();
           f.addTo(x, e.data());
           ASSERT_EQ(e, full_scan(f, x)) << stations << " stations, radius " << radius << ", at " << x.transpose();
@@ -180,7 +181,10 @@ TEST(Ridge, TinyPenaltyIsPlainLeastSquaresAndPressIsStillLeaveOneOut) {
   std::mt19937 rng(6);
   const RawPolynomial px(2, 0.3, rng), py(2, 0.3, rng), pz(2, 0.3, rng);
   std::normal_distribution<double> noise(0, 0.01);
-  auto dp = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(px(x) + noise(rng), py(x) + noise(rng), pz(x) + noise(rng)); };
+  auto dp = [&](const Eigen::Vector3d& x) {
+    const Eigen::Vector3d e = emtc::drawVector3(noise, rng);
+    return Eigen::Vector3d(px(x) + e.x(), py(x) + e.y(), pz(x) + e.z());
+  };
   const test::Affine w(0.05, rng);
   auto table = test::poseTable(dp, w, 80, rng);
   // Two stations at each corner of the box: leaving one out keeps the box (the normalisation,

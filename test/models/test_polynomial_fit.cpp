@@ -4,6 +4,7 @@
 
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "test_support.hpp"
 
@@ -335,7 +336,7 @@ TEST(AutoOrder, PressEqualsBruteForceLeaveOneOut) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     Stationd s;
     s.measured.position = m;
-    s.true_pose.position = m + e(m) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    s.true_pose.position = m + e(m) + emtc::drawVector3(noise, rng);
     s.measured.orientation = test::angleAxis(Eigen::Vector3d(0.1 * std::sin(m.x()), 0.05 * m.y() / 8, noise(rng)));
     t.stations.push_back(s);
   }
@@ -367,7 +368,7 @@ TEST(AutoOrder, PicksEachOutputsOwnOrder) {
     const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
     Stationd s;
     s.measured.position = m;
-    s.true_pose.position = m + Eigen::Vector3d(px(m), py(m), pz(m)) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    s.true_pose.position = m + Eigen::Vector3d(px(m), py(m), pz(m)) + emtc::drawVector3(noise, rng);
     t.stations.push_back(s);
   }
   const FitOptions o{RotationMode::None};

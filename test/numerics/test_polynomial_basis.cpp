@@ -4,6 +4,7 @@
 #include <random>
 #include <set>
 
+#include "emtc/core/random.hpp"
 #include "emtc/numerics/polynomial_basis.hpp"
 #include "emtc/core/statistics.hpp"
 
@@ -40,7 +41,7 @@ TEST(PolynomialBasis, EvaluatesMonomialsLikeStdPow) {
   for (int r : {0, 1, 3, 5, 10}) {
     PolynomialBasis b(r);
     for (int trial = 0; trial < 20; ++trial) {
-      const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+      const Eigen::Vector3d x = emtc::drawVector3(u, rng);
       const auto phi = b.evaluate(x);
       for (int j = 0; j < b.size(); ++j) {
         const auto& e = b.exponents()[j];
@@ -89,7 +90,7 @@ TEST(LegendreBasis, TermsAreProductsOfLegendrePolynomials) {
   std::mt19937 rng(8);
   std::uniform_real_distribution<double> u(-1, 1);
   for (int trial = 0; trial < 20; ++trial) {
-    const Eigen::Vector3d x(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d x = emtc::drawVector3(u, rng);
     const auto phi = b.evaluate(x);
     for (int j = 0; j < b.size(); ++j) {
       const auto& e = b.exponents()[j];

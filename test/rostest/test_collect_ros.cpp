@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "emtc/core/random.hpp"
 #include "emtc/io/table_csv.hpp"
 
 namespace {
@@ -59,7 +60,7 @@ TEST(Collect, RecordsRefusesMovingAndResumesAfterAKill) {
       t.header.frame_id = "tracker";
       t.child_frame_id = "sensor_1";
       const double jitter = moving ? 0.02 : 1e-5;
-      const Eigen::Vector3d p = stations[station] + kOffset + jitter * Eigen::Vector3d(n(rng), n(rng), n(rng));
+      const Eigen::Vector3d p = stations[station] + kOffset + jitter * emtc::drawVector3(n, rng);
       t.transform.translation.x = p.x();
       t.transform.translation.y = p.y();
       t.transform.translation.z = p.z();

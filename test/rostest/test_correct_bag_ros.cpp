@@ -15,6 +15,7 @@
 #include <mutex>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/ros/msg_conversions.h"
 
@@ -52,7 +53,7 @@ TEST(CorrectBagRos, OutputBagEqualsWhatTheNodePublishesForTheSameMessages) {
   std::uniform_real_distribution<double> u(-0.1, 1.1);
   const Eigen::AlignedBox3d box = cal.volume().box;
   auto somewhere = [&]() -> Eigen::Vector3d {  // a value, not an Eigen expression of a temporary
-    const Eigen::Vector3d s(u(rng), u(rng), u(rng));
+    const Eigen::Vector3d s = emtc::drawVector3(u, rng);
     return Eigen::Vector3d(box.min() + s.cwiseProduct(box.sizes())) * m;
   };
   auto pose = [&](int k) { return emtc::Posed(Eigen::Quaterniond(Eigen::AngleAxisd(0.02 * k, Eigen::Vector3d(1, 2, 3).normalized())), somewhere()); };

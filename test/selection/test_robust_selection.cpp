@@ -7,6 +7,7 @@
 #include <random>
 #include <set>
 
+#include "emtc/core/random.hpp"
 #include "emtc/emtc.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/sim/random_scene.hpp"
@@ -84,7 +85,7 @@ TEST(RobustSelection, PrefersTheCheaperModelWithinOneStandardErrorAndHonoursTheC
   std::mt19937 rng(41);
   std::normal_distribution<double> noise(0, 0.01);
   const test::Affine w(0.02, rng), dp(0.2, rng);
-  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(dp(x) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng))); };
+  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(dp(x) + emtc::drawVector3(noise, rng)); };
   const CalibrationTabled table = test::poseTable(noisy, w, 200, rng);
   std::vector<ModelSpec> candidates;
   for (int order : {1, 2, 3, 4, 5}) candidates.push_back(PolynomialSpec{order});
@@ -208,7 +209,10 @@ TEST(Stacking, TheEnsembleCandidateIsScoredLikeAnyOtherAndCorrectsAsItsWeightedM
   std::mt19937 rng(52);
   std::normal_distribution<double> noise(0, 0.02);
   const test::RawPolynomial px(4, 0.3, rng), py(4, 0.3, rng), pz(4, 0.3, rng);
-  auto dp = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(px(x) + noise(rng), py(x) + noise(rng), pz(x) + noise(rng)); };
+  auto dp = [&](const Eigen::Vector3d& x) {
+    const Eigen::Vector3d e = emtc::drawVector3(noise, rng);
+    return Eigen::Vector3d(px(x) + e.x(), py(x) + e.y(), pz(x) + e.z());
+  };
   const test::Affine w(0.02, rng);
   const CalibrationTabled table = test::poseTable(dp, w, 200, rng);
   const std::vector<ModelSpec> candidates{PolynomialSpec{2}, GridSpec{4, 0.1}, LookupSpec{LookupWeight::Linear, 0.5}};

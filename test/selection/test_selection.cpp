@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "test_support.hpp"
 
@@ -56,7 +57,10 @@ TEST(ModelSelection, LearningCurveFallsWithMoreStations) {
   std::mt19937 rng(12);
   const RawPolynomial px(4, 0.3, rng), py(4, 0.3, rng), pz(4, 0.3, rng);
   std::normal_distribution<double> noise(0, 0.003);
-  auto dp = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(px(x) + noise(rng), py(x) + noise(rng), pz(x) + noise(rng)); };
+  auto dp = [&](const Eigen::Vector3d& x) {
+    const Eigen::Vector3d e = emtc::drawVector3(noise, rng);
+    return Eigen::Vector3d(px(x) + e.x(), py(x) + e.y(), pz(x) + e.z());
+  };
   const test::Affine w(0.05, rng);
   const auto table = test::poseTable(dp, w, 400, rng);
   const auto curve = learningCurve(table, {RbfSpec{RbfKernel::Cubic, 1e-3}}, FitOptions{}, SelectionOptions{});

@@ -3,6 +3,7 @@
 
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/sim/scenarios.hpp"
 #include "test_support.hpp"
@@ -23,7 +24,7 @@ Eigen::Vector3d dipoleField(const Eigen::Vector3d& m, const Eigen::Vector3d& q, 
 Posed randomPoseInHemisphere(std::mt19937& rng, const Eigen::Vector3d& h, double rmin, double rmax) {
   std::normal_distribution<double> n(0, 1);
   std::uniform_real_distribution<double> u(rmin, rmax);
-  Eigen::Vector3d dir(n(rng), n(rng), n(rng));
+  Eigen::Vector3d dir = emtc::drawVector3(n, rng);
   dir.normalize();
   if (dir.dot(h) < 0.05) dir = (dir - 2 * dir.dot(h) * h + 0.1 * h).normalized();
   Posed p;
@@ -157,7 +158,8 @@ TEST(DipoleTracker, OrientationErrorSitsOnTheTransmitterSide) {
   const sim::Scenario sc = sim::caveScene();
   std::mt19937 rng(4);
   for (int i = 0; i < 20; ++i) {
-    Posed a = sc.toTransmitter(Posed(test::randomRotation(rng), test::randomPoint(rng, {-4, 2, -4}, {4, 7, 4})));
+    const Eigen::Vector3d at = test::randomPoint(rng, {-4, 2, -4}, {4, 7, 4});  // (before the rotation: core/random.hpp)
+    Posed a = sc.toTransmitter(Posed(test::randomRotation(rng), at));
     Posed b = a;
     b.orientation = test::randomRotation(rng);
     const Eigen::Quaterniond ea = sc.tracker.measure(a).orientation * a.orientation.conjugate();

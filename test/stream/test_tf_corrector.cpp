@@ -5,6 +5,7 @@
 #include <limits>
 #include <random>
 
+#include "emtc/core/random.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/stream/rigid_pairs.hpp"
 #include "emtc/stream/tf_corrector.hpp"
@@ -375,10 +376,11 @@ TEST(TfCorrector, AMessageCorrectedAsABatchGivesWhatEachTransformGivesAlone) {
         clock_ns += std::int64_t(u(rng) * 4e6);
         t.stamp_ns = u(rng) < 0.05 ? clock_ns - 2'000'000 : u(rng) < 0.01 ? clock_ns - 5'000'000'000 : clock_ns;
         const double reach = u(rng) < 0.1 ? 4.0 : 1.4;  // metres; the box is 1.524 m
-        t.pose.position = reach * Eigen::Vector3d(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1);
+        t.pose.position = reach * (2 * emtc::drawVector3(u, rng).array() - 1).matrix();
         if (u(rng) < 0.01) t.pose.position.x() = 1e300;
         if (u(rng) < 0.02) t.pose.position.y() = std::numeric_limits<double>::quiet_NaN();
-        t.pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(3 * u(rng), Eigen::Vector3d(u(rng), u(rng), 1).normalized()));
+        const double axis_y = u(rng), axis_x = u(rng), angle = 3 * u(rng);  // (the order GCC drew them in)
+        t.pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d(axis_x, axis_y, 1).normalized()));
       }
       std::vector<TfCorrector::Result> want;
       for (const FrameTransform& t : in) want.push_back(one_by_one.process(t.parent, t.child, t.stamp_ns, t.pose));

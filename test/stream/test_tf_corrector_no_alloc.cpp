@@ -37,7 +37,10 @@ TEST(TfCorrectorNoAllocation, SixteenSensorsAndSixteenPassThroughFramesPerMessag
     for (std::size_t i = 0; i < sensors.size(); ++i) config.sensors.push_back({sensors[i], sensors[i] + "_corrected_output", i % 2 ? polynomial : cal});
     TfCorrector tc(config);
     std::vector<Posed> poses;
-    for (int i = 0; i < 32; ++i) poses.emplace_back(test::randomRotation(rng), test::randomPoint(rng, {-0.6, -0.6, -0.6}, {0.6, 0.6, 0.6}));
+    for (int i = 0; i < 32; ++i) {
+      const Eigen::Vector3d at = test::randomPoint(rng, {-0.6, -0.6, -0.6}, {0.6, 0.6, 0.6});  // (before the rotation: core/random.hpp)
+      poses.emplace_back(test::randomRotation(rng), at);
+    }
     long corrected = 0, passed = 0;
     const long before = g_allocations.load();
     for (std::int64_t message = 1; message <= 200; ++message) {

@@ -18,6 +18,7 @@
 #include <tuple>
 #include <vector>
 
+#include "emtc/core/random.hpp"
 #include "emtc/models/common.hpp"
 #include "emtc/selection/folds.hpp"
 
@@ -77,7 +78,7 @@ inline std::vector<int> blockFolds(const std::vector<Eigen::Vector3d>& u, int k,
   if (block <= 0) return foldAssignment(u.size(), k, seed);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> unit(0, 1);
-  const Eigen::Vector3d offset(unit(rng), unit(rng), unit(rng));
+  const Eigen::Vector3d offset = drawVector3(unit, rng);
   std::map<std::tuple<long, long, long>, int> cell_of;
   std::vector<int> cell(u.size());
   for (std::size_t i = 0; i < u.size(); ++i) {
@@ -121,7 +122,7 @@ FoldPlan planFolds(const CalibrationTable<Scalar>& table, int k, unsigned seed) 
   std::uniform_real_distribution<double> unit(-1, 1);
   std::vector<double> to_station;
   for (int tries = 0; tries < 20000 && to_station.size() < 1000; ++tries) {
-    const Eigen::Vector3d p(unit(rng), unit(rng), unit(rng));
+    const Eigen::Vector3d p = drawVector3(unit, rng);
     if (!volume.contains(norm.denormalise(p.cast<Scalar>()))) continue;
     double best = std::numeric_limits<double>::infinity();
     for (const auto& s : u) best = std::min(best, (s - p).squaredNorm());

@@ -88,8 +88,11 @@ inline Scenario randomScene(unsigned seed) {
   sc.tracker.k = 1;
   sc.tracker.hemisphere = Eigen::Vector3d::UnitZ();
   const double L = logUniform(rng, 0.3, 2.5);
-  const Eigen::Vector3d sides(L * uniform(rng, 0.6, 1.2), L * uniform(rng, 0.6, 1.2), L * uniform(rng, 0.4, 1.0));
-  Eigen::Vector3d centre(uniform(rng, -0.3, 0.3) * L, uniform(rng, -0.3, 0.3) * L, L * uniform(rng, 0.8, 1.6));
+  // (Each vector drawn z first, as core/random.hpp explains.)
+  const double sz = uniform(rng, 0.4, 1.0), sy = uniform(rng, 0.6, 1.2), sx = uniform(rng, 0.6, 1.2);
+  const Eigen::Vector3d sides(L * sx, L * sy, L * sz);
+  const double cz = uniform(rng, 0.8, 1.6), cy = uniform(rng, -0.3, 0.3), cx = uniform(rng, -0.3, 0.3);
+  Eigen::Vector3d centre(cx * L, cy * L, L * cz);
   centre.z() = std::max(centre.z(), sides.z() / 2 + 0.25 * L);  // the volume stays clear of the transmitter
   const Eigen::AlignedBox3d box(centre - sides / 2, centre + sides / 2);
 
@@ -101,14 +104,15 @@ inline Scenario randomScene(unsigned seed) {
       q = outsideBox(box, L * uniform(rng, 0.05, 1.0), rng);
     } while (q.norm() < 0.2 * L);  // not on the transmitter
     const Eigen::Matrix3d r = detail::uniformRotation(rng).toRotationMatrix();
-    const Eigen::Vector3d a(1, logUniform(rng, 0.2, 1), logUniform(rng, 0.2, 1));
+    const double az = logUniform(rng, 0.2, 1), ay = logUniform(rng, 0.2, 1);
+    const Eigen::Vector3d a(1, ay, az);
     const double chi = logUniform(rng, 0.005, 0.1) / perturbationPerChi(centre, q);
     sc.tracker.metal.dipoles.push_back({q, chi * r * a.asDiagonal() * r.transpose()});
   }
   bool near_field = uniform(rng, 0, 1) < 0.25;
   if (near_field) {
-    const Eigen::Vector3d q = box.min() + Eigen::Vector3d(uniform(rng, 0.15, 0.85), uniform(rng, 0.15, 0.85),
-                                                          uniform(rng, 0.15, 0.85)).cwiseProduct(sides);
+    const double qz = uniform(rng, 0.15, 0.85), qy = uniform(rng, 0.15, 0.85), qx = uniform(rng, 0.15, 0.85);
+    const Eigen::Vector3d q = box.min() + Eigen::Vector3d(qx, qy, qz).cwiseProduct(sides);
     const double chi = logUniform(rng, 0.0005, 0.005) / perturbationPerChi(centre, q);
     sc.tracker.metal.dipoles.push_back({q, detail::isotropic(chi)});
   }

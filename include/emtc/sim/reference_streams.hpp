@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "emtc/core/calibration_table.hpp"
+#include "emtc/core/random.hpp"
 #include "emtc/reference/pose_stream.hpp"
 #include "emtc/sim/scenarios.hpp"
 
@@ -77,7 +78,8 @@ struct WalkPath {
   template <typename Rng>
   void addPlace(Rng& rng) {
     std::uniform_real_distribution<double> u(0, 1);
-    Posed p(detail::uniformRotation(rng), lo + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo));
+    const Eigen::Vector3d at = lo + drawVector3(u, rng).cwiseProduct(hi - lo);  // (drawn before the rotation, as ever)
+    Posed p(detail::uniformRotation(rng), at);
     if (!keys.empty()) end += move_min + (move_max - move_min) * u(rng);
     keys.push_back({end, p});
     end += pause_min + (pause_max - pause_min) * u(rng);
@@ -109,7 +111,7 @@ std::pair<Posed, Posed> referenceUnknowns(const Eigen::AlignedBox3d& box, double
                                           std::normal_distribution<double>& g) {
   const Eigen::Vector3d camera_at = box.center() + Eigen::Vector3d(0.7, 0.4, -0.6).normalized() * std::max(2.5 * m, box.diagonal().norm());
   const Posed y(detail::uniformRotation(rng), camera_at);
-  const Eigen::Vector3d arm = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() * lever_arm_m * m;
+  const Eigen::Vector3d arm = drawVector3(g, rng).normalized() * lever_arm_m * m;
   return {y, Posed(expRotation(Eigen::Vector3d(0.3, -1.1, 0.6)), arm)};
 }
 
@@ -139,7 +141,7 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   for (long i = 0; double(i) / o.em_rate <= duration; ++i) {
     const double tt = double(i) / o.em_rate;
     Posed truth = truthAt(tt);
-    truth.position += o.tremor_m * m * Eigen::Vector3d(g(rng), g(rng), g(rng));
+    truth.position += o.tremor_m * m * drawVector3(g, rng);
     const Posed reported_tx = sc.tracker.measure(sc.toTransmitter(truth), rng);
     if (!reported_tx.position.allFinite() || reported_tx.position.norm() > sc.workable_range) continue;
     rec.em.samples.push_back({o.em_clock_start + tt, sc.toRoom(reported_tx), 0});
@@ -160,8 +162,8 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
       continue;
     }
     Posed a = y_inv * truthAt(tt) * x_inv;
-    a.position += o.reference_noise_m * m * Eigen::Vector3d(g(rng), g(rng), g(rng));
-    a.orientation = (expRotation(Eigen::Vector3d(noise_rad * Eigen::Vector3d(g(rng), g(rng), g(rng)))) * a.orientation).normalized();
+    a.position += o.reference_noise_m * m * drawVector3(g, rng);
+    a.orientation = (expRotation(Eigen::Vector3d(noise_rad * drawVector3(g, rng))) * a.orientation).normalized();
     rec.reference.samples.push_back({o.em_clock_start + tt - o.time_offset, a, 0});
   }
   // Validation: the scene's validation points with random orientations, still, as a table with

@@ -10,6 +10,7 @@
 
 #include "emtc/core/calibration_table.hpp"
 #include "emtc/core/error.hpp"
+#include "emtc/core/random.hpp"
 #include "emtc/core/rotation.hpp"
 #include "emtc/sim/dipole_tracker.hpp"
 #include "emtc/core/units.hpp"
@@ -50,11 +51,10 @@ CalibrationTabled recordTable(const Scenario& sc, const std::vector<Pose<double>
   const double rad = EIGEN_PI / 180;
   for (const Pose<double>& n : nominal) {
     Pose<double> real = n;
-    real.position += sc.placement_position * Eigen::Vector3d(u(rng), u(rng), u(rng));
+    real.position += sc.placement_position * drawVector3(u, rng);
     const Eigen::Vector3d a = paperAnglesFromRotation(n.orientation);
-    real.orientation = rotationFromPaperAngles(a.x() + sc.placement_angle_deg * rad * u(rng),
-                                              a.y() + sc.placement_angle_deg * rad * u(rng),
-                                              a.z() + sc.placement_angle_deg * rad * u(rng));
+    const Eigen::Vector3d da = sc.placement_angle_deg * rad * drawVector3(u, rng);
+    real.orientation = rotationFromPaperAngles(a.x() + da.x(), a.y() + da.y(), a.z() + da.z());
     const Pose<double> reported_tx = sc.tracker.measure(sc.toTransmitter(real), rng);
     if (drop_out_of_range && reported_tx.position.norm() > sc.workable_range) continue;
     Stationd s;
@@ -82,7 +82,7 @@ inline std::vector<Pose<double>> grid(const Eigen::Vector3d& start, const Eigen:
 template <typename Rng>
 Eigen::Quaterniond uniformRotation(Rng& rng) {
   std::normal_distribution<double> n(0, 1);
-  return Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized();
+  return drawQuaternion(n, rng).normalized();
 }
 
 template <typename Rng>
@@ -90,7 +90,7 @@ std::vector<Pose<double>> randomPoses(int n, const Eigen::Vector3d& lo, const Ei
   std::uniform_real_distribution<double> u(0, 1);
   std::vector<Pose<double>> out(std::size_t(std::max(n, 0)));
   for (auto& p : out) {
-    p.position = lo + Eigen::Vector3d(u(rng), u(rng), u(rng)).cwiseProduct(hi - lo);
+    p.position = lo + drawVector3(u, rng).cwiseProduct(hi - lo);
     if (orient) p.orientation = uniformRotation(rng);
   }
   return out;

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "emtc/core/random.hpp"
 #include "emtc/models/common.hpp"
 #include "emtc/models/physics/forward.hpp"
 
@@ -288,7 +289,7 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
         PhysicsParameters::Dipole d;
         Eigen::Vector3d at;
         do {
-          at = box.center() + 0.5 * box.diagonal().cwiseProduct(Eigen::Vector3d(u(rng), u(rng), u(rng))) * 2.0;
+          at = box.center() + 0.5 * box.diagonal().cwiseProduct(drawVector3(u, rng)) * 2.0;
         } while (box.contains(at) || (at - p.transmitter_position).norm() < 0.1 * extent);
         d.position = at;
         // A start that moves the readings by about a percent of the box.
