@@ -39,13 +39,14 @@ emtc_build_catkin() {
 }
 
 # The library's GoogleTest suites (no tools, nodes or benchmarks) built by clang under
-# AddressSanitizer and UndefinedBehaviorSanitizer, at -O2 and with Eigen's own assertions (no
-# NDEBUG), in $EMTC_BUILD/sanitized: a plain CMake build, since the suites need no ROS.
+# AddressSanitizer and UndefinedBehaviorSanitizer at -O2, in $EMTC_BUILD/sanitized: a plain CMake
+# build, since the suites need no ROS. (With Eigen's own assertions too, the suites ran 7-11 times
+# slower than in Release instead of about 3: more than the CI's budget.)
 emtc_build_sanitized() {
   local out=$EMTC_BUILD/sanitized
   mkdir -p "$out"
   (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Sanitize \
-    -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
+    -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -DNDEBUG -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
     -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
     cmake --build "$out" -j "$JOBS") >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
 }

@@ -13,7 +13,7 @@ source "$HERE/env.sh"
 
 echo "== catkin (gcc, Release): the tools, nodes and benchmarks, and the tests that need them"
 emtc_build_catkin ci
-echo "== sanitized (clang, ASan + UBSan, -O2, Eigen's assertions on): the library's suites"
+echo "== sanitized (clang, ASan + UBSan, -O2): the library's suites"
 emtc_build_sanitized
 # The fuzzers (clang, ASan + UBSan), 15 s each, in the background at the lowest priority: they
 # take the cores the tests leave idle (the rostests mostly wait), and are waited for below.

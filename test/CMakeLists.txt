@@ -66,11 +66,13 @@ if(EMTC_BUILD_TESTS)
     emtc_add_gtest(test_frame_mappings stream/test_frame_mappings.cpp)
     emtc_add_gtest(test_sim sim/test_sim.cpp)
   endif()
-  # Every public header compiles alone, and the float templates instantiate (one TU each): in
-  # every build, so that each compiler of run_tests.sh compiles every header.
-  emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
-  # A compile check: the instantiations must compile and run, not be fast (-O0 halves its build).
-  target_compile_options(test_headers PRIVATE -O0)
+  # Every public header compiles alone, and the float templates instantiate (one TU each). A
+  # compile check, so not in a sanitized build: the catkin build of run_tests.sh keeps it.
+  if(NOT EMTC_SANITIZE)
+    emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
+    # The instantiations must compile and run, not be fast (-O0 halves its build).
+    target_compile_options(test_headers PRIVATE -O0)
+  endif()
 endif()
 
 if(EMTC_BUILD_TOOLS)
