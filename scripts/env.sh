@@ -40,8 +40,9 @@ emtc_build_catkin() {
 
 # The library's GoogleTest suites (no tools, nodes or benchmarks) built by clang under
 # AddressSanitizer and UndefinedBehaviorSanitizer at -O2, in $EMTC_BUILD/sanitized: a plain CMake
-# build, since the suites need no ROS. (With Eigen's own assertions too, the suites ran 7-11 times
-# slower than in Release instead of about 3: more than the CI's budget.)
+# build, since the suites need no ROS. NDEBUG, as a Release build of a user's: Eigen's own
+# assertions on as well cost little more (842 s of tests against 795 s), the sanitizers themselves
+# make the suites 5-20 times slower than in Release.
 emtc_build_sanitized() {
   local out=$EMTC_BUILD/sanitized
   mkdir -p "$out"
