@@ -27,8 +27,12 @@ option(EMTC_BUILD_LIBRARY_TESTS "Build the library's GoogleTest suites" ON)
 # Sanitizers for every target of this build, e.g. address,undefined (scripts/run_tests.sh, clang):
 # any report fails the program, none is only printed.
 set(EMTC_SANITIZE "" CACHE STRING "-fsanitize= list for every target (empty: none)")
+set(EMTC_NO_SANITIZE "" CACHE STRING "-fno-sanitize= list: checks of EMTC_SANITIZE's groups left out (empty: none)")
 if(EMTC_SANITIZE)
   add_compile_options(-fsanitize=${EMTC_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  if(EMTC_NO_SANITIZE)
+    add_compile_options(-fno-sanitize=${EMTC_NO_SANITIZE})
+  endif()
   add_link_options(-fsanitize=${EMTC_SANITIZE})
 endif()
 

@@ -40,14 +40,24 @@ emtc_build_catkin() {
 
 # The library's GoogleTest suites (no tools, nodes or benchmarks) built by clang under
 # AddressSanitizer and UndefinedBehaviorSanitizer at -O2, in $EMTC_BUILD/sanitized: a plain CMake
-# build, since the suites need no ROS. NDEBUG, as a Release build of a user's: Eigen's own
-# assertions on as well cost little more (842 s of tests against 795 s), the sanitizers themselves
-# make the suites 5-20 times slower than in Release.
+# build, since the suites need no ROS. NDEBUG, as a Release build of a user's (Eigen's own
+# assertions on as well cost little: 842 s of tests against 795 s). Four of UBSan's checks are
+# left out, measured on the 60-s self-calibration replay (Release 11.3 s; ASan alone 17.5 s;
+# ASan + all of UBSan 175 s and twice the compile time; ASan + UBSan without these four 19.3 s):
+#   - alignment and null (each one doubles the time beside ASan): x86-64 loads misaligned
+#     scalars, and a misaligned vector load of Eigen's or a null dereference faults, which ASan
+#     reports with its stack;
+#   - object-size: ASan's redzones find the same overruns, exactly;
+#   - pointer-overflow (arithmetic wrapping the address space; 1.8x): a wild pointer is reported
+#     by ASan where it is dereferenced.
+# The rest of UBSan stays: signed overflow, shifts, division by zero, float-to-int overflow,
+# bool and enum values, array bounds, vptr, nonnull arguments, return and unreachable.
 emtc_build_sanitized() {
   local out=$EMTC_BUILD/sanitized
   mkdir -p "$out"
   (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Sanitize \
     -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -DNDEBUG -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
+    -DEMTC_NO_SANITIZE=alignment,null,object-size,pointer-overflow \
     -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
     cmake --build "$out" -j "$JOBS") >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
 }
