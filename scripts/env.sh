@@ -57,9 +57,24 @@ emtc_build_sanitized() {
   mkdir -p "$out"
   (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Sanitize \
     -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -DNDEBUG -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
-    -DEMTC_NO_SANITIZE=alignment,null,object-size,pointer-overflow \
+    -DEMTC_NO_SANITIZE=alignment,null,object-size,pointer-overflow -DEMTC_TEST_PCH=ON \
     -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
     cmake --build "$out" -j "$JOBS") >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
+}
+
+# The threads test (test/threads: model selection on parallelFor's threads, two at once, and the
+# self-calibrator fed, collected, refitted and read on threads of its own) built by clang under
+# ThreadSanitizer in $EMTC_BUILD/tsan, and run: any report fails it (TSan's exit code 66).
+emtc_build_tsan() {
+  local out=$EMTC_BUILD/tsan
+  mkdir -p "$out"
+  (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Tsan \
+    -DCMAKE_CXX_FLAGS_TSAN="-O2 -DNDEBUG -gline-tables-only" -DEMTC_SANITIZE=thread \
+    -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
+    cmake --build "$out" -j "$JOBS" --target test_threads) >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
+}
+emtc_run_tsan() {
+  (cd "$EMTC_ROOT/test" && TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" "$EMTC_BUILD/tsan/test/test_threads")
 }
 
 # The plain CMake configuration a C++ engine consumes, header-only (no tools, tests or

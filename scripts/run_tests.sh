@@ -4,13 +4,15 @@
 # and the tests that need them) and the library's GoogleTest suites under AddressSanitizer and
 # UndefinedBehaviorSanitizer (clang, a plain CMake build). Then two lanes share the cores:
 #   - the compute lane, in the background at the lowest priority: the sanitized build and its
-#     ctest run, the catkin build's ctest run (tools, golden outputs, the metal replay) and the
-#     fuzzers (built and run briefly);
+#     ctest run, then the threads test under ThreadSanitizer; the catkin build's ctest run (tools,
+#     golden outputs, the metal replay); the fuzzers (built and run briefly);
 #   - the ROS lane, in the foreground: the rostests against a real roscore, launch file checks, a
-#     master restart, a 2-minute soak, the plain CMake package a C++ engine installs
-#     (find_package, add_subdirectory) and `rosrun emtc ...`. These mostly wait (on the master,
-#     on rates), so the compute lane takes the cores they leave idle; at nice 0 against 19 they
-#     get a core whenever they ask for one.
+#     master restart, the plain CMake package a C++ engine installs (find_package,
+#     add_subdirectory) and `rosrun emtc ...`. These mostly wait (on the master, on rates), so the
+#     compute lane takes the cores they leave idle; at nice 0 against 19 they get a core whenever
+#     they ask for one.
+# Then, alone, a 2-minute soak of the nodelet (its latencies are only worth reporting on an idle
+# machine).
 # Every stage prints its start, in minutes since the command began.
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)
@@ -26,10 +28,12 @@ emtc_build_catkin ci
 LANE=$EMTC_BUILD/lanes
 rm -rf "$LANE" && mkdir -p "$LANE"
 # Any sanitizer report fails its test (-fno-sanitize-recover); leaks are reported at exit.
+# Then the threads test under ThreadSanitizer (a report fails it).
 sanitized_lane() {
   emtc_build_sanitized || return 1
-  cd "$EMTC_BUILD/sanitized" &&
-    ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j "$JOBS"
+  (cd "$EMTC_BUILD/sanitized" && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --output-on-failure -j "$JOBS") || return 1
+  echo "== ThreadSanitizer: test_threads"
+  emtc_build_tsan && emtc_run_tsan
 }
 lowest() { renice -n 19 -p "$BASHPID" >/dev/null; set +e; }  # (first in each lane: what it starts inherits it)
 (lowest; sanitized_lane >"$LANE/sanitized.log" 2>&1; echo $? >"$LANE/sanitized.rc") &
@@ -55,8 +59,6 @@ stage "ROS tests (rostests against a real roscore, one at a time; launch file ch
 catkin_test_results "$EMTC_WS/build/test_results"
 stage "roscore restart (the master killed -9 and restarted under a running correction node)"
 "$EMTC_ROOT/test/ros/roscore_restart.sh"
-stage "soak, 2 minutes (16 sensors x 240 Hz, ~reload every 10 s: no drop, memory flat)"
-EMTC_SOAK_NO_BUILD=1 "$EMTC_ROOT/bench/soak.sh" 2
 stage "plain CMake: the installed package, consumed by find_package and add_subdirectory"
 emtc_configure_package
 for mode in find_package add_subdirectory; do
@@ -84,5 +86,9 @@ grep -E "tests passed|Total Test time" "$LANE/catkin_ctest.log" || true
 stage "the library's suites (sanitized: clang, ASan + UBSan, -O2): ctest"
 lane_result sanitized $SANITIZED_PID || status=1
 grep -E "tests passed|Total Test time" "$LANE/sanitized.log" || true
+grep -E "^\[  PASSED  \]|^\[  FAILED  \]" "$LANE/sanitized.log" | tail -1 | sed 's/^/ThreadSanitizer, test_threads: /'
 [ "$status" = 0 ] || exit 1
+# Last, alone: beside the compute lane its latencies were 20-30 times those of an idle machine.
+stage "soak, 2 minutes (16 sensors x 240 Hz, ~reload every 10 s: no drop, memory flat)"
+EMTC_SOAK_NO_BUILD=1 "$EMTC_ROOT/bench/soak.sh" 2
 stage "all emtc tests passed"

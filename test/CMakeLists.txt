@@ -4,11 +4,29 @@
 # and checks the plain build by what only it has: the installed package a C++ engine consumes.
 if(EMTC_BUILD_TESTS)
   find_package(GTest REQUIRED)
-  function(emtc_add_gtest name)
-    add_executable(${name} ${ARGN})
+  # EMTC_TEST_PCH: the suites share one precompiled header of GoogleTest and emtc's headers (the
+  # sanitized CI build: each suite parses and instantiates them once less; with clang, about 8 s
+  # a suite). Off by default, so that a suite that forgets an include fails to compile.
+  option(EMTC_TEST_PCH "Compile the test suites with one precompiled header" OFF)
+  if(EMTC_TEST_PCH)
+    file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/pch_owner.cpp "// the precompiled header's own translation unit\n")
+    add_library(emtc_test_pch OBJECT ${CMAKE_CURRENT_BINARY_DIR}/pch_owner.cpp)
+    target_link_libraries(emtc_test_pch PRIVATE emtc::io emtc::fitting GTest::gtest GTest::gtest_main)
+    target_compile_options(emtc_test_pch PRIVATE ${EMTC_WARNINGS})
+    target_include_directories(emtc_test_pch PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_precompile_headers(emtc_test_pch PRIVATE <gtest/gtest.h> [["emtc/emtc.hpp"]] [["emtc/fitting.hpp"]]
+      [["emtc/io/calibration_yaml.hpp"]] [["emtc/io/table_csv.hpp"]] [["emtc/sim/scenarios.hpp"]]
+      [["emtc/sim/reference_streams.hpp"]] [["emtc/online/self_calibrator.hpp"]] [["emtc/stream/tf_corrector.hpp"]])
+  endif()
+  function(emtc_add_gtest name)  # emtc_add_gtest(NAME [NO_PCH] SOURCES...)
+    cmake_parse_arguments(ARG "NO_PCH" "" "" ${ARGN})
+    add_executable(${name} ${ARG_UNPARSED_ARGUMENTS})
     target_link_libraries(${name} PRIVATE emtc::io emtc::fitting GTest::gtest GTest::gtest_main)
     target_compile_options(${name} PRIVATE ${EMTC_WARNINGS})
     target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # test_support.hpp
+    if(EMTC_TEST_PCH AND NOT ARG_NO_PCH)
+      target_precompile_headers(${name} REUSE_FROM emtc_test_pch)
+    endif()
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
   endfunction()
 
@@ -65,18 +83,20 @@ if(EMTC_BUILD_TESTS)
     emtc_add_gtest(test_tf_corrector_no_alloc stream/test_tf_corrector_no_alloc.cpp)
     emtc_add_gtest(test_frame_mappings stream/test_frame_mappings.cpp)
     emtc_add_gtest(test_sim sim/test_sim.cpp)
+    # Model selection and the self-calibrator on threads (also run under ThreadSanitizer).
+    emtc_add_gtest(test_threads threads/test_threads.cpp)
   endif()
   # Every public header compiles alone, and the float templates instantiate (one TU each). A
   # compile check, so not in a sanitized build: the catkin build of run_tests.sh keeps it.
   if(NOT EMTC_SANITIZE)
-    emtc_add_gtest(test_headers headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
+    emtc_add_gtest(test_headers NO_PCH headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
     # The instantiations must compile and run, not be fast (-O0 halves its build).
     target_compile_options(test_headers PRIVATE -O0)
   endif()
 endif()
 
 if(EMTC_BUILD_TOOLS)
-  emtc_add_gtest(test_tools tools/test_tools.cpp)
+  emtc_add_gtest(test_tools NO_PCH tools/test_tools.cpp)  # (definitions of its own)
   target_compile_definitions(test_tools PRIVATE
     EMTC_FIT_EXE="$<TARGET_FILE:emtc_fit>" EMTC_EVAL_EXE="$<TARGET_FILE:emtc_eval>"
     EMTC_SIMULATE_EXE="$<TARGET_FILE:emtc_simulate>" EMTC_COMPARE_EXE="$<TARGET_FILE:emtc_compare>"

@@ -182,8 +182,7 @@ TEST(Ridge, TinyPenaltyIsPlainLeastSquaresAndPressIsStillLeaveOneOut) {
   const RawPolynomial px(2, 0.3, rng), py(2, 0.3, rng), pz(2, 0.3, rng);
   std::normal_distribution<double> noise(0, 0.01);
   auto dp = [&](const Eigen::Vector3d& x) {
-    const Eigen::Vector3d e = emtc::drawVector3(noise, rng);
-    return Eigen::Vector3d(px(x) + e.x(), py(x) + e.y(), pz(x) + e.z());
+    return Eigen::Vector3d(Eigen::Vector3d(px(x), py(x), pz(x)) + emtc::drawVector3(noise, rng));
   };
   const test::Affine w(0.05, rng);
   auto table = test::poseTable(dp, w, 80, rng);

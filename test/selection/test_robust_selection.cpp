@@ -210,8 +210,7 @@ TEST(Stacking, TheEnsembleCandidateIsScoredLikeAnyOtherAndCorrectsAsItsWeightedM
   std::normal_distribution<double> noise(0, 0.02);
   const test::RawPolynomial px(4, 0.3, rng), py(4, 0.3, rng), pz(4, 0.3, rng);
   auto dp = [&](const Eigen::Vector3d& x) {
-    const Eigen::Vector3d e = emtc::drawVector3(noise, rng);
-    return Eigen::Vector3d(px(x) + e.x(), py(x) + e.y(), pz(x) + e.z());
+    return Eigen::Vector3d(Eigen::Vector3d(px(x), py(x), pz(x)) + emtc::drawVector3(noise, rng));
   };
   const test::Affine w(0.02, rng);
   const CalibrationTabled table = test::poseTable(dp, w, 200, rng);

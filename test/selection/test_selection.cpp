@@ -58,8 +58,7 @@ TEST(ModelSelection, LearningCurveFallsWithMoreStations) {
   const RawPolynomial px(4, 0.3, rng), py(4, 0.3, rng), pz(4, 0.3, rng);
   std::normal_distribution<double> noise(0, 0.003);
   auto dp = [&](const Eigen::Vector3d& x) {
-    const Eigen::Vector3d e = emtc::drawVector3(noise, rng);
-    return Eigen::Vector3d(px(x) + e.x(), py(x) + e.y(), pz(x) + e.z());
+    return Eigen::Vector3d(Eigen::Vector3d(px(x), py(x), pz(x)) + emtc::drawVector3(noise, rng));
   };
   const test::Affine w(0.05, rng);
   const auto table = test::poseTable(dp, w, 400, rng);

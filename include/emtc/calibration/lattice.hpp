@@ -21,9 +21,10 @@ namespace detail {
 
 /// Catmull-Rom weights of the 4 stencil nodes at fraction f of a cell: interpolates the nodes,
 /// exact for quadratics, C1 across cells.
-template <typename Scalar>
-inline void catmullRomWeights(Scalar f, Scalar* w) {
-  const Scalar f2 = f * f, f3 = f2 * f;
+/// T: Scalar, or a vector of Scalar lanes (one fraction per lane).
+template <typename Scalar, typename T>
+inline void catmullRomWeights(const T& f, T (&w)[4]) {
+  const T f2 = f * f, f3 = f2 * f;
   w[0] = Scalar(0.5) * (-f3 + Scalar(2) * f2 - f);
   w[1] = Scalar(0.5) * (Scalar(3) * f3 - Scalar(5) * f2 + Scalar(2));
   w[2] = Scalar(0.5) * (Scalar(-3) * f3 + Scalar(4) * f2 + f);
@@ -105,8 +106,9 @@ class TricubicLattice {
   /// Throws InputError when the shape and the values disagree, or a value is not finite or is
   /// beyond 1e100.
   TricubicLattice(const Vector3& lower, const Vector3& upper, const std::array<int, 3>& cells, Values values, CompiledDeviation deviation)
-      : lower_(lower), upper_(upper), cells_(cells), deviation_(deviation) {
+      : upper_(upper), cells_(cells), deviation_(deviation) {
     for (int a = 0; a < 3; ++a) {
+      lower_[a] = lower[a];
       if (cells_[std::size_t(a)] < 1 || cells_[std::size_t(a)] > 4096) throw InputError("compiled: cells must be 1..4096 per axis");
       if (!(upper_[a] > lower_[a]) || !std::isfinite(double(lower_[a])) || !std::isfinite(double(upper_[a]))) {
         throw InputError("compiled: lower must be below upper on every axis, both finite");
@@ -114,8 +116,6 @@ class TricubicLattice {
       nodes_[std::size_t(a)] = cells_[std::size_t(a)] + 3;
       step_[a] = (upper_[a] - lower_[a]) / Scalar(cells_[std::size_t(a)]);
       inverse_step_[a] = Scalar(1) / step_[a];
-      stencil_lower_[a] = lower_[a];
-      stencil_inverse_step_[a] = inverse_step_[a];
       last_cell_[a] = cells_[std::size_t(a)] - 1;
     }
     if (values.rows() != long(nodeCount(cells_))) {
@@ -133,7 +133,7 @@ class TricubicLattice {
     return std::size_t(cells[0] + 3) * std::size_t(cells[1] + 3) * std::size_t(cells[2] + 3);
   }
 
-  const Vector3& lower() const { return lower_; }
+  Vector3 lower() const { return lowerPoint(); }
   const Vector3& upper() const { return upper_; }
   const std::array<int, 3>& cells() const { return cells_; }
   /// The node values, one row per node (a copy).
@@ -142,11 +142,11 @@ class TricubicLattice {
 
   /// The normalised point of node (i, j, k).
   Vector3 nodePoint(int i, int j, int k) const {
-    return lower_ + Vector3(Scalar(i - 1) * step_[0], Scalar(j - 1) * step_[1], Scalar(k - 1) * step_[2]);
+    return lowerPoint() + Vector3(Scalar(i - 1) * step_[0], Scalar(j - 1) * step_[1], Scalar(k - 1) * step_[2]);
   }
 
   /// u inside the lattice's box (false for NaN): only there is the compiled form used.
-  bool covers(const Vector3& u) const { return (u.array() >= lower_.array()).all() && (u.array() <= upper_.array()).all(); }
+  bool covers(const Vector3& u) const { return (u.array() >= lowerPoint().array()).all() && (u.array() <= upper_.array()).all(); }
 
   /// Sets e[0..6) to the interpolated error values at u, which covers() must accept.
   void evaluate(const Vector3& u, Scalar* e) const {
@@ -172,21 +172,16 @@ class TricubicLattice {
     typedef int I4 __attribute__((vector_size(16)));
     V4 lo, inverse_step;
     I4 last;
-    std::memcpy(&lo, stencil_lower_, sizeof lo);
-    std::memcpy(&inverse_step, stencil_inverse_step_, sizeof inverse_step);
+    std::memcpy(&lo, lower_, sizeof lo);
+    std::memcpy(&inverse_step, inverse_step_, sizeof inverse_step);
     std::memcpy(&last, last_cell_, sizeof last);
-    const V4 p = {u[0], u[1], u[2], stencil_lower_[3]};
+    const V4 p = {u[0], u[1], u[2], lower_[3]};
     const V4 t = (p - lo) * inverse_step;  // >= 0: covers() holds
     I4 c = __builtin_convertvector(t, I4);  // truncation, as int(t)
     c += (c > last) & (last - c);           // the last cell takes the upper face
-    const V4 f = t - __builtin_convertvector(c, V4), f2 = f * f, f3 = f2 * f;
-    // (catmullRomWeights, lane by lane.)
-    const V4 w0 = Scalar(0.5) * (-f3 + Scalar(2) * f2 - f), w1 = Scalar(0.5) * (Scalar(3) * f3 - Scalar(5) * f2 + Scalar(2));
-    const V4 w2 = Scalar(0.5) * (Scalar(-3) * f3 + Scalar(4) * f2 + f), w3 = Scalar(0.5) * (f3 - f2);
-    std::memcpy(w[0], &w0, sizeof w0);
-    std::memcpy(w[1], &w1, sizeof w1);
-    std::memcpy(w[2], &w2, sizeof w2);
-    std::memcpy(w[3], &w3, sizeof w3);
+    V4 wv[4];
+    detail::catmullRomWeights<Scalar>(V4(t - __builtin_convertvector(c, V4)), wv);
+    for (int n = 0; n < 4; ++n) std::memcpy(w[n], &wv[n], sizeof wv[n]);
     for (int a = 0; a < 3; ++a) first[a] = c[a];  // stencil nodes c .. c + 3
 #else
     for (int a = 0; a < 3; ++a) {
@@ -194,7 +189,7 @@ class TricubicLattice {
       int c = int(t);
       if (c > last_cell_[a]) c = last_cell_[a];
       Scalar wa[4];
-      detail::catmullRomWeights(t - Scalar(c), wa);
+      detail::catmullRomWeights<Scalar>(Scalar(t - Scalar(c)), wa);
       for (int n = 0; n < 4; ++n) w[n][a] = wa[n];
       first[a] = c;  // stencil nodes c .. c + 3
     }
@@ -206,19 +201,21 @@ class TricubicLattice {
 
   template <typename Other>
   TricubicLattice<Other> cast() const {
-    return TricubicLattice<Other>(lower_.template cast<Other>(), upper_.template cast<Other>(), cells_, values().template cast<Other>(),
+    return TricubicLattice<Other>(lower().template cast<Other>(), upper_.template cast<Other>(), cells_, values().template cast<Other>(),
                                   deviation_);
   }
 
  private:
-  Vector3 lower_ = -Vector3::Ones(), upper_ = Vector3::Ones();
+  Eigen::Map<const Vector3> lowerPoint() const { return Eigen::Map<const Vector3>(lower_); }
+
+  // The stencil's per-axis constants as four lanes, the fourth a dummy axis (step 0: cell 0).
+  Scalar lower_[4] = {Scalar(-1), Scalar(-1), Scalar(-1), Scalar(-1)};
+  Scalar inverse_step_[4] = {Scalar(0.5), Scalar(0.5), Scalar(0.5), Scalar(0)};
+  int last_cell_[4] = {0, 0, 0, 0};
+  Vector3 upper_ = Vector3::Ones();
   std::array<int, 3> cells_{{1, 1, 1}};
   std::array<int, 3> nodes_{{4, 4, 4}};
-  Vector3 step_ = Vector3::Constant(Scalar(2)), inverse_step_ = Vector3::Constant(Scalar(0.5));
-  // The stencil's per-axis constants as four lanes (the fourth: lower, step 0, cell 0).
-  Scalar stencil_lower_[4] = {Scalar(-1), Scalar(-1), Scalar(-1), Scalar(-1)};
-  Scalar stencil_inverse_step_[4] = {Scalar(0.5), Scalar(0.5), Scalar(0.5), Scalar(0)};
-  int last_cell_[4] = {0, 0, 0, 0};
+  Vector3 step_ = Vector3::Constant(Scalar(2));
   std::vector<Scalar> node_values_ = std::vector<Scalar>(6 * 64, Scalar(0));  ///< six a node, row i + nx (j + ny k)
   CompiledDeviation deviation_;
 };

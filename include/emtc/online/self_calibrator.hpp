@@ -437,7 +437,14 @@ class SelfCalibrator {
   static Cell cellOf(const Eigen::Vector3d& p, double size) {
     return {long(std::floor(p.x() / size)), long(std::floor(p.y() / size)), long(std::floor(p.z() / size))};
   }
-  Cell regionOf(const Eigen::Vector3d& p) const { return cellOf(p, (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region); }
+  // The edge of a change region (unit): change_region voxels.
+  double regionSize() const { return (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region; }
+  Cell regionOf(const Eigen::Vector3d& p) const { return cellOf(p, regionSize()); }
+  // The lowest corner of a change region.
+  Eigen::Vector3d regionCorner(const Cell& cell) const {
+    const double r = regionSize();
+    return Eigen::Vector3d(double(std::get<0>(cell)) * r, double(std::get<1>(cell)) * r, double(std::get<2>(cell)) * r);
+  }
 
   // One probe: the active calibration's error at a still place. A region whose probes exceed
   // the threshold change_probes times in a row has changed: reported once, its stations (and
@@ -457,9 +464,9 @@ class SelfCalibrator {
       if (!r.learnt && r.box.contains(s.measured.position)) return;
     }
     // Only where the calibration had stations: elsewhere a large error is extrapolation, not a change.
-    const double r0 = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
-    const Eigen::Vector3d lo0(double(std::get<0>(cell)) * r0, double(std::get<1>(cell)) * r0, double(std::get<2>(cell)) * r0);
-    const Eigen::AlignedBox3d near(lo0 - Eigen::Vector3d::Constant(r0), lo0 + Eigen::Vector3d::Constant(2 * r0));
+    const double r = regionSize();
+    const Eigen::Vector3d lo = regionCorner(cell);
+    const Eigen::AlignedBox3d near(lo - Eigen::Vector3d::Constant(r), lo + Eigen::Vector3d::Constant(2 * r));
     int known = 0;
     for (const Eigen::Vector3d& p : active_stations_) known += near.contains(p) ? 1 : 0;
     if (known < 2) return;
@@ -471,8 +478,6 @@ class SelfCalibrator {
     c.t = t;
     c.residual = e;
     c.threshold = threshold_;
-    const double r = (o_.pairing.voxel > 0 ? o_.pairing.voxel : 1.0) * o_.change_region;
-    const Eigen::Vector3d lo(double(std::get<0>(cell)) * r, double(std::get<1>(cell)) * r, double(std::get<2>(cell)) * r);
     c.region = Eigen::AlignedBox3d(lo, lo + Eigen::Vector3d::Constant(r));
     Eigen::AlignedBox3d grown(c.region.min() - Eigen::Vector3d::Constant(r), c.region.max() + Eigen::Vector3d::Constant(r));
     // (Not those recorded since an earlier change around them: they are of the new environment.)
@@ -501,11 +506,12 @@ class SelfCalibrator {
 
   // Moving samples in the regions being relearnt, up to `until` (EM clock), as stations.
   void collectMoving(const PoseStream& em, const PoseStream& ref, double offset, double until, std::vector<LiveStation>* out, long* replaced) {
-    std::vector<Relearning> boxes;
-    {
+    // (A copy made under the lock; copy-constructed: GCC 12 misreads an assignment's
+    // reallocation here as freeing a non-heap pointer, -Wfree-nonheap-object.)
+    const std::vector<Relearning> boxes = [this] {
       std::lock_guard<std::mutex> lock(stations_mutex_);
-      boxes = relearning_;
-    }
+      return relearning_;
+    }();
     const double from = last_moving_t_;
     last_moving_t_ = std::max(last_moving_t_, until);
     if (boxes.empty()) return;
@@ -572,10 +578,7 @@ class SelfCalibrator {
       if (now_ <= r.t + o_.relearn_s) t0 = std::min(t0, r.t);
     }
     if (std::isfinite(t0)) {
-      CalibrationTabled t;
-      t.length_unit = o_.unit;
-      t.orientation = OrientationColumns::Quaternion;
-      t.source = "held-out stations since the change";
+      CalibrationTabled t = emptyTable("held-out stations since the change");
       for (const auto& [id, s] : live_) {
         if (s.held_out && s.t > t0) t.stations.push_back(s.station);
       }
@@ -587,11 +590,17 @@ class SelfCalibrator {
     return tableOf(true);
   }
 
-  CalibrationTabled tableOf(bool held_out) const {
+  // A table of the live stations' unit and columns, without stations.
+  CalibrationTabled emptyTable(const char* source) const {
     CalibrationTabled t;
     t.length_unit = o_.unit;
     t.orientation = OrientationColumns::Quaternion;
-    t.source = held_out ? "held-out stations" : "live table";
+    t.source = source;
+    return t;
+  }
+
+  CalibrationTabled tableOf(bool held_out) const {
+    CalibrationTabled t = emptyTable(held_out ? "held-out stations" : "live table");
     std::vector<const LiveStation*> chosen;
     for (const auto& [id, s] : live_) {
       if (s.held_out == held_out) chosen.push_back(&s);
