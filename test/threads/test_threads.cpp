@@ -5,6 +5,7 @@
 // the threads also get the results a single thread gets.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <random>
@@ -111,14 +112,18 @@ TEST(Threads, TheSelfCalibratorFedCollectedRefitAndReadOnThreadsOfItsOwn) {
     }
   });
   std::vector<LiveStation> stations;
-  long superseded = 0;
+  long superseded = 0, retired = 0;
   int swaps = 0;
   std::thread worker([&] {
     for (long k = 1; k <= steps; ++k) {
       while (fed.load() < k) std::this_thread::yield();
       long s = 0;
-      for (const LiveStation& l : sc.collect(&s)) stations.push_back(l);
+      std::vector<EnvironmentChange> changes;
+      for (const LiveStation& l : sc.collect(&s, &changes)) stations.push_back(l);
       superseded += s;
+      // (Under TSan's slowdown the refits lag the stream, and a probe of a lagging calibration
+      // may report a change, which retires the stations around it.)
+      for (const EnvironmentChange& c : changes) retired += long(c.retired);
       if (sc.refitDue()) {
         sc.refitStarted();
         try {
@@ -152,11 +157,18 @@ TEST(Threads, TheSelfCalibratorFedCollectedRefitAndReadOnThreadsOfItsOwn) {
   diagnostics.join();
 
   // What one thread feeding and collecting gets (test_self_calibrator): a station per pause,
-  // never more, ids in recording order; every one collected is kept or superseded; swaps made.
-  EXPECT_GE(stations.size(), 30u);
-  EXPECT_LE(stations.size(), 46u);
+  // never more, ids in recording order; every one collected is kept, superseded or retired; swaps made.
+  // (Moving samples become stations only in a region reported changed: counted apart. The
+  // worker's windows do not end where the feeder's steps do, so a pause may be accepted again
+  // from a later window: it then supersedes itself in its voxel, and the stations kept stay one
+  // per pause.)
+  auto stillOf = [](const std::vector<LiveStation>& v) {
+    return long(std::count_if(v.begin(), v.end(), [](const LiveStation& l) { return !l.moving; }));
+  };
+  EXPECT_GE(stillOf(stations), 30);
+  EXPECT_LE(stillOf(sc.stations()), 46);
   for (std::size_t i = 1; i < stations.size(); ++i) EXPECT_EQ(stations[i].id, stations[i - 1].id + 1);
-  EXPECT_EQ(long(sc.stationCount()), long(stations.size()) - superseded);
+  EXPECT_EQ(long(sc.stationCount()), long(stations.size()) - superseded - retired);
   EXPECT_GE(swaps, 1);
   ASSERT_TRUE(sc.timeOffset());
   EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
