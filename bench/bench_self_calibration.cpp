@@ -19,6 +19,7 @@
 #include "emtc/online/self_calibrator.hpp"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
+#include "emtc/sim/self_calibration_replay.hpp"
 #include "recording_reporter.hpp"
 
 namespace {
@@ -100,21 +101,10 @@ void BM_SelfCalibrationStreamSecond(benchmark::State& state) {
   SelfCalibrationOptions o = caveNode();
   o.pairing.time_offset = rec.time_offset;
   SelfCalibrator sc(o);
-  std::size_t ie = 0, ir = 0;
+  sim::StreamFeeder feeder(rec, 0.3048);
   const double t0 = rec.em.samples.front().t;
   double t = t0;
-  auto feed = [&](double until) {
-    for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= until; ++ie) {
-      Posed p = rec.em.samples[ie].pose;
-      p.position *= 0.3048;
-      sc.addEm(rec.em.samples[ie].t, p);
-    }
-    for (; ir < rec.reference.samples.size() && rec.reference.samples[ir].t + rec.time_offset <= until; ++ir) {
-      Posed p = rec.reference.samples[ir].pose;
-      p.position *= 0.3048;
-      sc.addReference(rec.reference.samples[ir].t, p);
-    }
-  };
+  auto feed = [&](double until) { feeder.until(sc, until); };
   for (; t < t0 + 60; t += 0.5) {
     feed(t);
     sc.collect();

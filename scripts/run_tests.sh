@@ -43,6 +43,14 @@ CATKIN_CTEST_PID=$!
 # The fuzzers (clang, ASan + UBSan), 15 s each.
 (lowest; "$HERE/fuzz.sh" 15 >"$LANE/fuzz.log" 2>&1; echo $? >"$LANE/fuzz.rc") &
 FUZZ_PID=$!
+# A failure in the ROS lane exits at once: the compute lane's processes go with it, not on
+# running (and holding the cores) after the command has failed.
+descendants() { local c; for c in $(pgrep -P "$1" || true); do descendants "$c"; echo "$c"; done; }
+stop_lanes() {
+  local p
+  for p in $SANITIZED_PID $CATKIN_CTEST_PID $FUZZ_PID; do kill $(descendants "$p") "$p" 2>/dev/null || true; done
+}
+trap stop_lanes EXIT
 lane_result() {  # lane_result NAME PID: waits for it, prints its summary, fails on its failure
   wait "$2" || true
   local rc; rc=$(cat "$LANE/$1.rc" 2>/dev/null || echo 1)
@@ -87,6 +95,7 @@ stage "the library's suites (sanitized: clang, ASan + UBSan, -O2): ctest"
 lane_result sanitized $SANITIZED_PID || status=1
 grep -E "tests passed|Total Test time" "$LANE/sanitized.log" || true
 grep -E "^\[  PASSED  \]|^\[  FAILED  \]" "$LANE/sanitized.log" | tail -1 | sed 's/^/ThreadSanitizer, test_threads: /'
+trap - EXIT  # (every lane has been waited for: their ids may be reused)
 [ "$status" = 0 ] || exit 1
 # Last, alone: beside the compute lane its latencies were 20-30 times those of an idle machine.
 stage "soak, 2 minutes (16 sensors x 240 Hz, ~reload every 10 s: no drop, memory flat)"

@@ -27,20 +27,10 @@ struct Fed {
 // after each step; with `changes`, the changes reported, stopping at the first.
 Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_per_unit, std::vector<EnvironmentChange>* changes = nullptr) {
   Fed f;
-  std::size_t ie = 0, ir = 0;
+  sim::StreamFeeder feeder(rec, metres_per_unit);
   const double t0 = rec.em.samples.front().t;
-  for (double t = t0 + 0.5; ie < rec.em.samples.size() && !(changes && !changes->empty()); t += 0.5) {
-    for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= t; ++ie) {
-      Posed p = rec.em.samples[ie].pose;
-      p.position *= metres_per_unit;
-      sc.addEm(rec.em.samples[ie].t, p);
-    }
-    // The reference arrives on its own clock: the samples whose EM-clock time has passed.
-    for (; ir < rec.reference.samples.size() && rec.reference.samples[ir].t + rec.time_offset <= t; ++ir) {
-      Posed p = rec.reference.samples[ir].pose;
-      p.position *= metres_per_unit;
-      sc.addReference(rec.reference.samples[ir].t, p);
-    }
+  for (double t = t0 + 0.5; !feeder.done() && !(changes && !changes->empty()); t += 0.5) {
+    feeder.until(sc, t);
     for (const LiveStation& s : sc.collect(nullptr, changes)) f.stations.push_back(s);
     ++f.calls;
   }
@@ -106,6 +96,41 @@ TEST(SelfCalibrator, StationsAccrueFromEndedPausesWithTheClockOffsetFoundLive) {
   EXPECT_EQ(held, f.stations.size() / 5);
 }
 
+// The node's worker collects on wall time, not at the stream's steps, and the reference comes
+// late (an optical tracker's latency, a tf buffer, EM and reference callbacks apart): each pause
+// must still become one station, once, at the same time wherever the calls fall, and a
+// recording without metal must report no change (a pause accepted or probed twice did both).
+TEST(SelfCalibrationReplay, EachPauseOnceWhereverTheWorkersCallsFallAndHoweverLateTheReferenceComes) {
+  const sim::ReferenceRecording& rec = recording();
+  const std::vector<std::pair<double, double>> timings = {{0, 0}, {0.5, 0}, {0.5, 0.3}, {0.5, 0.7}};  // (jitter, lag) s
+  std::vector<std::vector<LiveStation>> runs;
+  std::vector<std::size_t> kept;
+  for (const auto& [jitter, lag] : timings) {
+    SelfCalibrator sc(caveOptions());
+    sim::ReplayOptions ro;
+    ro.collect_jitter_s = jitter;
+    ro.reference_lag_s = lag;
+    ro.jitter_seed = 7;
+    ro.fit_latency_s = 0;
+    const sim::ReplayResult run = sim::replaySelfCalibration(sc, rec, 0.3048, ro);
+    EXPECT_FALSE(run.swaps.empty()) << "jitter " << jitter << " s, lag " << lag << " s";
+    EXPECT_TRUE(run.changes.empty()) << run.changes.size() << " false alarms; jitter " << jitter << " s, lag " << lag << " s";
+    EXPECT_GE(run.collected.size(), 30u);
+    EXPECT_LE(run.collected.size(), 46u);  // 45 places and the start
+    kept.push_back(sc.stationCount());
+    runs.push_back(run.collected);
+  }
+  for (std::size_t k = 1; k < runs.size(); ++k) {
+    EXPECT_EQ(kept[k], kept[0]);
+    ASSERT_EQ(runs[k].size(), runs[0].size()) << "jitter " << timings[k].first << " s, lag " << timings[k].second << " s";
+    for (std::size_t i = 0; i < runs[0].size(); ++i) {
+      EXPECT_EQ(runs[k][i].t, runs[0][i].t) << i;  // the pause's end, sample for sample
+      // The same samples averaged, up to the jump limits (pooled over each call's window).
+      EXPECT_LT((runs[k][i].station.measured.position - runs[0][i].station.measured.position).norm(), 1e-4) << i;
+    }
+  }
+}
+
 TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheSameStations) {
   const auto& rec = recording();
   SelfCalibrator sc(caveOptions());
@@ -166,8 +191,8 @@ TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
 }
 
 // A steel object added beside the walked volume: the same walk again (same unknowns, path and
-// noise), with a dipole at one corner. A change is reported, in a region near the object, only
-// after it came; the walk without it reports none.
+// noise) reports nothing; then a dipole at one corner and a walk in the part of the volume
+// nearest it. A change is reported, in a region near the object, only after it came.
 TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   sim::Scenario scene = sim::makeScenario("cave", 1);
   sim::ReferenceRecordingOptions o;
@@ -195,6 +220,13 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   d.polarisability = r * r * r * Eigen::Matrix3d::Identity();
   scene.tracker.metal.dipoles.push_back(d);
   o.em_clock_start = same.em.samples.back().t + 5;
+  // The walk with the metal works in the eighth of the box nearest it: a change is two pauses
+  // near it (not two looks at one pause), which a walk over the whole box may not make.
+  const Eigen::Vector3d lo = box.min() + 0.05 * box.sizes(), hi = box.max() - 0.05 * box.sizes();
+  const Eigen::Vector3d towards = (metal - box.center()).cwiseSign();
+  Eigen::AlignedBox3d octant(lo, hi);
+  for (int a = 0; a < 3; ++a) (towards[a] > 0 ? octant.min()[a] : octant.max()[a]) = box.center()[a];
+  o.walk_box = octant;
   std::mt19937 rng3(11);
   const sim::ReferenceRecording changed = sim::recordReferenceStreams(scene, o, rng3);
   changes.clear();
@@ -208,9 +240,12 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::printf("change reported %.1f s into the walk with the metal, region centre %.2f ft from it\n",
               changes[0].t - changed.em.samples.front().t, (changes[0].region.center() - metal).norm());
 
-  // Relearning: the rest of the walk (feed skips what was fed: out of order for the streams).
+  // Relearning: the rest of the walk for as long as the change is relearnt (feed skips what was
+  // fed: out of order for the streams); after relearn_s a new change may retire anything.
   const EnvironmentChange first_change = changes[0];
-  const Fed rest = feed(sc, changed, 0.3048);
+  const sim::ReferenceRecording relearnt =
+      sim::cutRecording(changed, 0, first_change.t - changed.em.samples.front().t + caveOptions().relearn_s);
+  const Fed rest = feed(sc, relearnt, 0.3048);
   auto grownBox = [](const EnvironmentChange& c) {
     const Eigen::Vector3d r = c.region.sizes();
     return Eigen::AlignedBox3d(c.region.min() - r, c.region.max() + r);
@@ -251,7 +286,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
 
   // While relearning, a candidate is judged on the held-out stations recorded since the earliest
   // change still being relearnt, the active calibration on the same ones.
-  const double now = changed.em.samples.back().t;
+  const double now = relearnt.em.samples.back().t;
   double since = INFINITY;
   for (const EnvironmentChange& c : sc.changedRegions()) {
     if (now <= c.t + caveOptions().relearn_s) since = std::min(since, c.t);

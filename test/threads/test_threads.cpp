@@ -16,6 +16,7 @@
 #include "emtc/online/self_calibrator.hpp"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
+#include "emtc/sim/self_calibration_replay.hpp"
 #include "test_support.hpp"
 
 using namespace emtc;
@@ -94,25 +95,20 @@ TEST(Threads, TheSelfCalibratorFedCollectedRefitAndReadOnThreadsOfItsOwn) {
   std::atomic<bool> done{false};
 
   std::thread feeder([&] {
-    std::size_t ie = 0, ir = 0;
+    sim::StreamFeeder feed(rec, 0.3048);
     for (long k = 1; k <= steps; ++k) {
       while (fed.load() - collected.load() >= 2) std::this_thread::yield();  // at most 1 s ahead of the worker
+      // The EM stream first, the reference after it, as two tf callbacks would: the worker may
+      // collect between them, and its calls fall anywhere in the streams.
       const double t = t0 + double(k) * step;
-      for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= t; ++ie) {
-        Posed p = rec.em.samples[ie].pose;
-        p.position *= 0.3048;
-        sc.addEm(rec.em.samples[ie].t, p);
-      }
-      for (; ir < rec.reference.samples.size() && rec.reference.samples[ir].t + rec.time_offset <= t; ++ir) {
-        Posed p = rec.reference.samples[ir].pose;
-        p.position *= 0.3048;
-        sc.addReference(rec.reference.samples[ir].t, p);
-      }
+      feed.emUntil(sc, t);
+      std::this_thread::yield();
+      feed.referenceUntil(sc, t);
       fed.store(k);
     }
   });
   std::vector<LiveStation> stations;
-  long superseded = 0, retired = 0;
+  long superseded = 0, changes_reported = 0;
   int swaps = 0;
   std::thread worker([&] {
     for (long k = 1; k <= steps; ++k) {
@@ -121,9 +117,9 @@ TEST(Threads, TheSelfCalibratorFedCollectedRefitAndReadOnThreadsOfItsOwn) {
       std::vector<EnvironmentChange> changes;
       for (const LiveStation& l : sc.collect(&s, &changes)) stations.push_back(l);
       superseded += s;
-      // (Under TSan's slowdown the refits lag the stream, and a probe of a lagging calibration
-      // may report a change, which retires the stations around it.)
-      for (const EnvironmentChange& c : changes) retired += long(c.retired);
+      // (None expected: before each pause was probed once, one accepted or probed again from a
+      // later window, the reference not yet in, reported changes here under TSan's slowdown.)
+      changes_reported += long(changes.size());
       if (sc.refitDue()) {
         sc.refitStarted();
         try {
@@ -156,19 +152,26 @@ TEST(Threads, TheSelfCalibratorFedCollectedRefitAndReadOnThreadsOfItsOwn) {
   worker.join();
   diagnostics.join();
 
-  // What one thread feeding and collecting gets (test_self_calibrator): a station per pause,
-  // never more, ids in recording order; every one collected is kept, superseded or retired; swaps made.
-  // (Moving samples become stations only in a region reported changed: counted apart. The
-  // worker's windows do not end where the feeder's steps do, so a pause may be accepted again
-  // from a later window: it then supersedes itself in its voxel, and the stations kept stay one
-  // per pause.)
-  auto stillOf = [](const std::vector<LiveStation>& v) {
-    return long(std::count_if(v.begin(), v.end(), [](const LiveStation& l) { return !l.moving; }));
-  };
-  EXPECT_GE(stillOf(stations), 30);
-  EXPECT_LE(stillOf(sc.stations()), 46);
+  // What one thread feeding and collecting gets: the same pauses, at the same times, each
+  // once, wherever the worker's calls fell in the streams; no change (the recording has none);
+  // ids in recording order; every one collected is kept or superseded; swaps made.
+  SelfCalibrator alone(o);
+  sim::StreamFeeder feed(rec, 0.3048);
+  std::vector<LiveStation> expected;
+  for (long k = 1; k <= steps; ++k) {
+    feed.until(alone, t0 + double(k) * step);
+    for (const LiveStation& l : alone.collect()) expected.push_back(l);
+  }
+  EXPECT_EQ(changes_reported, 0) << "a change reported on a recording without one";
+  ASSERT_EQ(stations.size(), expected.size());
+  for (std::size_t i = 0; i < stations.size(); ++i) {
+    EXPECT_EQ(stations[i].t, expected[i].t) << i;
+    EXPECT_FALSE(stations[i].moving) << i;
+  }
+  EXPECT_GE(stations.size(), 30u);
+  EXPECT_LE(stations.size(), 46u);  // 45 places and the start
   for (std::size_t i = 1; i < stations.size(); ++i) EXPECT_EQ(stations[i].id, stations[i - 1].id + 1);
-  EXPECT_EQ(long(sc.stationCount()), long(stations.size()) - superseded - retired);
+  EXPECT_EQ(long(sc.stationCount()), long(stations.size()) - superseded);
   EXPECT_GE(swaps, 1);
   ASSERT_TRUE(sc.timeOffset());
   EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);

@@ -39,9 +39,11 @@ struct SelfCalibrationOptions {
   int holdout_every = 5;                ///< every 5th station is held out: the candidates are judged on them
   std::size_t holdout_recent = 60;      ///< the most recent held-out stations judge
   /// Change detection: a region is a cube of change_region voxels; a change is reported when
-  /// change_probes consecutive still probes there exceed change_factor times the 90th percentile
-  /// of the active calibration's errors on its held-out stations, in a region where the active
-  /// calibration had at least 2 stations (the region and its neighbours).
+  /// change_probes consecutive pauses there or in its neighbours, the last there (each probed
+  /// once, when it has ended), exceed change_factor times the 90th percentile
+  /// of the active calibration's errors on its held-out stations (grown away from its stations
+  /// as the error model grows, error_model.hpp), in a region where the active calibration had at
+  /// least 2 stations (the region and its neighbours).
   int change_region = 3;
   int change_probes = 2;
   double change_factor = 2.5;
@@ -143,11 +145,14 @@ class SelfCalibrator {
     if (em.samples.size() < 10 || ref.samples.size() < 10) return out;
     updateOffset(em, ref);
     if (!offset_) return out;
-    // Pair only the recent window; a segment counts once it has ended (a moving or missing
-    // sample after it), so that a pause in progress is not cut in two. The window reaches back
-    // to where the last one began, so that nothing kept goes unpaired: the first call with a
-    // clock offset pairs all that is kept, and the pauses of the wait for the offset (30 s of
-    // both streams) are stations too.
+    // Pair only the recent window. A pause counts once it has ended (motion, an EM gap or another
+    // pause after it: pairStreams says which), and once: by its last still sample, which later
+    // windows see the same however the worker's calls fall against the streams (a pause in
+    // progress, or one whose reference has not all arrived, waits; a pause longer than the
+    // window is cut at its start, not at its end). The window reaches back to
+    // where the last one began, so that nothing kept goes unpaired: the first call with a clock
+    // offset pairs all that is kept, and the pauses of the wait for the offset (30 s of both
+    // streams) are stations too.
     const double end = em.end();
     {
       std::lock_guard<std::mutex> lock(stations_mutex_);
@@ -157,32 +162,32 @@ class SelfCalibrator {
     next_window_start_ = end - o_.window_s;
     PairingOptions po = o_.pairing;
     po.time_offset = *offset_;
-    po.keep_recent = true;
-    for (std::size_t i = 0; i < em.samples.size(); ++i) em.samples[i].line = long(i);
+    po.one_per_voxel = false;  // every pause, in order: accept() keeps the latest per voxel
     CalibrationTabled paired;
+    PairingReport r;
     try {
-      PairingReport r;
       paired = pairStreams(em, ref, po, &r);
     } catch (const InputError&) {
       return out;  // nothing still in the window, or no overlap yet
     }
-    // Probes: every still segment of the window, ended or in progress, against the active
-    // calibration (a pause in progress is probed again at each call, with more samples).
-    for (const Stationd& s : paired.stations) {
-      const double t = em.samples[std::size_t(s.line)].t;
-      if (t > last_probe_t_) probe(s, t, changes);
+    std::vector<std::size_t> fresh;  // the pauses ended since the last call
+    for (std::size_t i = 0; i < paired.stations.size(); ++i) {
+      const StationSegment& g = r.station_segments[i];
+      if (g.ended && g.end > last_segment_end_) fresh.push_back(i);
     }
-    if (!paired.stations.empty()) last_probe_t_ = std::max(last_probe_t_, em.samples[std::size_t(paired.stations.back().line)].t);
+    // Probes first, each pause once, with all its samples: a change retires the stations
+    // recorded before it, not the new ones that showed it.
+    for (std::size_t i : fresh) probe(paired.stations[i], r.station_segments[i].end, changes);
     long replaced = 0;
-    for (const Stationd& s : paired.stations) {
-      const double t = em.samples[std::size_t(s.line)].t;
-      if (!(t > last_accepted_t_) || t > end - po.still_window) continue;
+    for (std::size_t i : fresh) {
       const std::size_t before = stationCount();
-      out.push_back(accept(s, t));
+      out.push_back(accept(paired.stations[i], r.station_segments[i].end));
       if (stationCount() == before) ++replaced;
+      last_segment_end_ = r.station_segments[i].end;
     }
-    if (!out.empty()) last_accepted_t_ = out.back().t;
-    if (o_.relearn_moving) collectMoving(em, ref, *offset_, end - po.still_window, &out, &replaced);
+    // Moving samples up to where both streams are in, less the still window their speeds need.
+    const double paired_end = std::min(end, ref.end() + *offset_);
+    if (o_.relearn_moving) collectMoving(em, ref, *offset_, paired_end - po.still_window, &out, &replaced);
     if (superseded) *superseded = replaced;
     return out;
   }
@@ -287,8 +292,22 @@ class SelfCalibrator {
     active_stations_.clear();
     for (const auto& [id, l] : live_) active_stations_.push_back(l.station.measured.position);
     changed_.clear();
-    strikes_.clear();
+    // (Strikes stay: they are pauses the calibrations in use missed, and the next pause there
+    // is judged by this one; one that has learnt the place clears them there.)
     threshold_ = NAN;
+    active_spacing_ = NAN;
+    {
+      std::vector<double> d;  // each station's distance to its nearest (the error model's spacing)
+      for (std::size_t i = 0; i < active_stations_.size(); ++i) {
+        double best = INFINITY;
+        for (std::size_t j = 0; j < active_stations_.size(); ++j) {
+          const double dij = (active_stations_[i] - active_stations_[j]).norm();
+          if (j != i && dij > 0) best = std::min(best, dij);
+        }
+        if (std::isfinite(best)) d.push_back(best);
+      }
+      if (!d.empty()) active_spacing_ = hand_eye_detail::median(d);
+    }
     if (!active_ || !active_->registration()) return;
     std::vector<double> e;
     for (const Stationd& s : tableOf(true).stations) e.push_back(stationError(*active_, s));
@@ -327,6 +346,7 @@ class SelfCalibrator {
     relearning_.clear();
     strikes_.clear();
     threshold_ = NAN;
+    active_spacing_ = NAN;
   }
 
   /// Mean position error of `cal` (through its registration) on `table`'s stations, unit.
@@ -470,14 +490,37 @@ class SelfCalibrator {
     int known = 0;
     for (const Eigen::Vector3d& p : active_stations_) known += near.contains(p) ? 1 : 0;
     if (known < 2) return;
+    // The threshold where the probe is: the calibration's own error grows away from its
+    // stations as the error model has it (error_model.hpp: by sqrt((1 + (d/s)^2) / 2) at
+    // distance d from the nearest, s the stations' spacing), so a young calibration's sparse
+    // parts do not look changed.
+    double d_near = INFINITY;
+    for (const Eigen::Vector3d& p : active_stations_) d_near = std::min(d_near, (p - s.measured.position).norm());
+    const double sparse = std::isfinite(active_spacing_) && active_spacing_ > 0 ? std::sqrt((1 + std::pow(d_near / active_spacing_, 2)) / 2) : 1.0;
+    const double threshold = threshold_ * std::max(1.0, sparse);
+    // Two pauses in a row (not two looks at one pause: each is probed once, when it has ended)
+    // must show it, the last in the region and the one before in it or a neighbour: new metal
+    // moves readings smoothly over more than one region, and one pause may be a fluke (an
+    // optical mismatch, a bumped marker). A good pause clears its neighbourhood.
     const double e = stationError(*active_, s);
-    int& strikes = strikes_[cell];
-    strikes = e > threshold_ ? strikes + 1 : 0;
-    if (strikes < o_.change_probes) return;
+    const bool strike = e > threshold;
+    const auto neighbourhood = [&](auto&& f) {
+      for (long dx = -1; dx <= 1; ++dx)
+        for (long dy = -1; dy <= 1; ++dy)
+          for (long dz = -1; dz <= 1; ++dz) f(Cell{std::get<0>(cell) + dx, std::get<1>(cell) + dy, std::get<2>(cell) + dz});
+    };
+    neighbourhood([&](const Cell& n) {
+      if (strike) {
+        ++strikes_[n];
+      } else {
+        strikes_.erase(n);
+      }
+    });
+    if (!strike || strikes_[cell] < o_.change_probes) return;
     EnvironmentChange c;
     c.t = t;
     c.residual = e;
-    c.threshold = threshold_;
+    c.threshold = threshold;
     c.region = Eigen::AlignedBox3d(lo, lo + Eigen::Vector3d::Constant(r));
     Eigen::AlignedBox3d grown(c.region.min() - Eigen::Vector3d::Constant(r), c.region.max() + Eigen::Vector3d::Constant(r));
     // (Not those recorded since an earlier change around them: they are of the new environment.)
@@ -500,7 +543,7 @@ class SelfCalibrator {
     fitted_since_ = o_.refit_every;  // refit as soon as new stations come
     if (o_.relearn_s > 0) relearning_.push_back({grown, t, false});
     changed_.push_back(c);
-    strikes_.erase(cell);
+    neighbourhood([&](const Cell& n) { strikes_.erase(n); });
     if (changes) changes->push_back(c);
   }
 
@@ -620,12 +663,12 @@ class SelfCalibrator {
   std::optional<double> offset_;
   std::vector<std::pair<double, double>> estimates_;  ///< (span, offset) of each estimate
   double last_offset_at_ = -1e300;
-  double last_accepted_t_ = -1e300;
+  double last_segment_end_ = -1e300;  ///< EM clock: the last still sample of the last pause accepted
   double next_window_start_ = -1e300;  ///< EM clock: where the next collect's window begins at the latest
-  double last_probe_t_ = -1e300;
   double last_moving_t_ = -1e300;  ///< EM clock: moving samples up to here have been considered
   double now_ = -1e300;            ///< EM clock: the end of the streams at the last collect()
   std::vector<Eigen::Vector3d> active_stations_;  ///< where the stations were when the active calibration was set
+  double active_spacing_ = NAN;                   ///< their median distance to the nearest, unit
   double threshold_ = NAN;
   std::map<Cell, int> strikes_;
   std::vector<EnvironmentChange> changed_;

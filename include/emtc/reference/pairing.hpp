@@ -6,9 +6,12 @@
 //      than max_gap and never extrapolated;
 //   3. still samples: both streams' speed and rotation rate, over a window around the sample,
 //      below the limits (moving samples carry every millisecond of latency error);
-//   4. still segments (consecutive still samples), split where the sensor leaves the voxel it
-//      started in; within a segment, samples farther from the segment's median than the noise
-//      allows (an EM jump, an optical mismatch) are rejected, and the rest averaged;
+//   4. still segments (still samples without a moving one between), split where the sensor
+//      leaves the voxel it started in; a segment bridges samples that cannot be judged (the
+//      reference missing or too sparse around them) while the EM stream shows no motion, so
+//      that an optical dropout does not cut a pause in two; within a segment, samples farther
+//      from the segment's median than the noise allows (an EM jump, an optical mismatch) are
+//      rejected, and the rest averaged;
 //   5. at most one station per voxel: the longest segment there (the least noisy average), or
 //      the most recent.
 #pragma once
@@ -37,9 +40,18 @@ struct PairingOptions {
   double still_window = 0.2;   ///< s, the speeds are averaged over this window around a sample
   double voxel = 0.02;         ///< length unit; <= 0: every segment is a station
   bool keep_recent = false;    ///< per voxel the most recent segment (default: the longest)
+  bool one_per_voxel = true;   ///< false: every segment a station (still split at voxel borders)
   int min_samples = 5;         ///< a segment with fewer (after rejection) makes no station
   double jump_sigmas = 5;      ///< rejection limit within a segment, in robust sigmas of the noise
   TimeAlignmentOptions alignment;
+};
+
+/// The still segment a station was averaged over, EM clock.
+struct StationSegment {
+  double start = 0, end = 0;  ///< s: its first and last still sample (rejected ones included)
+  /// Whether it is over: a moving sample, an EM gap or another segment follows it. A segment at
+  /// the end of the streams (the sensor may still be there, the reference not yet in) is not.
+  bool ended = false;
 };
 
 struct PairingReport {
@@ -53,6 +65,7 @@ struct PairingReport {
   std::map<std::string, long> rejected;  ///< by reason: no_reference, gap, moving, jump, short_segment, superseded
   long segments = 0;
   long stations = 0;
+  std::vector<StationSegment> station_segments;  ///< of each station of the table, in its order
   Eigen::AlignedBox3d volume;  ///< of the stations' EM positions
   double overlap_s = 0;        ///< common time of the streams at the offset
 };
@@ -117,15 +130,34 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
     if (!at[i]) ++r.rejected["gap"];
   }
   // 3. Still: speed and rotation rate over the window, both streams (the reference as paired).
+  // A sample the reference cannot judge (missing around it) is still moving when the EM stream
+  // alone shows it: only unjudged samples with a still EM stream may lie inside a segment.
+  enum State : char { Unjudged, Still, Moving };
   const double h = o.still_window / 2, rad = EIGEN_PI / 180;
-  std::vector<char> still(n, 0);
+  std::vector<char> state(n, Unjudged);
+  auto emMoving = [&](std::size_t lo, std::size_t hi) {
+    const double span = em.samples[hi].t - em.samples[lo].t;
+    if (hi <= lo || !(span > 0.5 * o.still_window)) return false;  // too little to tell
+    return (em.samples[hi].pose.position - em.samples[lo].pose.position).norm() / span > o.still_speed ||
+           rotationAngle(em.samples[hi].pose.orientation, em.samples[lo].pose.orientation) / span > o.still_rate * rad;
+  };
   for (std::size_t i = 0, lo = 0, hi = 0; i < n; ++i) {
-    if (!at[i]) continue;
     const double t = em.samples[i].t;
     while (em.samples[lo].t < t - h) ++lo;
     while (hi + 1 < n && em.samples[hi + 1].t <= t + h) ++hi;
+    // Judged only on a whole window: at the ends of the streams a half window's noise would
+    // call a pause moving, and a live window would judge its newest samples otherwise later.
+    if (t - h < em.samples.front().t || t + h > em.samples.back().t) {
+      if (at[i]) ++r.rejected["moving"];  // (a sample without the reference is counted as such above)
+      continue;
+    }
+    if (!at[i]) {
+      if (emMoving(lo, hi)) state[i] = Moving;
+      continue;
+    }
     if (hi <= lo || !at[lo] || !at[hi]) {
       ++r.rejected["moving"];  // not enough around it to call it still
+      if (emMoving(lo, hi)) state[i] = Moving;
       continue;
     }
     const double span = em.samples[hi].t - em.samples[lo].t;
@@ -138,31 +170,58 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
     const double v_ref = (at[hi]->position - at[lo]->position).norm() / span;
     const double w_ref = rotationAngle(at[hi]->orientation, at[lo]->orientation) / span;
     if (v_em <= o.still_speed && v_ref <= o.still_speed && w_em <= o.still_rate * rad && w_ref <= o.still_rate * rad) {
-      still[i] = 1;
+      state[i] = Still;
       ++r.still;
     } else {
+      state[i] = Moving;
       ++r.rejected["moving"];
     }
   }
-  // 4. Segments: runs of still samples without a gap, within the voxel they started in.
-  auto voxelOf = [&](const Eigen::Vector3d& p) {
-    if (!(o.voxel > 0)) return std::make_tuple(0L, 0L, 0L);
-    return std::make_tuple(long(std::floor(p.x() / o.voxel)), long(std::floor(p.y() / o.voxel)), long(std::floor(p.z() / o.voxel)));
-  };
+  // 4. Segments: still samples without motion or an EM gap between them, within half a voxel
+  // of their mean so far (a slow drift below the speed limits is cut every voxel or so; a
+  // distance, not the grid's cells, so that noise across a cell's face does not cut a pause
+  // sitting on it). Motion is a run of moving samples lasting at least half the still window: any
+  // real motion shows in every window around it (a run a window long), while the noise of a
+  // pause makes isolated moving samples near the limits, which must not cut it in pieces.
   struct Segment {
     std::vector<std::size_t> samples;
+    bool ended = false;
   };
   std::vector<Segment> segments;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();  // of the open segment's positions
+  auto near = [&](const Eigen::Vector3d& p) {
+    return !(o.voxel > 0) || (p - sum / double(segments.back().samples.size())).norm() <= 0.5 * o.voxel;
+  };
+  bool open = false;  // the last segment may still grow: nothing since its last sample ended it
+  double moving_from = NAN;  // the first moving sample since the open segment's last still one
+  // A segment is over only where both streams are in with a whole window: before that, the
+  // reference yet to come may show its samples still (a live window's newest samples).
+  const double judged_until = std::min(em.samples.back().t, ref.end() + off) - h;
+  auto close = [&](double t) {
+    segments.back().ended = t <= judged_until;
+    open = false;
+  };
   for (std::size_t i = 0; i < n; ++i) {
-    if (!still[i]) continue;
-    const bool extend = !segments.empty() && segments.back().samples.back() + 1 == i &&
-                        em.samples[i].t - em.samples[i - 1].t <= o.max_gap &&
-                        voxelOf(em.samples[i].pose.position) == voxelOf(em.samples[segments.back().samples.front()].pose.position);
-    if (extend) {
-      segments.back().samples.push_back(i);
-    } else {
-      segments.push_back({{i}});
+    const double t = em.samples[i].t;
+    if (open && t - em.samples[i - 1].t > o.max_gap) close(t);
+    if (open && state[i] == Moving) {
+      if (std::isnan(moving_from)) moving_from = t;
+      if (t - moving_from >= h) close(t);
+      continue;
     }
+    if (state[i] != Still) continue;
+    const Eigen::Vector3d& p = em.samples[i].pose.position;
+    if (open && near(p)) {
+      segments.back().samples.push_back(i);
+      sum += p;
+      moving_from = NAN;
+      continue;
+    }
+    if (open) close(t);
+    segments.push_back({{i}, false});
+    sum = p;
+    open = true;
+    moving_from = NAN;
   }
   r.segments = long(segments.size());
   // The noise: pooled robust spread of samples about their segment's median, per stream.
@@ -180,11 +239,16 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
   const double floor_dev = 1e-9 * std::max(1.0, em.samples.front().pose.position.norm());
   const double lim_em = o.jump_sigmas * std::max(1.4826 * hand_eye_detail::median(dev_em), floor_dev);
   const double lim_ref = o.jump_sigmas * std::max(1.4826 * hand_eye_detail::median(dev_ref), floor_dev);
+  auto voxelOf = [&](const Eigen::Vector3d& p) {
+    if (!(o.voxel > 0)) return std::make_tuple(0L, 0L, 0L);
+    return std::make_tuple(long(std::floor(p.x() / o.voxel)), long(std::floor(p.y() / o.voxel)), long(std::floor(p.z() / o.voxel)));
+  };
   // Averaged stations, then one per voxel.
   struct Candidate {
     Stationd station;
     std::size_t count = 0;
     double t = 0;
+    StationSegment segment;
   };
   std::map<std::tuple<long, long, long>, Candidate> by_voxel;
   std::vector<Candidate> all;
@@ -212,12 +276,13 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
     Candidate c;
     c.count = pe.size();
     c.t = last_t;
+    c.segment = {em.samples[segments[s].samples.front()].t, em.samples[segments[s].samples.back()].t, segments[s].ended};
     Eigen::Vector3d me = Eigen::Vector3d::Zero(), mr = Eigen::Vector3d::Zero();
     for (std::size_t k = 0; k < pe.size(); ++k) me += pe[k], mr += pr[k];
     c.station.measured = Posed(pairing_detail::meanRotation(qe), me / double(pe.size()));
     c.station.true_pose = Posed(pairing_detail::meanRotation(qr), mr / double(pr.size()));
     c.station.line = last_line;  // the EM file's line of the segment's last sample
-    if (o.voxel <= 0) {
+    if (o.voxel <= 0 || !o.one_per_voxel) {
       all.push_back(c);
       continue;
     }
@@ -239,6 +304,7 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
   table.orientation = OrientationColumns::Quaternion;
   for (const Candidate& c : all) {
     table.stations.push_back(c.station);
+    r.station_segments.push_back(c.segment);
     r.volume.extend(c.station.measured.position);
   }
   r.stations = long(table.size());

@@ -8,6 +8,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <random>
 #include <vector>
 
 #include "emtc/online/self_calibrator.hpp"
@@ -23,6 +24,45 @@ struct ReplayOptions {
   double fit_latency_s = 4.0;
   double window_s = 10;    ///< error windows along the path
   double until_s = std::numeric_limits<double>::infinity();  ///< stop after this much of the recording
+  /// The node's worker runs on wall time, not at the stream's steps: each collect() comes up to
+  /// this much after its step (uniform, seeded by jitter_seed), with the EM stream fed up to then.
+  double collect_jitter_s = 0;
+  /// The reference arrives this much after its EM-clock time (the optical tracker's latency, a
+  /// tf buffer, a slow network), s.
+  double reference_lag_s = 0;
+  unsigned jitter_seed = 1;
+};
+
+/// Streams a recording into a SelfCalibrator as tf carries it: scene units converted to metres,
+/// each stream with its own stamps, the reference once its EM-clock time has passed.
+class StreamFeeder {
+ public:
+  StreamFeeder(const ReferenceRecording& rec, double metres_per_unit) : rec_(rec), metres_per_unit_(metres_per_unit) {}
+  /// The EM samples stamped up to t (EM clock).
+  void emUntil(SelfCalibrator& sc, double t) {
+    for (; ie_ < rec_.em.samples.size() && rec_.em.samples[ie_].t <= t; ++ie_) sc.addEm(rec_.em.samples[ie_].t, inMetres(rec_.em.samples[ie_].pose));
+  }
+  /// The reference samples whose EM-clock time is up to t.
+  void referenceUntil(SelfCalibrator& sc, double t) {
+    for (; ir_ < rec_.reference.samples.size() && rec_.reference.samples[ir_].t + rec_.time_offset <= t; ++ir_) {
+      sc.addReference(rec_.reference.samples[ir_].t, inMetres(rec_.reference.samples[ir_].pose));
+    }
+  }
+  void until(SelfCalibrator& sc, double t) {
+    emUntil(sc, t);
+    referenceUntil(sc, t);
+  }
+  /// Whether every EM sample has been fed.
+  bool done() const { return ie_ >= rec_.em.samples.size(); }
+
+ private:
+  Posed inMetres(Posed p) const {
+    p.position *= metres_per_unit_;
+    return p;
+  }
+  const ReferenceRecording& rec_;
+  double metres_per_unit_;
+  std::size_t ie_ = 0, ir_ = 0;
 };
 
 /// Mean errors of the EM readings against the truth in [t0, t1): raw and through the calibration
@@ -44,6 +84,7 @@ struct ReplayResult {
   std::vector<ReplayWindow> windows;
   std::vector<ReplaySwap> swaps;
   std::vector<EnvironmentChange> changes;  ///< t on the EM clock
+  std::vector<LiveStation> collected;      ///< every station collect() returned, in order
   /// (from s after the start, calibration): the calibration in use from then on.
   std::vector<std::pair<double, std::shared_ptr<const Calibrationd>>> active;
   std::size_t refits = 0;
@@ -121,7 +162,9 @@ inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRec
   ReplayResult out;
   if (rec.em.samples.empty()) return out;
   const double start = rec.em.samples.front().t;
-  std::size_t ie = 0, ir = 0;
+  StreamFeeder feeder(rec, metres_per_unit);
+  std::mt19937 jitter(o.jitter_seed);
+  std::uniform_real_distribution<double> late(0, std::max(0.0, o.collect_jitter_s));
   std::optional<CalibrationCandidate> pending;  // fitting "in the background"
   double pending_ready = 0;
   const auto swapIn = [&](const CalibrationCandidate& c, double s) {
@@ -130,23 +173,16 @@ inline ReplayResult replaySelfCalibration(SelfCalibrator& sc, const ReferenceRec
     out.swaps.push_back({s, c.stations, c.holdout_error, c.fit_seconds, sc.changeThreshold()});
   };
   if (const auto a = sc.active()) out.active.push_back({0.0, a});
-  for (double t = start + o.step_s; ie < rec.em.samples.size() && t - start <= o.until_s + 1e-9; t += o.step_s) {
-    for (; ie < rec.em.samples.size() && rec.em.samples[ie].t <= t; ++ie) {
-      Posed p = rec.em.samples[ie].pose;
-      p.position *= metres_per_unit;
-      sc.addEm(rec.em.samples[ie].t, p);
-    }
-    for (; ir < rec.reference.samples.size() && rec.reference.samples[ir].t + rec.time_offset <= t; ++ir) {
-      Posed p = rec.reference.samples[ir].pose;
-      p.position *= metres_per_unit;
-      sc.addReference(rec.reference.samples[ir].t, p);
-    }
+  for (double t = start + o.step_s; !feeder.done() && t - start <= o.until_s + 1e-9; t += o.step_s) {
+    const double now = t + (o.collect_jitter_s > 0 ? late(jitter) : 0.0);
+    feeder.emUntil(sc, now);
+    feeder.referenceUntil(sc, now - o.reference_lag_s);
     if (pending && t - start >= pending_ready) {
       if (pending->better()) swapIn(*pending, t - start);
       pending.reset();
     }
     std::vector<EnvironmentChange> changes;
-    sc.collect(nullptr, &changes);
+    for (LiveStation& l : sc.collect(nullptr, &changes)) out.collected.push_back(std::move(l));
     out.changes.insert(out.changes.end(), changes.begin(), changes.end());
     if (!pending && sc.refitDue()) {
       sc.refitStarted();
