@@ -380,10 +380,11 @@ TEST(SelfCalibrationReplay, AfterSixtySecondsOfUseWithinFifteenPercentOfPairingA
                 "offline %.4f ft (live/offline %.3f); rotation raw %.2f, live %.2f, offline %.2f deg\n",
                 live.swaps.size(), live.swaps.front().t, sc.stationCount(), ref ? "reference" : "tracker-frame truth", l.raw,
                 l.corrected, f.corrected, l.corrected / f.corrected, l.raw_deg, l.corrected_deg, f.corrected_deg);
-    // Issue 12's target is live within 15% of offline after 60 s; measured 1.154 against the
-    // reference (1.48 before the first collect with an offset paired all that is kept; the
-    // calibration in use at 60 s was fitted at its last swap, on fewer stations: see the
-    // README). These bounds guard what is reached, not the target.
+    // Issue 12's target is live within 15% of offline after 60 s; measured 0.922 against the
+    // reference on this recording (1.154 before each pause was kept whole and taken once, 1.48
+    // before the first collect with an offset paired all that is kept), but 0.96-1.60 over
+    // eight recordings of the walk (README): the calibration in use at 60 s was fitted at its
+    // last swap, on fewer stations. These bounds guard what is reached, not the target.
     if (ref) {
       EXPECT_LT(l.corrected, 0.6 * l.raw);  // a real correction, where the reference can check it
       EXPECT_LT(l.corrected, 2.0 * f.corrected);

@@ -140,7 +140,9 @@ TEST(Threads, TheSelfCalibratorFedCollectedRefitAndReadOnThreadsOfItsOwn) {
     while (!done) {
       const std::size_t n = sc.stationCount();
       EXPECT_LE(sc.heldOutCount(), n);
-      if (const auto a = sc.active()) EXPECT_TRUE(a->correct(rec.em.samples.front().pose).position.allFinite());
+      if (const auto a = sc.active()) {
+        EXPECT_TRUE(a->correct(rec.em.samples.front().pose).position.allFinite());
+      }
       (void)sc.changeThreshold();
       (void)sc.timeOffset();
       (void)sc.stations();

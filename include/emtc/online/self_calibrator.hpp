@@ -47,6 +47,10 @@ struct SelfCalibrationOptions {
   int change_region = 3;
   int change_probes = 2;
   double change_factor = 2.5;
+  /// Held-out stations the active calibration needs before it judges a change: a 90th
+  /// percentile of fewer is the largest of them (a young calibration, 15-20 stations with 3-4
+  /// held out, raised false alarms at every place it had not yet learnt).
+  std::size_t change_min_held_out = 8;
   /// s (EM clock) a changed region is being relearnt: a later change elsewhere does not retire
   /// the stations recorded there (its grown box: the region and its neighbours) since, which are
   /// the new environment's, and its grown box is not probed again until a calibration fitted on
@@ -311,7 +315,7 @@ class SelfCalibrator {
     if (!active_ || !active_->registration()) return;
     std::vector<double> e;
     for (const Stationd& s : tableOf(true).stations) e.push_back(stationError(*active_, s));
-    if (e.size() < 4) return;  // too few to know the calibration's own error
+    if (e.size() < std::max<std::size_t>(4, o_.change_min_held_out)) return;  // too few to know the calibration's own error
     std::sort(e.begin(), e.end());
     threshold_ = o_.change_factor * e[std::size_t(0.9 * double(e.size() - 1))];
   }
