@@ -453,6 +453,18 @@ TEST(CalibrationYaml, ACandidateWithoutACrossValidatedAngleIsAnInputErrorNamingI
   }
 }
 
+TEST(CalibrationYaml, AnIntegerBeyondWhatADoubleHoldsExactlyIsAnInputErrorNamingIt) {
+  // Found by fuzzing in session 31 (UBSan): a 105-digit format_version was cast to long.
+  const std::string text = "format_version: " + std::string(105, '2') + "\nmodel: polynomial\n";
+  try {
+    io::calibrationFromYaml(text, "big.yaml");
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("format_version"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("is not an integer within +-2^53"), std::string::npos) << e.what();
+  }
+}
+
 // Issue 13: a calibration file cannot make a reader (or the node) compute or allocate without
 // bound: a format-1 physics file is tabulated when read (grid_nodes^3 Newton solves), a GP's
 // correlation matrix is factorised (O(n^3)), and centres and facets are capped.

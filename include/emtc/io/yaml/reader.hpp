@@ -68,7 +68,10 @@ class Reader {
 
   long integer(const YAML::Node& n, const std::string& key) const {
     const double v = number(n, key);
-    if (v != double(long(v))) fail(key, n, "'" + n.Scalar() + "' is not an integer");
+    // Within what a double holds exactly (2^53) before the cast: beyond a long's range the cast
+    // itself is undefined (found by fuzzing: format_version: 1222...2, 105 digits).
+    if (!(std::fabs(v) <= 9007199254740992.0)) fail(key, n, "'" + n.Scalar() + "' is not an integer within +-2^53");
+    if (v != std::trunc(v)) fail(key, n, "'" + n.Scalar() + "' is not an integer");
     return long(v);
   }
 
