@@ -6,8 +6,8 @@
 //      than max_gap and never extrapolated;
 //   3. still samples: both streams' speed and rotation rate, over a window around the sample,
 //      below the limits (moving samples carry every millisecond of latency error);
-//   4. still segments (still samples without a moving one between), split where the sensor
-//      leaves the voxel it started in; a segment bridges samples that cannot be judged (the
+//   4. still segments (still samples without motion between), cut where the sensor drifts half a
+//      voxel from the segment's mean; a segment bridges samples that cannot be judged (the
 //      reference missing or too sparse around them) while the EM stream shows no motion, so
 //      that an optical dropout does not cut a pause in two; within a segment, samples farther
 //      from the segment's median than the noise allows (an EM jump, an optical mismatch) are
@@ -40,7 +40,7 @@ struct PairingOptions {
   double still_window = 0.2;   ///< s, the speeds are averaged over this window around a sample
   double voxel = 0.02;         ///< length unit; <= 0: every segment is a station
   bool keep_recent = false;    ///< per voxel the most recent segment (default: the longest)
-  bool one_per_voxel = true;   ///< false: every segment a station (still split at voxel borders)
+  bool one_per_voxel = true;   ///< false: every segment a station (still cut at half a voxel's drift)
   int min_samples = 5;         ///< a segment with fewer (after rejection) makes no station
   double jump_sigmas = 5;      ///< rejection limit within a segment, in robust sigmas of the noise
   TimeAlignmentOptions alignment;
@@ -135,11 +135,16 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
   enum State : char { Unjudged, Still, Moving };
   const double h = o.still_window / 2, rad = EIGEN_PI / 180;
   std::vector<char> state(n, Unjudged);
+  // The EM stream's speed and rotation rate over [lo, hi] (both tests use it).
+  auto emRates = [&](std::size_t lo, std::size_t hi, double span) {
+    return std::make_pair((em.samples[hi].pose.position - em.samples[lo].pose.position).norm() / span,
+                          rotationAngle(em.samples[hi].pose.orientation, em.samples[lo].pose.orientation) / span);
+  };
   auto emMoving = [&](std::size_t lo, std::size_t hi) {
     const double span = em.samples[hi].t - em.samples[lo].t;
     if (hi <= lo || !(span > 0.5 * o.still_window)) return false;  // too little to tell
-    return (em.samples[hi].pose.position - em.samples[lo].pose.position).norm() / span > o.still_speed ||
-           rotationAngle(em.samples[hi].pose.orientation, em.samples[lo].pose.orientation) / span > o.still_rate * rad;
+    const auto [v, w] = emRates(lo, hi, span);
+    return v > o.still_speed || w > o.still_rate * rad;
   };
   for (std::size_t i = 0, lo = 0, hi = 0; i < n; ++i) {
     const double t = em.samples[i].t;
@@ -165,8 +170,7 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
       ++r.rejected["moving"];
       continue;
     }
-    const double v_em = (em.samples[hi].pose.position - em.samples[lo].pose.position).norm() / span;
-    const double w_em = rotationAngle(em.samples[hi].pose.orientation, em.samples[lo].pose.orientation) / span;
+    const auto [v_em, w_em] = emRates(lo, hi, span);
     const double v_ref = (at[hi]->position - at[lo]->position).norm() / span;
     const double w_ref = rotationAngle(at[hi]->orientation, at[lo]->orientation) / span;
     if (v_em <= o.still_speed && v_ref <= o.still_speed && w_em <= o.still_rate * rad && w_ref <= o.still_rate * rad) {
