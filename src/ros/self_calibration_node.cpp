@@ -107,18 +107,16 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
     if (ec) throw InputError("parameter '" + pnh_.resolveName(f == &table_path_ ? "table" : "calibration") + "': cannot create " + dir.string());
   }
 
-  // Resume: the table on disk holds every station recorded so far.
-  if (std::filesystem::exists(table_path_)) {
-    std::ifstream in(table_path_);
-    std::size_t rows = 0;
-    try {
-      const CalibrationTabled t = io::parseCalibrationTable<double>(in, table_path_, unit_);
-      calibrator_->restore(t);
-      rows = t.size();
-    } catch (const InputError& e) {
-      if (std::string(e.what()).find("header but no stations") == std::string::npos) throw;
+  // Resume: the table on disk holds every station recorded so far, and the changes that
+  // retired some (online/live_table.hpp); replayed in order they give the same stations.
+  {
+    const LiveTable t = io::readLiveTable(table_path_, unit_);
+    if (t.has_header) table_stamped_ = t.stamped;
+    calibrator_->restore(t);
+    if (!t.records.empty()) {
+      ROS_INFO("emtc self-calibration: %s holds %zu stations (%zu in use); resuming", table_path_.c_str(), t.stationRows(),
+               calibrator_->stationCount());
     }
-    ROS_INFO("emtc self-calibration: %s holds %zu stations (%zu in use); resuming", table_path_.c_str(), rows, calibrator_->stationCount());
   }
   if (std::filesystem::exists(calibration_path_)) {
     try {
@@ -200,7 +198,7 @@ void SelfCalibrationNode::work() {
       long superseded = 0;
       std::vector<EnvironmentChange> changes;
       const std::vector<LiveStation> fresh = calibrator_->collect(&superseded, &changes);
-      if (!fresh.empty()) appendStations(fresh);
+      if (!fresh.empty() || !changes.empty()) appendRecords(changes, fresh);
       for (const EnvironmentChange& c : changes) {
         std_msgs::String e;
         e.data = "change: " + describe(c);
@@ -223,15 +221,18 @@ std::string SelfCalibrationNode::describe(const EnvironmentChange& c) const {
          " " + u + " above " + io::formatFixed(c.threshold, 4) + "; " + std::to_string(c.retired) + " stations retired, re-learning";
 }
 
-void SelfCalibrationNode::appendStations(const std::vector<LiveStation>& stations) {
+void SelfCalibrationNode::appendRecords(const std::vector<EnvironmentChange>& changes, const std::vector<LiveStation>& stations) {
   std::string rows;
   if (!std::filesystem::exists(table_path_) || std::filesystem::file_size(table_path_) == 0) {
     rows += "# recorded by emtc self-calibration: true = '" + marker_frame_ + "' in '" + reference_frame_ + "', measured = '" + sensor_frame_ +
             "' in '" + tracker_frame_ + "'; lengths in " + std::string(toString(unit_)) +
-            "\n# a later row supersedes an earlier one in its voxel; fit with emtc_fit --register hand-eye\n" +
-            io::tableHeader(OrientationColumns::Quaternion);
+            "\n# t: EM clock (s); kind: still, or moving (taken while a changed region is relearnt); a later row supersedes an earlier"
+            "\n# one of its kind in its voxel; a change line retires the stations before it around its region (emtc_fit keeps them)"
+            "\n# fit with emtc_fit --register hand-eye\n" +
+            io::liveTableHeader();
+    table_stamped_ = true;
   }
-  for (const LiveStation& s : stations) rows += io::tableRow(s.station, OrientationColumns::Quaternion);
+  rows += io::liveTableRecords(changes, stations, table_stamped_);
   io::appendDurably(table_path_, rows);  // one write, synced: a kill never leaves half a row
   std::lock_guard<std::mutex> lock(status_mutex_);
   rows_written_ += long(stations.size());

@@ -9,6 +9,7 @@
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/table_csv.hpp"
+#include "emtc/online/live_table.hpp"
 #include "test_support.hpp"
 
 using namespace emtc;
@@ -132,6 +133,74 @@ TEST(CsvTable, ErrorsNameFileLineAndColumn) {
   EXPECT_EQ(csvError("true_x,true_y,true_z,meas_x,meas_y,meas_z,true_qw,true_qx,true_qy,true_qz,meas_qw,meas_qx,meas_qy,"
                      "meas_qz\n0,0,0,0,0,0,1,0,0,0,0.5,0,0,0\n"),
             "t.csv:2: columns meas_qw..meas_qz: quaternion norm 0.5 is not 1");
+}
+
+// The self-calibration's live table: rows with t and kind, change lines between them, written
+// exactly and read back in order; a bad t, kind or change line is refused naming its line.
+TEST(LiveTable, RowsAndChangesRoundTripInOrderAndBadLinesAreNamed) {
+  LiveStation a, b;
+  a.station.true_pose.position = {1.0 / 3, 2, 3};
+  a.station.measured.position = {1, 2.5, 3};
+  a.station.true_pose.orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
+  a.t = 1734567890.123456789;
+  b = a;
+  b.t += 0.5;
+  b.moving = true;
+  EnvironmentChange c;
+  c.t = a.t + 0.25;
+  c.region = Eigen::AlignedBox3d(Eigen::Vector3d(-1.5, 0, 1.0 / 7), Eigen::Vector3d(0, 1.5, 1.5 + 1.0 / 7));
+  c.residual = 0.1;
+  c.threshold = 0.05;
+  c.retired = 12;
+  const std::string text = "# a comment\n" + io::liveTableHeader() + io::liveTableRecords({}, {a}) + io::liveTableRecords({c}, {b});
+  std::istringstream in(text);
+  const LiveTable t = io::parseLiveTable(in, "live.csv", LengthUnit::Foot);
+  EXPECT_TRUE(t.stamped);
+  ASSERT_EQ(t.records.size(), 3u);
+  EXPECT_EQ(t.stationRows(), 2u);
+  EXPECT_FALSE(t.records[0].is_change);
+  EXPECT_EQ(t.records[0].station.t, a.t);
+  EXPECT_FALSE(t.records[0].station.moving);
+  EXPECT_EQ(t.records[0].station.station.true_pose.position, a.station.true_pose.position);
+  EXPECT_EQ(t.records[0].line, 3);
+  ASSERT_TRUE(t.records[1].is_change);
+  EXPECT_EQ(t.records[1].change.t, c.t);
+  EXPECT_EQ(t.records[1].change.region.min(), c.region.min());
+  EXPECT_EQ(t.records[1].change.region.max(), c.region.max());
+  EXPECT_EQ(t.records[1].change.retired, 12u);
+  EXPECT_TRUE(t.records[2].station.moving);
+  EXPECT_EQ(t.records[2].station.t, b.t);
+  // A plain table reader takes it as a table of two stations.
+  EXPECT_EQ(parse(text).size(), 2u);
+  // Empty, header only: no records; a plain table: unstamped rows at t = 0.
+  std::istringstream empty(""), header_only(io::liveTableHeader());
+  EXPECT_TRUE(io::parseLiveTable(empty, "e.csv").records.empty());
+  const LiveTable h = io::parseLiveTable(header_only, "h.csv");
+  EXPECT_TRUE(h.records.empty() && h.has_header && h.stamped);
+  std::istringstream plain("true_x,true_y,true_z,meas_x,meas_y,meas_z\n1,2,3,4,5,6\n");
+  const LiveTable p = io::parseLiveTable(plain, "p.csv");
+  ASSERT_EQ(p.records.size(), 1u);
+  EXPECT_FALSE(p.stamped);
+  EXPECT_EQ(p.records[0].station.t, 0);
+  auto error = [](const std::string& body) -> std::string {
+    std::istringstream in(body);
+    try {
+      io::parseLiveTable(in, "live.csv");
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  const std::string head = "true_x,true_y,true_z,meas_x,meas_y,meas_z,t,kind\n";
+  EXPECT_EQ(error(head + "1,2,3,4,5,6,7,still\n1,2,3,4,5,6,8,walking\n"), "live.csv:3: column 8 'kind': 'walking' is neither still nor moving");
+  EXPECT_EQ(error(head + "1,2,3,4,5,6,inf,still\n"), "live.csv:2: column 7 't': 'inf' is not a finite number");
+  EXPECT_EQ(error("true_x,true_y,true_z,meas_x,meas_y,meas_z,t\n1,2,3,4,5,6,7\n"), "live.csv:1: a live table has both columns 't' and 'kind' or neither");
+  EXPECT_EQ(error(head + "1,2,3,4,5,6,7,still\n# emtc change: t=8 region=0,0,0,1,1 residual=1 threshold=1 retired=0\n"),
+            "live.csv:3: change line: region needs 6 numbers (min x,y,z, max x,y,z), has 5");
+  EXPECT_EQ(error(head + "# emtc change: t=8 region=0,0,0,1,1,1 residual=1 threshold=1\n1,2,3,4,5,6,7,still\n"),
+            "live.csv:2: change line: missing retired");
+  EXPECT_EQ(error(head + "# emtc change: t=8 region=0,0,0,1,1,1 residual=1 threshold=1 retired=-2\n"), "live.csv:2: change line: retired '-2' is not a count");
+  EXPECT_EQ(error(head + "1,2,3,4,5,6,7\n"), "live.csv:2: expected 8 fields as in the header, found 7");  // the table reader's
 }
 
 TEST(CsvTable, MissingFileIsNamed) {

@@ -21,6 +21,7 @@ namespace {
 struct Fed {
   std::vector<LiveStation> stations;
   long calls = 0;
+  std::string table;  ///< the live table's records as the node appends them (no header)
 };
 
 // Streams the recording into `sc` in 0.5 s steps of EM time (metres, as from tf), collecting
@@ -31,10 +32,34 @@ Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_p
   const double t0 = rec.em.samples.front().t;
   for (double t = t0 + 0.5; !feeder.done() && !(changes && !changes->empty()); t += 0.5) {
     feeder.until(sc, t);
-    for (const LiveStation& s : sc.collect(nullptr, changes)) f.stations.push_back(s);
+    std::vector<EnvironmentChange> step_changes;
+    const std::vector<LiveStation> step = sc.collect(nullptr, &step_changes);
+    f.stations.insert(f.stations.end(), step.begin(), step.end());
+    f.table += io::liveTableRecords(step_changes, step);
+    if (changes) changes->insert(changes->end(), step_changes.begin(), step_changes.end());
     ++f.calls;
   }
   return f;
+}
+
+// The stations of two self-calibrators are the same: ids, held-out ones, kinds, times, places.
+void expectSameStations(const SelfCalibrator& a, const SelfCalibrator& b) {
+  const auto x = a.stations(), y = b.stations();
+  ASSERT_EQ(x.size(), y.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    EXPECT_EQ(x[i].id, y[i].id);
+    EXPECT_EQ(x[i].held_out, y[i].held_out);
+    EXPECT_EQ(x[i].moving, y[i].moving);
+    EXPECT_EQ(x[i].t, y[i].t);
+    EXPECT_EQ(x[i].station.measured.position, y[i].station.measured.position);
+    EXPECT_LE((x[i].station.true_pose.orientation.coeffs() - y[i].station.true_pose.orientation.coeffs()).norm(), 1e-15);  // (normalised when read)
+  }
+}
+
+// A live table's text resumed by a new self-calibrator.
+void resume(SelfCalibrator& sc, const std::string& records, const char* name = "table.csv") {
+  std::istringstream in(io::liveTableHeader() + records);
+  sc.restore(io::parseLiveTable(in, name, LengthUnit::Foot));
 }
 
 const sim::ReferenceRecording& recording() {
@@ -159,19 +184,23 @@ TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheS
   EXPECT_TRUE(std::isnan(again.judged_since));  // no change: the recent held-out stations judge
   EXPECT_EQ(again.judged, sc.heldOutCount());
 
-  // The rows as the node appends them, then a restart: the same stations, in the same voxels.
-  std::string text = io::tableHeader(OrientationColumns::Quaternion);
-  for (const LiveStation& s : f.stations) text += io::tableRow(s.station, OrientationColumns::Quaternion);
-  std::istringstream in(text);
+  // The rows as the node appends them, then a restart: the same stations, in the same voxels,
+  // exactly (the numbers are written to the bit).
   SelfCalibrator resumed(caveOptions());
-  resumed.restore(io::parseCalibrationTable<double>(in, "table.csv", LengthUnit::Foot));
-  const auto a = sc.stations(), b = resumed.stations();
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].id, b[i].id);
-    EXPECT_EQ(a[i].held_out, b[i].held_out);
-    EXPECT_LE((a[i].station.measured.position - b[i].station.measured.position).norm(), 1e-12);
-  }
+  resume(resumed, f.table);
+  expectSameStations(sc, resumed);
+  // A plain table (emtc_fit's columns only, as before t and kind) resumes to the same stations
+  // too, at t = 0.
+  std::string plain = io::tableHeader(OrientationColumns::Quaternion);
+  for (const LiveStation& s : f.stations) plain += io::tableRow(s.station, OrientationColumns::Quaternion);
+  std::istringstream in(plain);
+  SelfCalibrator from_plain(caveOptions());
+  from_plain.restore(io::parseCalibrationTable<double>(in, "plain.csv", LengthUnit::Foot));
+  ASSERT_EQ(from_plain.stations().size(), sc.stations().size());
+  for (std::size_t i = 0; i < sc.stations().size(); ++i) EXPECT_EQ(from_plain.stations()[i].id, sc.stations()[i].id);
+  // And emtc_fit's reader takes the live table as a plain one (t and kind ignored).
+  std::istringstream live_in(io::liveTableHeader() + f.table);
+  EXPECT_EQ(io::parseCalibrationTable<double>(live_in, "table.csv", LengthUnit::Foot).size(), f.stations.size());
 }
 
 TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
@@ -200,7 +229,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::mt19937 rng1(11);
   const sim::ReferenceRecording first = sim::recordReferenceStreams(scene, o, rng1);
   SelfCalibrator sc(caveOptions());
-  feed(sc, first, 0.3048);
+  std::string table = feed(sc, first, 0.3048).table;  // the live table file, as the node writes it
   sc.setActive(sc.fitCandidate().calibration);
   ASSERT_TRUE(std::isfinite(sc.changeThreshold()));
   // The same walk without a change: nothing reported.
@@ -208,7 +237,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::mt19937 rng2(11);
   const sim::ReferenceRecording same = sim::recordReferenceStreams(scene, o, rng2);
   std::vector<EnvironmentChange> changes;
-  feed(sc, same, 0.3048, &changes);
+  table += feed(sc, same, 0.3048, &changes).table;
   EXPECT_TRUE(changes.empty()) << changes.size() << " false alarms, the first at " << (changes.empty() ? Eigen::Vector3d(Eigen::Vector3d::Zero()) : Eigen::Vector3d(changes[0].region.center())).transpose();
   // Then with the metal: a dipole just outside a corner of the walked box.
   Eigen::AlignedBox3d box;
@@ -230,7 +259,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::mt19937 rng3(11);
   const sim::ReferenceRecording changed = sim::recordReferenceStreams(scene, o, rng3);
   changes.clear();
-  feed(sc, changed, 0.3048, &changes);
+  table += feed(sc, changed, 0.3048, &changes).table;
   ASSERT_FALSE(changes.empty());
   // Near the metal: the region's centre within half the box's diagonal of it, closer than the
   // box's centre is.
@@ -246,6 +275,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   const sim::ReferenceRecording relearnt =
       sim::cutRecording(changed, 0, first_change.t - changed.em.samples.front().t + caveOptions().relearn_s);
   const Fed rest = feed(sc, relearnt, 0.3048);
+  table += rest.table;
   auto grownBox = [](const EnvironmentChange& c) {
     const Eigen::Vector3d r = c.region.sizes();
     return Eigen::AlignedBox3d(c.region.min() - r, c.region.max() + r);
@@ -283,6 +313,26 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   EXPECT_GT(kept, 10u);
   std::printf("relearning: %zu changes in all, %zu moving stations, %zu stations kept around the first change since it\n",
               sc.changedRegions().size(), moving, kept);
+
+  // A restart on the table file resumes to the same stations: the moving ones as moving (one per
+  // relearn voxel beside the still ones), those a change retired retired again. Without the
+  // change lines the retired stations would come back; without the kinds, the moving rows
+  // would supersede the still stations of their voxels.
+  SelfCalibrator resumed(caveOptions());
+  resume(resumed, table);
+  expectSameStations(sc, resumed);
+  std::string no_changes, no_kinds;
+  std::istringstream lines(table);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.rfind("# emtc change:", 0) != 0) no_changes += l + "\n";
+    const std::size_t moving_at = l.rfind(",moving");
+    no_kinds += (moving_at != std::string::npos ? l.substr(0, moving_at) + ",still" : l) + "\n";
+  }
+  SelfCalibrator without_changes(caveOptions()), without_kinds(caveOptions());
+  resume(without_changes, no_changes);
+  resume(without_kinds, no_kinds);
+  EXPECT_GT(without_changes.stations().size(), sc.stations().size());
+  EXPECT_NE(without_kinds.stations().size(), sc.stations().size());
 
   // While relearning, a candidate is judged on the held-out stations recorded since the earliest
   // change still being relearnt, the active calibration on the same ones.

@@ -23,6 +23,7 @@
 
 #include "emtc/calibration/compile.hpp"
 #include "emtc/fitting.hpp"
+#include "emtc/online/live_table.hpp"
 #include "emtc/reference/pairing.hpp"
 
 namespace emtc {
@@ -79,24 +80,6 @@ struct SelfCalibrationOptions {
   FitOptions fit;
 };
 
-/// A station of the live table: `id` counts stations in the order they were recorded.
-struct LiveStation {
-  Stationd station;
-  double t = 0;  ///< EM clock, s: the end of its still segment
-  long id = 0;
-  bool held_out = false;
-  bool moving = false;  ///< a moving sample in a region being relearnt (relearn_moving), not a still segment
-};
-
-/// A changed environment: where the active calibration stopped fitting the reference.
-struct EnvironmentChange {
-  double t = 0;                ///< EM clock, s
-  Eigen::AlignedBox3d region;  ///< unit, tracker frame
-  double residual = 0;         ///< of the probe that confirmed it, unit
-  double threshold = 0;        ///< unit
-  std::size_t retired = 0;     ///< stations of the region (and its neighbours) recorded before it
-};
-
 /// A refitted calibration and how it did on the held-out stations.
 struct CalibrationCandidate {
   /// Fitted without the held-out stations: what is judged (and what change detection compares).
@@ -133,11 +116,33 @@ class SelfCalibrator {
   /// A sample of the marker (reference frame, metres, reference clock). Thread-safe.
   void addReference(double t, const Posed& p) { add(ref_, t, p); }
 
-  /// Resumes from a table recorded earlier (rows in recording order; a later row supersedes an
-  /// earlier one in its voxel, as when they were recorded).
-  void restore(const CalibrationTabled& table) {
-    for (const Stationd& s : table.stations) accept(s, 0.0);
+  /// Resumes from the live table recorded earlier (online/live_table.hpp): its records replayed
+  /// in order give the same stations (ids, held-out ones, kinds, times) and the same retirements
+  /// as when they were recorded, and the changes' regions are relearnt for what is left of their
+  /// relearn_s.
+  void restore(const LiveTable& table) {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    for (const LiveTableRecord& r : table.records) {
+      if (r.is_change) {
+        pruneRelearning(r.change.t);  // as the probe that found it did
+        retireAround(r.change);
+        if (o_.relearn_s > 0) relearning_.push_back({grownRegion(r.change.region), r.change.t, false});
+      } else {
+        acceptLocked(r.station.station, r.station.t, r.station.moving);
+      }
+    }
     fitted_since_ = 0;
+  }
+  /// Resumes from a plain calibration table (rows in recording order, all still stations at t = 0;
+  /// a later row supersedes an earlier one in its voxel, as when they were recorded).
+  void restore(const CalibrationTabled& table) {
+    LiveTable live;
+    for (const Stationd& s : table.stations) {
+      LiveTableRecord r;
+      r.station.station = s;
+      live.records.push_back(r);
+    }
+    restore(live);
   }
 
   /// Pairs the recent streams and accepts the still segments that ended since the last call;
@@ -482,8 +487,7 @@ class SelfCalibrator {
     }
     // Being relearnt: a calibration fitted on few new stations there misses by much, which is
     // not a new change, and retiring would throw away the new environment's stations.
-    relearning_.erase(std::remove_if(relearning_.begin(), relearning_.end(), [&](const Relearning& r) { return t > r.t + o_.relearn_s; }),
-                      relearning_.end());
+    pruneRelearning(t);
     for (const Relearning& r : relearning_) {
       if (!r.learnt && r.box.contains(s.measured.position)) return;
     }
@@ -526,24 +530,8 @@ class SelfCalibrator {
     c.residual = e;
     c.threshold = threshold;
     c.region = Eigen::AlignedBox3d(lo, lo + Eigen::Vector3d::Constant(r));
-    Eigen::AlignedBox3d grown(c.region.min() - Eigen::Vector3d::Constant(r), c.region.max() + Eigen::Vector3d::Constant(r));
-    // (Not those recorded since an earlier change around them: they are of the new environment.)
-    auto recordedSinceAChange = [&](const LiveStation& l) {
-      for (const Relearning& r : relearning_) {
-        if (l.t > r.t && r.box.contains(l.station.measured.position)) return true;
-      }
-      return false;
-    };
-    for (auto it = live_.begin(); it != live_.end();) {
-      if (grown.contains(it->second.station.measured.position) && it->second.t <= t && !recordedSinceAChange(it->second)) {
-        const auto v = by_voxel_.find(voxelOf(it->second.station.measured.position));
-        if (v != by_voxel_.end() && v->second == it->first) by_voxel_.erase(v);
-        it = live_.erase(it);
-        ++c.retired;
-      } else {
-        ++it;
-      }
-    }
+    c.retired = retireAround(c);
+    const Eigen::AlignedBox3d grown = grownRegion(c.region);
     fitted_since_ = o_.refit_every;  // refit as soon as new stations come
     if (o_.relearn_s > 0) relearning_.push_back({grown, t, false});
     changed_.push_back(c);
@@ -593,14 +581,16 @@ class SelfCalibrator {
   // one per relearn voxel, beside the still ones.
   LiveStation accept(const Stationd& s, double t, bool moving = false) {
     std::lock_guard<std::mutex> lock(stations_mutex_);
+    return acceptLocked(s, t, moving);
+  }
+  LiveStation acceptLocked(const Stationd& s, double t, bool moving) {
     LiveStation l;
     l.station = s;
     l.t = t;
     l.id = next_id_++;
     l.held_out = l.id % o_.holdout_every == o_.holdout_every - 1;
     l.moving = moving;
-    const double rv = o_.relearn_voxel > 0 ? o_.relearn_voxel : (o_.pairing.voxel > 0 ? 2 * o_.pairing.voxel : 1e-9);
-    const Cell key = moving ? cellOf(s.measured.position, rv) : voxelOf(s.measured.position);
+    const Cell key = moving ? movingCellOf(s.measured.position) : voxelOf(s.measured.position);
     auto& by_voxel = moving ? by_moving_voxel_ : by_voxel_;
     const auto it = by_voxel.find(key);
     if (it != by_voxel.end()) live_.erase(it->second);
@@ -608,6 +598,47 @@ class SelfCalibrator {
     live_[l.id] = l;
     if (!l.held_out) ++fitted_since_;
     return l;
+  }
+  // The relearn voxel of a moving station (relearn_voxel; <= 0: twice voxel).
+  Cell movingCellOf(const Eigen::Vector3d& p) const {
+    return cellOf(p, o_.relearn_voxel > 0 ? o_.relearn_voxel : (o_.pairing.voxel > 0 ? 2 * o_.pairing.voxel : 1e-9));
+  }
+
+  // Forgets the changes relearnt long enough by `t` (EM clock).
+  void pruneRelearning(double t) {
+    relearning_.erase(std::remove_if(relearning_.begin(), relearning_.end(), [&](const Relearning& r) { return t > r.t + o_.relearn_s; }),
+                      relearning_.end());
+  }
+  // A change region and its neighbours.
+  Eigen::AlignedBox3d grownRegion(const Eigen::AlignedBox3d& region) const {
+    const Eigen::Vector3d r = Eigen::Vector3d::Constant(regionSize());
+    return Eigen::AlignedBox3d(region.min() - r, region.max() + r);
+  }
+  // Retires the stations recorded up to a change in its region and the neighbours, except those
+  // recorded since an earlier change around them (they are the new environment's); returns how
+  // many. Under the stations lock.
+  std::size_t retireAround(const EnvironmentChange& c) {
+    const Eigen::AlignedBox3d grown = grownRegion(c.region);
+    auto recordedSinceAChange = [&](const LiveStation& l) {
+      for (const Relearning& r : relearning_) {
+        if (l.t > r.t && r.box.contains(l.station.measured.position)) return true;
+      }
+      return false;
+    };
+    std::size_t retired = 0;
+    for (auto it = live_.begin(); it != live_.end();) {
+      const LiveStation& l = it->second;
+      if (grown.contains(l.station.measured.position) && l.t <= c.t && !recordedSinceAChange(l)) {
+        auto& by_voxel = l.moving ? by_moving_voxel_ : by_voxel_;
+        const auto v = by_voxel.find(l.moving ? movingCellOf(l.station.measured.position) : voxelOf(l.station.measured.position));
+        if (v != by_voxel.end() && v->second == it->first) by_voxel.erase(v);
+        it = live_.erase(it);
+        ++retired;
+      } else {
+        ++it;
+      }
+    }
+    return retired;
   }
 
   std::size_t liveCount() const { return live_.size(); }

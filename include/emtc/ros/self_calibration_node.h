@@ -38,7 +38,7 @@ class SelfCalibrationNode {
  private:
   void onTf(const tf2_msgs::TFMessage::ConstPtr& msg, bool raw);
   void work();
-  void appendStations(const std::vector<LiveStation>& stations);
+  void appendRecords(const std::vector<EnvironmentChange>& changes, const std::vector<LiveStation>& stations);
   std::string describe(const EnvironmentChange& c) const;
   void refit();
   bool onRefit(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
@@ -68,6 +68,7 @@ class SelfCalibrationNode {
   std::string last_fit_error_;
   ros::WallTime last_swap_;
   long swaps_ = 0, refits_ = 0, rows_written_ = 0;
+  bool table_stamped_ = true;  ///< the table file has the t and kind columns (one begun without them keeps its columns)
   std::deque<Eigen::Vector3d> recent_path_;  ///< the sensor's recent positions, unit
 };
 
