@@ -40,8 +40,9 @@ emtc_build_catkin() {
 
 # The library's GoogleTest suites (no tools, nodes or benchmarks) built by clang under
 # AddressSanitizer and UndefinedBehaviorSanitizer at -O2, in $EMTC_BUILD/sanitized: a plain CMake
-# build, since the suites need no ROS. NDEBUG, as a Release build of a user's (Eigen's own
-# assertions on as well cost little: 842 s of tests against 795 s). Four of UBSan's checks are
+# build, since the suites need no ROS. Without NDEBUG: Eigen's own assertions are on (index
+# bounds, size mismatches, an uninitialised decomposition used), at little cost (842 s of tests
+# against 795 s with NDEBUG, summed over the suites). Four of UBSan's checks are
 # left out, measured on the 60-s self-calibration replay (Release 11.3 s; ASan alone 17.5 s;
 # ASan + all of UBSan 175 s and twice the compile time; ASan + UBSan without these four 19.3 s):
 #   - alignment and null (each one doubles the time beside ASan): x86-64 loads misaligned
@@ -56,7 +57,7 @@ emtc_build_sanitized() {
   local out=$EMTC_BUILD/sanitized
   mkdir -p "$out"
   (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Sanitize \
-    -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -DNDEBUG -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
+    -DCMAKE_CXX_FLAGS_SANITIZE="-O2 -gline-tables-only" -DEMTC_SANITIZE=address,undefined \
     -DEMTC_NO_SANITIZE=alignment,null,object-size,pointer-overflow -DEMTC_TEST_PCH=ON \
     -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
     cmake --build "$out" -j "$JOBS") >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
@@ -64,12 +65,13 @@ emtc_build_sanitized() {
 
 # The threads test (test/threads: model selection on parallelFor's threads, two at once, and the
 # self-calibrator fed, collected, refitted and read on threads of its own) built by clang under
-# ThreadSanitizer in $EMTC_BUILD/tsan, and run: any report fails it (TSan's exit code 66).
+# ThreadSanitizer in $EMTC_BUILD/tsan (Eigen's assertions on, as above), and run: any report
+# fails it (TSan's exit code 66).
 emtc_build_tsan() {
   local out=$EMTC_BUILD/tsan
   mkdir -p "$out"
   (cmake -S "$EMTC_ROOT" -B "$out" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Tsan \
-    -DCMAKE_CXX_FLAGS_TSAN="-O2 -DNDEBUG -gline-tables-only" -DEMTC_SANITIZE=thread \
+    -DCMAKE_CXX_FLAGS_TSAN="-O2 -gline-tables-only" -DEMTC_SANITIZE=thread \
     -DEMTC_BUILD_TOOLS=OFF -DEMTC_BUILD_BENCHMARKS=OFF -DEMTC_BUILD_TESTS=ON &&
     cmake --build "$out" -j "$JOBS" --target test_threads) >"$out/build.log" 2>&1 || { tail -40 "$out/build.log"; return 1; }
 }

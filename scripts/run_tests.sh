@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # emtc's test command (the README's, and the only thing .ci/run calls): installs what is missing,
-# builds twice, each configuration once: with catkin (gcc, Release: the tools, nodes, benchmarks
-# and the tests that need them) and the library's GoogleTest suites under AddressSanitizer and
-# UndefinedBehaviorSanitizer (clang, a plain CMake build). Then two lanes share the cores:
+# builds each configuration once: with catkin (gcc, Release: the tools, nodes, benchmarks and the
+# tests that need them), first; then, in the compute lane, the library's GoogleTest suites under
+# AddressSanitizer and UndefinedBehaviorSanitizer (clang, a plain CMake build), the threads test
+# under ThreadSanitizer, the fuzzers, and the nodelets under ThreadSanitizer. Two lanes share the
+# cores:
 #   - the compute lane, in the background at the lowest priority: the sanitized build and its
 #     ctest run, then the threads test under ThreadSanitizer; the catkin build's ctest run (tools,
-#     golden outputs, the metal replay); the fuzzers (built and run briefly);
+#     golden outputs, the metal replay); the fuzzers (built and run briefly); the nodelets built
+#     under ThreadSanitizer (gcc, a catkin workspace of their own);
 #   - the ROS lane, in the foreground: the rostests against a real roscore, launch file checks, a
 #     master restart, the plain CMake package a C++ engine installs (find_package,
-#     add_subdirectory) and `rosrun emtc ...`. These mostly wait (on the master, on rates), so the
+#     add_subdirectory), `rosrun emtc ...`, and those nodelets under ThreadSanitizer with ~reload
+#     called while transforms stream. These mostly wait (on the master, on rates), so the
 #     compute lane takes the cores they leave idle; at nice 0 against 19 they get a core whenever
 #     they ask for one.
 # Then, alone, a 2-minute soak of the nodelet (its latencies are only worth reporting on an idle
@@ -43,12 +47,15 @@ CATKIN_CTEST_PID=$!
 # The fuzzers (clang, ASan + UBSan), 15 s each.
 (lowest; "$HERE/fuzz.sh" 15 >"$LANE/fuzz.log" 2>&1; echo $? >"$LANE/fuzz.rc") &
 FUZZ_PID=$!
+# The nodelets built under ThreadSanitizer (gcc), for the ROS lane to run once it is done.
+(lowest; "$EMTC_ROOT/bench/tsan_node.sh" --build >"$LANE/tsan_node_build.log" 2>&1; echo $? >"$LANE/tsan_node_build.rc") &
+TSAN_NODE_PID=$!
 # A failure in the ROS lane exits at once: the compute lane's processes go with it, not on
 # running (and holding the cores) after the command has failed.
 descendants() { local c; for c in $(pgrep -P "$1" || true); do descendants "$c"; echo "$c"; done; }
 stop_lanes() {
   local p
-  for p in $SANITIZED_PID $CATKIN_CTEST_PID $FUZZ_PID; do kill $(descendants "$p") "$p" 2>/dev/null || true; done
+  for p in $SANITIZED_PID $CATKIN_CTEST_PID $FUZZ_PID $TSAN_NODE_PID; do kill $(descendants "$p") "$p" 2>/dev/null || true; done
 }
 trap stop_lanes EXIT
 lane_result() {  # lane_result NAME PID: waits for it, prints its summary, fails on its failure
@@ -82,6 +89,9 @@ stage "rosrun"
   rosrun emtc emtc_eval "$EMTC_WS/rosrun_check.yaml" "$EMTC_ROOT/data/cave_validation.csv" --json >/dev/null
   rospack plugins --attrib=plugin nodelet | grep -q "^emtc "
 )
+stage "ThreadSanitizer over the correction nodelet (a manager of 4 threads, ~reload every 0.5 s while 16 sensors stream, 1 minute)"
+lane_result tsan_node_build $TSAN_NODE_PID || exit 1
+"$EMTC_ROOT/bench/tsan_node.sh" --run 1
 
 # ---- the compute lane's results ----------------------------------------------------------------
 status=0
