@@ -45,7 +45,9 @@
     <param name="length_unit" value="ft"/>
     <param name="voxel" value="0.5"/>
     <param name="min_stations" value="15"/>
-    <param name="refit_every" value="5"/>
+    <!-- A refit on this walk's 15-60 stations takes about 0.1 s: every second station keeps
+         the calibration in use within a few seconds of the stations. -->
+    <param name="refit_every" value="2"/>
   </node>
 
   <node pkg="emtc" type="error_monitor" name="error_monitor" output="screen">

@@ -77,6 +77,12 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
   if (pnh_.hasParam("relearn_moving") && !pnh_.getParam("relearn_moving", o.relearn_moving)) {
     throw InputError("parameter '" + pnh_.resolveName("relearn_moving") + "' must be true or false");
   }
+  // The physics model as a candidate of model auto (off: seconds a refit; SelfCalibrationOptions::selection).
+  bool physics = false;
+  if (pnh_.hasParam("physics") && !pnh_.getParam("physics", physics)) {
+    throw InputError("parameter '" + pnh_.resolveName("physics") + "' must be true or false");
+  }
+  if (physics) o.selection.physics = PhysicsSpec{};
   XmlRpc::XmlRpcValue offset;
   if (pnh_.getParam("time_offset", offset)) {
     if (offset.getType() == XmlRpc::XmlRpcValue::TypeString && static_cast<std::string>(offset) == "auto") {

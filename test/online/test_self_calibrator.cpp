@@ -367,6 +367,91 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
               c.active_holdout_error, SelfCalibrator::holdoutError(*sc.active(), recent), recent.size(), c.holdout_error);
 }
 
+// A changed region is blind while it is relearnt (a calibration fitted on few new stations there
+// misses by much, which is not a new change) and probed again once a calibration fitted on
+// stations recorded since the change is in use: more metal there is then a change of its own,
+// and without that swap it is not reported there. relearn_s is set beyond the test, so that
+// only the swap, not the time, can open the region.
+TEST(SelfCalibrator, AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheChangeIsInUse) {
+  sim::Scenario scene = sim::makeScenario("cave", 1);
+  SelfCalibrationOptions so = caveOptions();
+  so.relearn_s = 1e6;
+  sim::ReferenceRecordingOptions o;
+  o.places = 45;
+  std::mt19937 rng1(11);
+  const sim::ReferenceRecording first = sim::recordReferenceStreams(scene, o, rng1);
+  Eigen::AlignedBox3d box;
+  for (const auto& p : scene.calibration) box.extend(p.position);
+  const Eigen::Vector3d metal = box.center() + 0.5 * Eigen::Vector3d(0.9, -0.5, 0.9).cwiseProduct(box.sizes());
+  const Eigen::Vector3d lo = box.min() + 0.05 * box.sizes(), hi = box.max() - 0.05 * box.sizes();
+  const Eigen::Vector3d towards = (metal - box.center()).cwiseSign();
+  Eigen::AlignedBox3d octant(lo, hi);
+  for (int a = 0; a < 3; ++a) (towards[a] > 0 ? octant.min()[a] : octant.max()[a]) = box.center()[a];
+  const double r = 0.12 * box.diagonal().norm();
+  auto withMetal = [&](double scale) {
+    sim::Scenario s = scene;
+    sim::InducedDipole<double> d;
+    d.position = s.toTransmitter(Posed(Eigen::Quaterniond::Identity(), metal)).position;
+    d.polarisability = scale * r * r * r * Eigen::Matrix3d::Identity();
+    s.tracker.metal.dipoles.push_back(d);
+    return s;
+  };
+  // The metal, and 90 pauses by it: the change, then its relearning (blind there).
+  o.walk_box = octant;
+  o.places = 90;
+  o.em_clock_start = first.em.samples.back().t + 5;
+  std::mt19937 rng2(12);
+  const sim::ReferenceRecording changed = sim::recordReferenceStreams(withMetal(1), o, rng2);
+  // Then three times the metal, by it again.
+  o.places = 45;
+  o.em_clock_start = changed.em.samples.back().t + 5;
+  std::mt19937 rng3(13);
+  const sim::ReferenceRecording more = sim::recordReferenceStreams(withMetal(3), o, rng3);
+
+  struct Run {
+    EnvironmentChange change;
+    std::vector<EnvironmentChange> while_relearnt, after;
+  };
+  auto run = [&](bool swap_learnt) {
+    Run out;
+    SelfCalibrator sc(so);
+    feed(sc, first, 0.3048);
+    sc.setActive(sc.fitCandidate().calibration);
+    std::vector<EnvironmentChange> changes;
+    feed(sc, changed, 0.3048, &changes);  // (stops at the change)
+    EXPECT_FALSE(changes.empty());
+    if (changes.empty()) return out;
+    out.change = changes[0];
+    feed(sc, changed, 0.3048);  // the rest of the walk (what was fed is skipped: out of order)
+    out.while_relearnt = sc.changedRegions();
+    if (swap_learnt) {
+      const CalibrationCandidate learnt = sc.fitCandidate();
+      EXPECT_GT(learnt.newest_station_t, out.change.t);
+      sc.setActive(learnt.calibration, learnt.newest_station_t);
+      EXPECT_TRUE(std::isfinite(sc.changeThreshold()));
+    }
+    std::vector<EnvironmentChange> after;
+    sim::StreamFeeder feeder(more, 0.3048);
+    for (double t = more.em.samples.front().t + 0.5; !feeder.done(); t += 0.5) {
+      feeder.until(sc, t);
+      sc.collect(nullptr, &after);
+    }
+    out.after = after;
+    return out;
+  };
+  const Run swapped = run(true), blind = run(false);
+  const EnvironmentChange& c = swapped.change;
+  const Eigen::AlignedBox3d grown(c.region.min() - c.region.sizes(), c.region.max() + c.region.sizes());
+  auto inGrown = [&](const std::vector<EnvironmentChange>& v, double after_t) {
+    return std::any_of(v.begin(), v.end(), [&](const EnvironmentChange& e) { return e.t > after_t && grown.contains(e.region.center()); });
+  };
+  EXPECT_FALSE(inGrown(swapped.while_relearnt, c.t)) << "probed while relearnt";
+  EXPECT_TRUE(inGrown(swapped.after, c.t)) << "not probed again after the swap";
+  EXPECT_FALSE(inGrown(blind.after, c.t)) << "probed again without a calibration that learnt the region";
+  std::printf("change at %.1f s of its walk; more metal later: %zu changes after the swap (%s the changed region), %zu without it\n",
+              c.t - changed.em.samples.front().t, swapped.after.size(), inGrown(swapped.after, c.t) ? "in" : "not in", blind.after.size());
+}
+
 // ---- The demo scene replayed as the node runs it (sim/self_calibration_replay.hpp) ----------
 
 namespace {
@@ -391,7 +476,7 @@ SelfCalibrationOptions demoNode() {
   o.pairing.voxel = 0.5;
   o.pairing.still_speed = 0.01 / 0.3048;
   o.min_stations = 15;
-  o.refit_every = 5;
+  o.refit_every = 2;
   return o;  // model auto, as the node's default
 }
 
@@ -561,21 +646,8 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
     std::printf("  change at %.1f s: region centre (%.2f, %.2f, %.2f) ft, residual %.3f ft over threshold %.3f, %zu stations retired\n",
                 c.t - start, c.region.center().x(), c.region.center().y(), c.region.center().z(), c.residual, c.threshold, c.retired);
   }
-  // A changed region is probed again once a calibration fitted since its change is in use: a
-  // later change is reported inside an earlier one's grown box, after a swap that followed it.
-  bool reprobed = false;
-  for (std::size_t a = 0; a < run.changes.size(); ++a) {
-    const EnvironmentChange& c = run.changes[a];
-    const Eigen::Vector3d r = c.region.sizes();
-    const Eigen::AlignedBox3d grown(c.region.min() - r, c.region.max() + r);
-    for (std::size_t b = a + 1; b < run.changes.size(); ++b) {
-      const bool swapped_between = std::any_of(run.swaps.begin(), run.swaps.end(), [&](const sim::ReplaySwap& s) {
-        return s.t + start > c.t && s.t + start < run.changes[b].t;
-      });
-      reprobed = reprobed || (swapped_between && grown.contains(run.changes[b].region.center()));
-    }
-  }
-  EXPECT_TRUE(reprobed);
+  // (That a changed region is probed again once a calibration fitted since is in use:
+  // AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheChangeIsInUse.)
   EXPECT_LE(detected - first_pause_in, 5.0);
   EXPECT_GT(hit, 1.2 * pre);  // the cart matters there
   // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.85 ft against 0.041

@@ -76,7 +76,17 @@ struct SelfCalibrationOptions {
   /// calibration that learnt the old environment would win on them however wrong it is now.
   std::size_t judge_since_change = 3;
   FitRequest request;                   ///< the model (default: auto)
-  SelectionOptions selection;
+  /// Without the physics candidate by default: its search for the metal (random starts for each
+  /// dipole) took 3.3 s of a 3.4-s refit on 15-30 stations (the other 23 candidates 0.07 s), so
+  /// that each swap came seconds after the stations it was fitted for, and it needs the
+  /// transmitter's pose in the registered tracker frame, which the hand-eye registration only
+  /// estimates. On eight recordings of the demo's walk, live/offline after 60 s went from
+  /// 0.92-1.60 with it to 0.96-1.09 without it and refit_every 2 (README). `physics` set: a candidate.
+  SelectionOptions selection = [] {
+    SelectionOptions s;
+    s.physics.reset();
+    return s;
+  }();
   FitOptions fit;
 };
 

@@ -19,9 +19,10 @@ namespace emtc::sim {
 struct ReplayOptions {
   double step_s = 0.5;     ///< the node's worker period (its collect() and refit checks)
   /// A candidate is swapped in this long after its refit started (the node fits in the
-  /// background), s: fixed (the demo's refits take 3-7 s), so that a replay does not depend on
-  /// how busy the machine is; 0: at once; negative: each fit's own measured time.
-  double fit_latency_s = 4.0;
+  /// background), s: fixed, so that a replay does not depend on how busy the machine is; one
+  /// worker step by default (the demo's refits take 0.02-0.1 s on its 15-60 stations; 3-7 s
+  /// when the physics model was a candidate); 0: at once; negative: each fit's own measured time.
+  double fit_latency_s = 0.5;
   double window_s = 10;    ///< error windows along the path
   double until_s = std::numeric_limits<double>::infinity();  ///< stop after this much of the recording
   /// The node's worker runs on wall time, not at the stream's steps: each collect() comes up to
