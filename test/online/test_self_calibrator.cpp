@@ -21,6 +21,7 @@ namespace {
 struct Fed {
   std::vector<LiveStation> stations;
   long calls = 0;
+  std::string table;  ///< the live table's records as the node appends them (no header)
 };
 
 // Streams the recording into `sc` in 0.5 s steps of EM time (metres, as from tf), collecting
@@ -31,10 +32,34 @@ Fed feed(SelfCalibrator& sc, const sim::ReferenceRecording& rec, double metres_p
   const double t0 = rec.em.samples.front().t;
   for (double t = t0 + 0.5; !feeder.done() && !(changes && !changes->empty()); t += 0.5) {
     feeder.until(sc, t);
-    for (const LiveStation& s : sc.collect(nullptr, changes)) f.stations.push_back(s);
+    std::vector<EnvironmentChange> step_changes;
+    const std::vector<LiveStation> step = sc.collect(nullptr, &step_changes);
+    f.stations.insert(f.stations.end(), step.begin(), step.end());
+    f.table += io::liveTableRecords(step_changes, step);
+    if (changes) changes->insert(changes->end(), step_changes.begin(), step_changes.end());
     ++f.calls;
   }
   return f;
+}
+
+// The stations of two self-calibrators are the same: ids, held-out ones, kinds, times, places.
+void expectSameStations(const SelfCalibrator& a, const SelfCalibrator& b) {
+  const auto x = a.stations(), y = b.stations();
+  ASSERT_EQ(x.size(), y.size());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    EXPECT_EQ(x[i].id, y[i].id);
+    EXPECT_EQ(x[i].held_out, y[i].held_out);
+    EXPECT_EQ(x[i].moving, y[i].moving);
+    EXPECT_EQ(x[i].t, y[i].t);
+    EXPECT_EQ(x[i].station.measured.position, y[i].station.measured.position);
+    EXPECT_LE((x[i].station.true_pose.orientation.coeffs() - y[i].station.true_pose.orientation.coeffs()).norm(), 1e-15);  // (normalised when read)
+  }
+}
+
+// A live table's text resumed by a new self-calibrator.
+void resume(SelfCalibrator& sc, const std::string& records, const char* name = "table.csv") {
+  std::istringstream in(io::liveTableHeader() + records);
+  sc.restore(io::parseLiveTable(in, name, LengthUnit::Foot));
 }
 
 const sim::ReferenceRecording& recording() {
@@ -159,19 +184,23 @@ TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheS
   EXPECT_TRUE(std::isnan(again.judged_since));  // no change: the recent held-out stations judge
   EXPECT_EQ(again.judged, sc.heldOutCount());
 
-  // The rows as the node appends them, then a restart: the same stations, in the same voxels.
-  std::string text = io::tableHeader(OrientationColumns::Quaternion);
-  for (const LiveStation& s : f.stations) text += io::tableRow(s.station, OrientationColumns::Quaternion);
-  std::istringstream in(text);
+  // The rows as the node appends them, then a restart: the same stations, in the same voxels,
+  // exactly (the numbers are written to the bit).
   SelfCalibrator resumed(caveOptions());
-  resumed.restore(io::parseCalibrationTable<double>(in, "table.csv", LengthUnit::Foot));
-  const auto a = sc.stations(), b = resumed.stations();
-  ASSERT_EQ(a.size(), b.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    EXPECT_EQ(a[i].id, b[i].id);
-    EXPECT_EQ(a[i].held_out, b[i].held_out);
-    EXPECT_LE((a[i].station.measured.position - b[i].station.measured.position).norm(), 1e-12);
-  }
+  resume(resumed, f.table);
+  expectSameStations(sc, resumed);
+  // A plain table (emtc_fit's columns only, as before t and kind) resumes to the same stations
+  // too, at t = 0.
+  std::string plain = io::tableHeader(OrientationColumns::Quaternion);
+  for (const LiveStation& s : f.stations) plain += io::tableRow(s.station, OrientationColumns::Quaternion);
+  std::istringstream in(plain);
+  SelfCalibrator from_plain(caveOptions());
+  from_plain.restore(io::parseCalibrationTable<double>(in, "plain.csv", LengthUnit::Foot));
+  ASSERT_EQ(from_plain.stations().size(), sc.stations().size());
+  for (std::size_t i = 0; i < sc.stations().size(); ++i) EXPECT_EQ(from_plain.stations()[i].id, sc.stations()[i].id);
+  // And emtc_fit's reader takes the live table as a plain one (t and kind ignored).
+  std::istringstream live_in(io::liveTableHeader() + f.table);
+  EXPECT_EQ(io::parseCalibrationTable<double>(live_in, "table.csv", LengthUnit::Foot).size(), f.stations.size());
 }
 
 TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
@@ -200,7 +229,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::mt19937 rng1(11);
   const sim::ReferenceRecording first = sim::recordReferenceStreams(scene, o, rng1);
   SelfCalibrator sc(caveOptions());
-  feed(sc, first, 0.3048);
+  std::string table = feed(sc, first, 0.3048).table;  // the live table file, as the node writes it
   sc.setActive(sc.fitCandidate().calibration);
   ASSERT_TRUE(std::isfinite(sc.changeThreshold()));
   // The same walk without a change: nothing reported.
@@ -208,7 +237,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::mt19937 rng2(11);
   const sim::ReferenceRecording same = sim::recordReferenceStreams(scene, o, rng2);
   std::vector<EnvironmentChange> changes;
-  feed(sc, same, 0.3048, &changes);
+  table += feed(sc, same, 0.3048, &changes).table;
   EXPECT_TRUE(changes.empty()) << changes.size() << " false alarms, the first at " << (changes.empty() ? Eigen::Vector3d(Eigen::Vector3d::Zero()) : Eigen::Vector3d(changes[0].region.center())).transpose();
   // Then with the metal: a dipole just outside a corner of the walked box.
   Eigen::AlignedBox3d box;
@@ -230,7 +259,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::mt19937 rng3(11);
   const sim::ReferenceRecording changed = sim::recordReferenceStreams(scene, o, rng3);
   changes.clear();
-  feed(sc, changed, 0.3048, &changes);
+  table += feed(sc, changed, 0.3048, &changes).table;
   ASSERT_FALSE(changes.empty());
   // Near the metal: the region's centre within half the box's diagonal of it, closer than the
   // box's centre is.
@@ -246,6 +275,7 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   const sim::ReferenceRecording relearnt =
       sim::cutRecording(changed, 0, first_change.t - changed.em.samples.front().t + caveOptions().relearn_s);
   const Fed rest = feed(sc, relearnt, 0.3048);
+  table += rest.table;
   auto grownBox = [](const EnvironmentChange& c) {
     const Eigen::Vector3d r = c.region.sizes();
     return Eigen::AlignedBox3d(c.region.min() - r, c.region.max() + r);
@@ -284,6 +314,26 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
   std::printf("relearning: %zu changes in all, %zu moving stations, %zu stations kept around the first change since it\n",
               sc.changedRegions().size(), moving, kept);
 
+  // A restart on the table file resumes to the same stations: the moving ones as moving (one per
+  // relearn voxel beside the still ones), those a change retired retired again. Without the
+  // change lines the retired stations would come back; without the kinds, the moving rows
+  // would supersede the still stations of their voxels.
+  SelfCalibrator resumed(caveOptions());
+  resume(resumed, table);
+  expectSameStations(sc, resumed);
+  std::string no_changes, no_kinds;
+  std::istringstream lines(table);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.rfind("# emtc change:", 0) != 0) no_changes += l + "\n";
+    const std::size_t moving_at = l.rfind(",moving");
+    no_kinds += (moving_at != std::string::npos ? l.substr(0, moving_at) + ",still" : l) + "\n";
+  }
+  SelfCalibrator without_changes(caveOptions()), without_kinds(caveOptions());
+  resume(without_changes, no_changes);
+  resume(without_kinds, no_kinds);
+  EXPECT_GT(without_changes.stations().size(), sc.stations().size());
+  EXPECT_NE(without_kinds.stations().size(), sc.stations().size());
+
   // While relearning, a candidate is judged on the held-out stations recorded since the earliest
   // change still being relearnt, the active calibration on the same ones.
   const double now = relearnt.em.samples.back().t;
@@ -317,6 +367,91 @@ TEST(SelfCalibrator, ReportsAChangedEnvironmentNearTheNewMetalAndNotBefore) {
               c.active_holdout_error, SelfCalibrator::holdoutError(*sc.active(), recent), recent.size(), c.holdout_error);
 }
 
+// A changed region is blind while it is relearnt (a calibration fitted on few new stations there
+// misses by much, which is not a new change) and probed again once a calibration fitted on
+// stations recorded since the change is in use: more metal there is then a change of its own,
+// and without that swap it is not reported there. relearn_s is set beyond the test, so that
+// only the swap, not the time, can open the region.
+TEST(SelfCalibrator, AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheChangeIsInUse) {
+  sim::Scenario scene = sim::makeScenario("cave", 1);
+  SelfCalibrationOptions so = caveOptions();
+  so.relearn_s = 1e6;
+  sim::ReferenceRecordingOptions o;
+  o.places = 45;
+  std::mt19937 rng1(11);
+  const sim::ReferenceRecording first = sim::recordReferenceStreams(scene, o, rng1);
+  Eigen::AlignedBox3d box;
+  for (const auto& p : scene.calibration) box.extend(p.position);
+  const Eigen::Vector3d metal = box.center() + 0.5 * Eigen::Vector3d(0.9, -0.5, 0.9).cwiseProduct(box.sizes());
+  const Eigen::Vector3d lo = box.min() + 0.05 * box.sizes(), hi = box.max() - 0.05 * box.sizes();
+  const Eigen::Vector3d towards = (metal - box.center()).cwiseSign();
+  Eigen::AlignedBox3d octant(lo, hi);
+  for (int a = 0; a < 3; ++a) (towards[a] > 0 ? octant.min()[a] : octant.max()[a]) = box.center()[a];
+  const double r = 0.12 * box.diagonal().norm();
+  auto withMetal = [&](double scale) {
+    sim::Scenario s = scene;
+    sim::InducedDipole<double> d;
+    d.position = s.toTransmitter(Posed(Eigen::Quaterniond::Identity(), metal)).position;
+    d.polarisability = scale * r * r * r * Eigen::Matrix3d::Identity();
+    s.tracker.metal.dipoles.push_back(d);
+    return s;
+  };
+  // The metal, and 90 pauses by it: the change, then its relearning (blind there).
+  o.walk_box = octant;
+  o.places = 90;
+  o.em_clock_start = first.em.samples.back().t + 5;
+  std::mt19937 rng2(12);
+  const sim::ReferenceRecording changed = sim::recordReferenceStreams(withMetal(1), o, rng2);
+  // Then three times the metal, by it again.
+  o.places = 45;
+  o.em_clock_start = changed.em.samples.back().t + 5;
+  std::mt19937 rng3(13);
+  const sim::ReferenceRecording more = sim::recordReferenceStreams(withMetal(3), o, rng3);
+
+  struct Run {
+    EnvironmentChange change;
+    std::vector<EnvironmentChange> while_relearnt, after;
+  };
+  auto run = [&](bool swap_learnt) {
+    Run out;
+    SelfCalibrator sc(so);
+    feed(sc, first, 0.3048);
+    sc.setActive(sc.fitCandidate().calibration);
+    std::vector<EnvironmentChange> changes;
+    feed(sc, changed, 0.3048, &changes);  // (stops at the change)
+    EXPECT_FALSE(changes.empty());
+    if (changes.empty()) return out;
+    out.change = changes[0];
+    feed(sc, changed, 0.3048);  // the rest of the walk (what was fed is skipped: out of order)
+    out.while_relearnt = sc.changedRegions();
+    if (swap_learnt) {
+      const CalibrationCandidate learnt = sc.fitCandidate();
+      EXPECT_GT(learnt.newest_station_t, out.change.t);
+      sc.setActive(learnt.calibration, learnt.newest_station_t);
+      EXPECT_TRUE(std::isfinite(sc.changeThreshold()));
+    }
+    std::vector<EnvironmentChange> after;
+    sim::StreamFeeder feeder(more, 0.3048);
+    for (double t = more.em.samples.front().t + 0.5; !feeder.done(); t += 0.5) {
+      feeder.until(sc, t);
+      sc.collect(nullptr, &after);
+    }
+    out.after = after;
+    return out;
+  };
+  const Run swapped = run(true), blind = run(false);
+  const EnvironmentChange& c = swapped.change;
+  const Eigen::AlignedBox3d grown(c.region.min() - c.region.sizes(), c.region.max() + c.region.sizes());
+  auto inGrown = [&](const std::vector<EnvironmentChange>& v, double after_t) {
+    return std::any_of(v.begin(), v.end(), [&](const EnvironmentChange& e) { return e.t > after_t && grown.contains(e.region.center()); });
+  };
+  EXPECT_FALSE(inGrown(swapped.while_relearnt, c.t)) << "probed while relearnt";
+  EXPECT_TRUE(inGrown(swapped.after, c.t)) << "not probed again after the swap";
+  EXPECT_FALSE(inGrown(blind.after, c.t)) << "probed again without a calibration that learnt the region";
+  std::printf("change at %.1f s of its walk; more metal later: %zu changes after the swap (%s the changed region), %zu without it\n",
+              c.t - changed.em.samples.front().t, swapped.after.size(), inGrown(swapped.after, c.t) ? "in" : "not in", blind.after.size());
+}
+
 // ---- The demo scene replayed as the node runs it (sim/self_calibration_replay.hpp) ----------
 
 namespace {
@@ -341,7 +476,7 @@ SelfCalibrationOptions demoNode() {
   o.pairing.voxel = 0.5;
   o.pairing.still_speed = 0.01 / 0.3048;
   o.min_stations = 15;
-  o.refit_every = 5;
+  o.refit_every = 2;
   return o;  // model auto, as the node's default
 }
 
@@ -511,21 +646,8 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
     std::printf("  change at %.1f s: region centre (%.2f, %.2f, %.2f) ft, residual %.3f ft over threshold %.3f, %zu stations retired\n",
                 c.t - start, c.region.center().x(), c.region.center().y(), c.region.center().z(), c.residual, c.threshold, c.retired);
   }
-  // A changed region is probed again once a calibration fitted since its change is in use: a
-  // later change is reported inside an earlier one's grown box, after a swap that followed it.
-  bool reprobed = false;
-  for (std::size_t a = 0; a < run.changes.size(); ++a) {
-    const EnvironmentChange& c = run.changes[a];
-    const Eigen::Vector3d r = c.region.sizes();
-    const Eigen::AlignedBox3d grown(c.region.min() - r, c.region.max() + r);
-    for (std::size_t b = a + 1; b < run.changes.size(); ++b) {
-      const bool swapped_between = std::any_of(run.swaps.begin(), run.swaps.end(), [&](const sim::ReplaySwap& s) {
-        return s.t + start > c.t && s.t + start < run.changes[b].t;
-      });
-      reprobed = reprobed || (swapped_between && grown.contains(run.changes[b].region.center()));
-    }
-  }
-  EXPECT_TRUE(reprobed);
+  // (That a changed region is probed again once a calibration fitted since is in use:
+  // AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheChangeIsInUse.)
   EXPECT_LE(detected - first_pause_in, 5.0);
   EXPECT_GT(hit, 1.2 * pre);  // the cart matters there
   // Issue 12's target is back within 20% of `pre` within 60 s; measured 0.85 ft against 0.041
