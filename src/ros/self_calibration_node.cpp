@@ -118,6 +118,7 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
   {
     const LiveTable t = io::readLiveTable(table_path_, unit_);
     if (t.has_header) table_stamped_ = t.stamped;
+    table_has_header_ = t.has_header;
     calibrator_->restore(t);
     if (!t.records.empty()) {
       ROS_INFO("emtc self-calibration: %s holds %zu stations (%zu in use); resuming", table_path_.c_str(), t.stationRows(),
@@ -198,6 +199,7 @@ void SelfCalibrationNode::work() {
         if (std::filesystem::exists(table_path_)) {
           const std::string kept = table_path_ + "." + std::to_string(ros::WallTime::now().sec) + ".bak";
           std::filesystem::rename(table_path_, kept);
+          table_has_header_ = false;  // the next row begins a new file
           ROS_INFO("emtc self-calibration: reset; the old table is %s", kept.c_str());
         }
       }
@@ -234,9 +236,14 @@ void SelfCalibrationNode::appendRecords(const std::vector<EnvironmentChange>& ch
             "' in '" + tracker_frame_ + "'; lengths in " + std::string(toString(unit_)) +
             "\n# t: EM clock (s); kind: still, or moving (taken while a changed region is relearnt); a later row supersedes an earlier"
             "\n# one of its kind in its voxel; a change line retires the stations before it around its region (emtc_fit keeps them)"
-            "\n# fit with emtc_fit --register hand-eye\n" +
-            io::liveTableHeader();
+            "\n# fit with emtc_fit --register hand-eye\n";
+  }
+  // A file without its header (new, or holding only comments: a user's note before the first
+  // row) gets it before the first row, or its rows would be read without their columns.
+  if (!table_has_header_) {
+    rows += io::liveTableHeader();
     table_stamped_ = true;
+    table_has_header_ = true;
   }
   rows += io::liveTableRecords(changes, stations, table_stamped_);
   io::appendDurably(table_path_, rows);  // one write, synced: a kill never leaves half a row

@@ -529,6 +529,37 @@ TEST(SelfCalibrationReplay, AfterSixtySecondsOfUseWithinFifteenPercentOfPairingA
   }
 }
 
+// Minutes of use without metal report no change. The first 200 s of a long walk of the demo
+// (seed 1010 of the README's four 520-s walks), where the rule of a threshold from the held-out
+// stations alone reported changes at 122, 140 and 152 s: its calibrations, fitted on 60-100
+// stations, miss by 0.3-0.6 ft where the CAVE's distortion is steep, right beside their
+// stations, and by less than 0.05 ft elsewhere. Probes there are judged against the
+// calibration's own cross-validated error where they are.
+TEST(SelfCalibrationReplay, NoChangeIsReportedOnMinutesOfUseWithoutMetal) {
+  const sim::Scenario scene = sim::makeScenario("cave", 1);
+  std::mt19937 rng(1010);
+  const sim::ReferenceRecording rec = sim::recordReferenceStreams(scene, demoWalk(scene, 300), rng);
+  sim::ReplayOptions ro;
+  ro.until_s = 200;
+  auto run = [&](const SelfCalibrationOptions& o, std::size_t* probes) {
+    SelfCalibrator sc(o);
+    const sim::ReplayResult r = sim::replaySelfCalibration(sc, rec, 0.3048, ro);
+    *probes = 0;
+    for (const ChangeProbe& p : sc.recentProbes()) *probes += p.supported ? 1 : 0;
+    return r.changes;
+  };
+  std::size_t probes = 0, old_probes = 0;
+  const std::vector<EnvironmentChange> changes = run(demoNode(), &probes);
+  SelfCalibrationOptions held_out_only = demoNode();
+  held_out_only.change_sigmas = 0;
+  const std::vector<EnvironmentChange> old_changes = run(held_out_only, &old_probes);
+  std::printf("200 s without metal: %zu changes on %zu probes; %zu with the held-out threshold alone (%zu probes)\n", changes.size(), probes,
+              old_changes.size(), old_probes);
+  EXPECT_GE(probes, 15u);             // it did look
+  EXPECT_TRUE(changes.empty()) << "first at " << (changes.empty() ? 0.0 : changes[0].t - rec.em.start()) << " s";
+  EXPECT_FALSE(old_changes.empty());  // the walk is one that tells the rules apart
+}
+
 namespace {
 
 // `a` then `b` (recorded later on the same rig) as one recording.

@@ -20,6 +20,7 @@
 
 #include "emtc/io/calibration_yaml.hpp"
 #include "emtc/io/table_csv.hpp"
+#include "emtc/online/live_table.hpp"
 #include "emtc/ros/msg_conversions.h"
 
 namespace fs = std::filesystem;
@@ -127,6 +128,8 @@ TEST(SelfCalibrationRos, TheTableSurvivesKill9ByteForByteAndIsResumed) {
   work += "_kill";
   fs::create_directories(work);
   const std::string table = work + "/table.csv";
+  // A table begun by hand with only a note: the node must still write its column header.
+  std::ofstream(table) << "# rig 3, transmitter under the desk\n";
   // The simulator's reference latency as the offset: no 30 s of estimation at each start.
   const std::string offset = "_time_offset:=-0.02";
   pid_t pid = startNode("selfcal_kill", work, offset);
@@ -147,6 +150,10 @@ TEST(SelfCalibrationRos, TheTableSurvivesKill9ByteForByteAndIsResumed) {
   EXPECT_NE(slurp(work + "/selfcal_kill.log").find("holds " + std::to_string(n) + " stations"), std::string::npos)
       << slurp(work + "/selfcal_kill.log");
   emtc::io::readCalibrationTable<double>(table, emtc::LengthUnit::Foot);  // every row parses
+  EXPECT_EQ(after.rfind("# rig 3, transmitter under the desk\n", 0), 0u);  // the user's note kept, first
+  const emtc::LiveTable live = emtc::io::readLiveTable(table, emtc::LengthUnit::Foot);
+  EXPECT_TRUE(live.has_header && live.stamped);  // its rows under their columns, with t and kind
+  EXPECT_EQ(live.stationRows(), rows(table));
 }
 
 TEST(SelfCalibrationRos, BadParametersAreRefusedNamingTheParameter) {

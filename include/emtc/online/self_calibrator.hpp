@@ -17,6 +17,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <numeric>
 #include <optional>
 #include <tuple>
 #include <vector>
@@ -41,17 +42,38 @@ struct SelfCalibrationOptions {
   std::size_t holdout_recent = 60;      ///< the most recent held-out stations judge
   /// Change detection: a region is a cube of change_region voxels; a change is reported when
   /// change_probes consecutive pauses there or in its neighbours, the last there (each probed
-  /// once, when it has ended), exceed change_factor times the 90th percentile
-  /// of the active calibration's errors on its held-out stations (grown away from its stations
-  /// as the error model grows, error_model.hpp), in a region where the active calibration had at
-  /// least 2 stations (the region and its neighbours).
+  /// once, when it has ended; one broken by a noisy sample is one), exceed the threshold where
+  /// they are: change_factor times the 90th percentile of the active calibration's errors on its
+  /// held-out stations (grown away from its stations as the error model grows, error_model.hpp),
+  /// and change_sigmas times its own local error estimate there; in a region where the active
+  /// calibration had at least 2 stations (the region and its neighbours), within change_support
+  /// spacings of one. On four 520-s walks without metal (README) this reported 0 changes where
+  /// the held-out threshold alone reported 1, 4, 0 and 5.
   int change_region = 3;
   int change_probes = 2;
   double change_factor = 2.5;
+  /// A pause is probed only within change_support times the stations' spacing (the median
+  /// distance of each to its nearest) of one of the active calibration's stations: farther away
+  /// its error is the calibration's extrapolation into a gap, which no held-out station measured
+  /// (they lie among the fitted ones), not a change; the pause becomes a station, and the next
+  /// calibration covers the gap. (On 520-s walks without metal, the one false alarm of seed 1001
+  /// was a probe 3.4 spacings from the nearest station.)
+  double change_support = 1.5;
   /// Held-out stations the active calibration needs before it judges a change: a 90th
   /// percentile of fewer is the largest of them (a young calibration, 15-20 stations with 3-4
   /// held out, raised false alarms at every place it had not yet learnt).
   std::size_t change_min_held_out = 8;
+  /// And a probe strikes only beyond change_sigmas times the calibration's own error estimate
+  /// where it is (from the errors of the held-out stations nearest it, each its own, grown away
+  /// from them: error_model.hpp): the error of a calibration is not the same
+  /// everywhere, and where the distortion is steep it is several times its 90th percentile
+  /// (probes there were 3-13 times the threshold from the held-out stations alone, with the
+  /// pairing within 0.1 mm of the truth). (A 5-fold cross-validation over the fitted stations
+  /// did as well, at five more fits of the model per swap, which tripled a refit's time; keeping
+  /// half the held-out stations out of judging, against the winner's bias of a calibration
+  /// swapped in for doing better on them, made no difference once either local estimate was
+  /// used, and delayed the first threshold.) 0: the held-out threshold alone.
+  double change_sigmas = 3;
   /// s (EM clock) a changed region is being relearnt: a later change elsewhere does not retire
   /// the stations recorded there (its grown box: the region and its neighbours) since, which are
   /// the new environment's, and its grown box is not probed again until a calibration fitted on
@@ -81,7 +103,8 @@ struct SelfCalibrationOptions {
   /// that each swap came seconds after the stations it was fitted for, and it needs the
   /// transmitter's pose in the registered tracker frame, which the hand-eye registration only
   /// estimates. On eight recordings of the demo's walk, live/offline after 60 s went from
-  /// 0.92-1.60 with it to 0.96-1.09 without it and refit_every 2 (README). `physics` set: a candidate.
+  /// 0.92-1.60 with it to 0.96-1.09 without it and refit_every 2 (0.83-1.29 on eight more not
+  /// used in choosing this; README). `physics` set: a candidate.
   SelectionOptions selection = [] {
     SelectionOptions s;
     s.physics.reset();
@@ -91,6 +114,19 @@ struct SelfCalibrationOptions {
 };
 
 /// A refitted calibration and how it did on the held-out stations.
+/// One look of change detection at a pause: the active calibration's error there against the
+/// threshold where it is (for diagnostics and for measuring the false-alarm rate).
+struct ChangeProbe {
+  double t = 0;                    ///< EM clock, s: the pause's end
+  Eigen::Vector3d position;        ///< measured, unit
+  double error = NAN;              ///< the active calibration's position error there, unit
+  double threshold = NAN;          ///< there (grown with the distance to the stations), unit
+  double nearest = NAN;            ///< distance to the nearest station of the active calibration, unit
+  double spacing = NAN;            ///< their spacing, unit
+  bool supported = false;          ///< near enough to the stations to be judged (change_support)
+  bool strike = false;             ///< supported and above the threshold
+};
+
 struct CalibrationCandidate {
   /// Fitted without the held-out stations: what is judged (and what change detection compares).
   std::shared_ptr<const Calibrationd> calibration;
@@ -135,8 +171,7 @@ class SelfCalibrator {
     for (const LiveTableRecord& r : table.records) {
       if (r.is_change) {
         pruneRelearning(r.change.t);  // as the probe that found it did
-        retireAround(r.change);
-        if (o_.relearn_s > 0) relearning_.push_back({grownRegion(r.change.region), r.change.t, false});
+        applyChange(r.change);
       } else {
         acceptLocked(r.station.station, r.station.t, r.station.moving);
       }
@@ -196,7 +231,7 @@ class SelfCalibrator {
     }
     // Probes first, each pause once, with all its samples: a change retires the stations
     // recorded before it, not the new ones that showed it.
-    for (std::size_t i : fresh) probe(paired.stations[i], r.station_segments[i].end, changes);
+    for (std::size_t i : fresh) probe(paired.stations[i], r.station_segments[i].start, r.station_segments[i].end, changes);
     long replaced = 0;
     for (std::size_t i : fresh) {
       const std::size_t before = stationCount();
@@ -228,13 +263,14 @@ class SelfCalibrator {
   /// background thread.
   CalibrationCandidate fitCandidate() const {
     const auto start = std::chrono::steady_clock::now();
-    CalibrationTabled fitted, held, judged;
+    CalibrationTabled fitted, held, held_all, judged;
     std::shared_ptr<const Calibrationd> active;
     double since = NAN, newest = -INFINITY;
     {
       std::lock_guard<std::mutex> lock(stations_mutex_);
       fitted = tableOf(false);
       held = tableOf(true);
+      held_all = tableOf(true, false);
       active = active_;
       judged = judgedTable(&since);
       for (const auto& [id, l] : live_) newest = std::max(newest, l.t);
@@ -271,11 +307,28 @@ class SelfCalibrator {
       em = errorModelFor(registered, std::sqrt(rms2 / n), rmsFromMeanAngle(angle / n),
                          std::to_string(held.size()) + " held-out stations of the self-calibration");
     }
-    c.calibration = std::make_shared<const Calibrationd>(em.valid() ? cal.withErrorModel(em) : cal);
+    const auto published = std::make_shared<const Calibrationd>(em.valid() ? cal.withErrorModel(em) : cal);
+    // The yardstick carries instead a local error estimate from every held-out station's own
+    // error (no refit: they are out of its fit), from which change detection judges a probe
+    // where it is.
+    c.calibration = published;
+    if (o_.change_sigmas > 0 && held_all.size() >= 2) {
+      std::vector<double> dp, dr;
+      for (const Stationd& s : held_all.stations) {
+        const Posed truth = reg.toTracker(s.true_pose), corrected = cal.correct(s.measured, OutOfVolume::Clamp).pose;
+        dp.push_back((corrected.position - truth.position).norm());
+        dr.push_back(corrected.orientation.angularDistance(truth.orientation));
+      }
+      const double rms = std::sqrt(std::inner_product(dp.begin(), dp.end(), dp.begin(), 0.0) / double(dp.size()));
+      const double rot = std::sqrt(std::inner_product(dr.begin(), dr.end(), dr.begin(), 0.0) / double(dr.size()));
+      const ErrorModel local = errorModelFor(registeredTable(held_all, reg), rms, rot,
+                                             std::to_string(held_all.size()) + " held-out stations, each its own error", std::move(dp), std::move(dr));
+      if (local.valid()) c.calibration = std::make_shared<const Calibrationd>(cal.withErrorModel(local));
+    }
+    const std::optional<ModelSpec> chosen = chosenSpec(specs, fit.report);
     // The model chosen, refitted to all stations for use (its errors estimated by the held-out ones).
     // Without a spec for it (a stacked ensemble the selection built) the judged fit is used as it is.
-    const std::optional<ModelSpec> chosen = chosenSpec(specs, fit.report);
-    c.deployed = c.calibration;
+    c.deployed = published;
     if (chosen && !held.stations.empty()) {
       CalibrationTabled all = fitted;
       all.stations.insert(all.stations.end(), held.stations.begin(), held.stations.end());
@@ -339,6 +392,11 @@ class SelfCalibrator {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     return threshold_;
   }
+  /// The latest probes of change detection (up to 1000), oldest first.
+  std::vector<ChangeProbe> recentProbes() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return std::vector<ChangeProbe>(probes_.begin(), probes_.end());
+  }
   /// Regions reported changed since the active calibration was set.
   std::vector<EnvironmentChange> changedRegions() const {
     std::lock_guard<std::mutex> lock(stations_mutex_);
@@ -364,6 +422,8 @@ class SelfCalibrator {
     changed_.clear();
     relearning_.clear();
     strikes_.clear();
+    probes_.clear();
+    last_probe_end_ = -1e300;
     threshold_ = NAN;
     active_spacing_ = NAN;
   }
@@ -488,9 +548,16 @@ class SelfCalibrator {
   // One probe: the active calibration's error at a still place. A region whose probes exceed
   // the threshold change_probes times in a row has changed: reported once, its stations (and
   // its neighbours', recorded before now) retired so that the new ones there are learnt.
-  void probe(const Stationd& s, double t, std::vector<EnvironmentChange>* changes) {
+  void probe(const Stationd& s, double start, double t, std::vector<EnvironmentChange>* changes) {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     if (!active_ || !active_->registration() || !std::isfinite(threshold_)) return;
+    // One pause broken in two by a noisy sample (within two still windows, at the same place)
+    // is one look, not two pauses in a row.
+    const bool continued = start - last_probe_end_ <= 2 * o_.pairing.still_window &&
+                           (s.measured.position - last_probe_position_).norm() <= 0.5 * (o_.pairing.voxel > 0 ? o_.pairing.voxel : 0);
+    last_probe_end_ = t;
+    last_probe_position_ = s.measured.position;
+    if (continued) return;
     const Cell cell = regionOf(s.measured.position);
     for (const EnvironmentChange& c : changed_) {
       if (c.region.contains(s.measured.position)) return;  // already reported
@@ -511,17 +578,31 @@ class SelfCalibrator {
     // The threshold where the probe is: the calibration's own error grows away from its
     // stations as the error model has it (error_model.hpp: by sqrt((1 + (d/s)^2) / 2) at
     // distance d from the nearest, s the stations' spacing), so a young calibration's sparse
-    // parts do not look changed.
-    double d_near = INFINITY;
-    for (const Eigen::Vector3d& p : active_stations_) d_near = std::min(d_near, (p - s.measured.position).norm());
-    const double sparse = std::isfinite(active_spacing_) && active_spacing_ > 0 ? std::sqrt((1 + std::pow(d_near / active_spacing_, 2)) / 2) : 1.0;
-    const double threshold = threshold_ * std::max(1.0, sparse);
+    // parts do not look changed; beyond change_support spacings it is not judged at all.
+    ChangeProbe p;
+    p.t = t;
+    p.position = s.measured.position;
+    p.spacing = active_spacing_;
+    p.nearest = INFINITY;
+    for (const Eigen::Vector3d& q : active_stations_) p.nearest = std::min(p.nearest, (q - s.measured.position).norm());
+    const bool spaced = std::isfinite(active_spacing_) && active_spacing_ > 0;
+    const double sparse = spaced ? std::sqrt((1 + std::pow(p.nearest / active_spacing_, 2)) / 2) : 1.0;
+    p.threshold = threshold_ * std::max(1.0, sparse);
+    if (o_.change_sigmas > 0 && active_->errorModel() && active_->errorModel()->valid()) {
+      p.threshold = std::max(p.threshold, o_.change_sigmas * active_->errorModel()->sigmaAt(s.measured.position, active_->volume()).first);
+    }
+    p.error = stationError(*active_, s);
+    p.supported = !spaced || p.nearest <= o_.change_support * active_spacing_;
+    p.strike = p.supported && p.error > p.threshold;
+    probes_.push_back(p);
+    if (probes_.size() > kProbesKept) probes_.pop_front();
+    if (!p.supported) return;  // neither a strike nor a clearing: the calibration does not know the place
+    const double threshold = p.threshold, e = p.error;
+    const bool strike = p.strike;
     // Two pauses in a row (not two looks at one pause: each is probed once, when it has ended)
     // must show it, the last in the region and the one before in it or a neighbour: new metal
     // moves readings smoothly over more than one region, and one pause may be a fluke (an
     // optical mismatch, a bumped marker). A good pause clears its neighbourhood.
-    const double e = stationError(*active_, s);
-    const bool strike = e > threshold;
     const auto neighbourhood = [&](auto&& f) {
       for (long dx = -1; dx <= 1; ++dx)
         for (long dy = -1; dy <= 1; ++dy)
@@ -540,10 +621,8 @@ class SelfCalibrator {
     c.residual = e;
     c.threshold = threshold;
     c.region = Eigen::AlignedBox3d(lo, lo + Eigen::Vector3d::Constant(r));
-    c.retired = retireAround(c);
-    const Eigen::AlignedBox3d grown = grownRegion(c.region);
+    c.retired = applyChange(c);
     fitted_since_ = o_.refit_every;  // refit as soon as new stations come
-    if (o_.relearn_s > 0) relearning_.push_back({grown, t, false});
     changed_.push_back(c);
     neighbourhood([&](const Cell& n) { strikes_.erase(n); });
     if (changes) changes->push_back(c);
@@ -624,6 +703,13 @@ class SelfCalibrator {
     const Eigen::Vector3d r = Eigen::Vector3d::Constant(regionSize());
     return Eigen::AlignedBox3d(region.min() - r, region.max() + r);
   }
+  // What a change does to the stations, when found and when replayed from the table: the ones
+  // around it retired, its grown region relearnt for relearn_s. Returns how many were retired.
+  std::size_t applyChange(const EnvironmentChange& c) {
+    const std::size_t retired = retireAround(c);
+    if (o_.relearn_s > 0) relearning_.push_back({grownRegion(c.region), c.t, false});
+    return retired;
+  }
   // Retires the stations recorded up to a change in its region and the neighbours, except those
   // recorded since an earlier change around them (they are the new environment's); returns how
   // many. Under the stations lock.
@@ -687,13 +773,14 @@ class SelfCalibrator {
     return t;
   }
 
-  CalibrationTabled tableOf(bool held_out) const {
+  // The live stations fitted or held out (the most recent holdout_recent of them, or all).
+  CalibrationTabled tableOf(bool held_out, bool recent = true) const {
     CalibrationTabled t = emptyTable(held_out ? "held-out stations" : "live table");
     std::vector<const LiveStation*> chosen;
     for (const auto& [id, s] : live_) {
       if (s.held_out == held_out) chosen.push_back(&s);
     }
-    if (held_out && chosen.size() > o_.holdout_recent) chosen.erase(chosen.begin(), chosen.end() - long(o_.holdout_recent));
+    if (held_out && recent && chosen.size() > o_.holdout_recent) chosen.erase(chosen.begin(), chosen.end() - long(o_.holdout_recent));
     for (const LiveStation* s : chosen) t.stations.push_back(s->station);
     return t;
   }
@@ -716,6 +803,10 @@ class SelfCalibrator {
   double active_spacing_ = NAN;                   ///< their median distance to the nearest, unit
   double threshold_ = NAN;
   std::map<Cell, int> strikes_;
+  double last_probe_end_ = -1e300;              ///< EM clock: the end of the last pause probed
+  Eigen::Vector3d last_probe_position_ = Eigen::Vector3d::Zero();
+  static constexpr std::size_t kProbesKept = 1000;
+  std::deque<ChangeProbe> probes_;  ///< the latest probes
   std::vector<EnvironmentChange> changed_;
   struct Relearning {
     Eigen::AlignedBox3d box;  ///< the changed region and its neighbours, unit

@@ -69,6 +69,7 @@ class SelfCalibrationNode {
   ros::WallTime last_swap_;
   long swaps_ = 0, refits_ = 0, rows_written_ = 0;
   bool table_stamped_ = true;  ///< the table file has the t and kind columns (one begun without them keeps its columns)
+  bool table_has_header_ = false;  ///< the table file has its column header (one holding only comments has not)
   std::deque<Eigen::Vector3d> recent_path_;  ///< the sensor's recent positions, unit
 };
 
