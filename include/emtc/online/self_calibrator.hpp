@@ -68,11 +68,11 @@ struct SelfCalibrationOptions {
   /// from them: error_model.hpp): the error of a calibration is not the same
   /// everywhere, and where the distortion is steep it is several times its 90th percentile
   /// (probes there were 3-13 times the threshold from the held-out stations alone, with the
-  /// pairing within 0.1 mm of the truth). (A 5-fold cross-validation over the fitted stations
-  /// did as well, at five more fits of the model per swap, which tripled a refit's time; keeping
-  /// half the held-out stations out of judging, against the winner's bias of a calibration
-  /// swapped in for doing better on them, made no difference once either local estimate was
-  /// used, and delayed the first threshold.) 0: the held-out threshold alone.
+  /// pairing within 0.1 mm of the truth). (A 5-fold cross-validation over the fitted stations,
+  /// five more fits of the model at each swap, did better still on the same walks: README.
+  /// Keeping half the held-out stations out of judging, against the winner's bias of a
+  /// calibration swapped in for doing better on them, made no difference once either local
+  /// estimate was used, and delayed the first threshold.) 0: the held-out threshold alone.
   double change_sigmas = 3;
   /// s (EM clock) a changed region is being relearnt: a later change elsewhere does not retire
   /// the stations recorded there (its grown box: the region and its neighbours) since, which are
@@ -113,7 +113,6 @@ struct SelfCalibrationOptions {
   FitOptions fit;
 };
 
-/// A refitted calibration and how it did on the held-out stations.
 /// One look of change detection at a pause: the active calibration's error there against the
 /// threshold where it is (for diagnostics and for measuring the false-alarm rate).
 struct ChangeProbe {
@@ -127,6 +126,7 @@ struct ChangeProbe {
   bool strike = false;             ///< supported and above the threshold
 };
 
+/// A refitted calibration and how it did on the held-out stations.
 struct CalibrationCandidate {
   /// Fitted without the held-out stations: what is judged (and what change detection compares).
   std::shared_ptr<const Calibrationd> calibration;

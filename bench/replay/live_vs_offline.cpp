@@ -1,0 +1,59 @@
+// Live against offline after 60 s of use: recordings of the demo's walk (seeds FROM..TO of
+// sim::recordReferenceStreams(cave, demoWalk(75))), the calibration the self-calibration has in
+// use at 60 s against emtc_pair + emtc_fit --register hand-eye on the same 60 s, both judged
+// against the reference over the next 60 s. Not built by CMake: bench/replay/run.sh.
+//   bench/replay/run.sh live_vs_offline [FROM=1] [TO=8]
+// False alarms: long walks without metal through the demo's node settings.
+#include <cstdio>
+#include <cstdlib>
+#include "emtc/sim/scenarios.hpp"
+#include "emtc/sim/self_calibration_replay.hpp"
+using namespace emtc;
+sim::ReferenceRecordingOptions demoWalk(const sim::Scenario& scene, int places) {
+  Eigen::AlignedBox3d box;
+  for (const auto& s : scene.calibration) box.extend(s.position);
+  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
+  sim::ReferenceRecordingOptions o;
+  o.places = places;
+  o.pause_min = 0.6, o.pause_max = 1.2, o.move_min = 0.5, o.move_max = 1.2;
+  o.walk_box = Eigen::AlignedBox3d(box.center() - half, box.center() + half);
+  return o;
+}
+SelfCalibrationOptions demoNode() {
+  SelfCalibrationOptions o;
+  o.unit = LengthUnit::Foot;
+  o.pairing.voxel = 0.5;
+  o.pairing.still_speed = 0.01 / 0.3048;
+  o.min_stations = 15;
+  o.refit_every = 2;
+  return o;
+}
+Calibrationd offlineCalibration(const sim::ReferenceRecording& rec, const SelfCalibrationOptions& node) {
+  PairingOptions po = node.pairing;
+  PairingReport report;
+  const CalibrationTabled table = pairStreams(rec.em, rec.reference, po, &report);
+  const JointHandEye he = jointHandEye(table, node.fit);
+  const Registrationd reg = he.hand_eye.registration();
+  return fitRequested(registeredTable(table, reg), node.request, node.fit, node.selection).calibration.withRegistration(reg);
+}
+int main(int argc, char** argv) {
+  const int from = argc > 1 ? atoi(argv[1]) : 1, to = argc > 2 ? atoi(argv[2]) : 8;
+  const sim::Scenario scene = sim::makeScenario("cave", 1);
+  double worst = 0;
+  for (int seed = from; seed <= to; ++seed) {
+    std::mt19937 rng(seed);
+    const sim::ReferenceRecording rec = sim::recordReferenceStreams(scene, demoWalk(scene, 75), rng);
+    SelfCalibrator sc(demoNode());
+    sim::ReplayOptions ro;
+    ro.until_s = 60;
+    const sim::ReplayResult live = sim::replaySelfCalibration(sc, rec, 0.3048, ro);
+    const auto cal = live.activeAt(60);
+    const Calibrationd off = offlineCalibration(sim::cutRecording(rec, 0, 60), demoNode());
+    const sim::ReplayWindow l = sim::pathError(rec, cal.get(), 60, 120, sim::ErrorFrame::Reference);
+    const sim::ReplayWindow f = sim::pathError(rec, &off, 60, 120, sim::ErrorFrame::Reference);
+    std::printf("seed %d: %zu swaps, %zu stations, live %.4f offline %.4f ratio %.3f changes %zu\n", seed, live.swaps.size(), sc.stationCount(), l.corrected, f.corrected, l.corrected / f.corrected, live.changes.size());
+    worst = std::max(worst, l.corrected / f.corrected);
+    std::fflush(stdout);
+  }
+  std::printf("worst %.3f\n", worst);
+}
