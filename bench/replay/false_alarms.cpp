@@ -3,30 +3,10 @@
 // printing each walk's changes and every probe near or over its threshold, with the probe's
 // pairing error against the simulator's truth. Not built by CMake: bench/replay/run.sh.
 //   SEEDS=1001,1002 bench/replay/run.sh false_alarms [PLACES=300] [SCENARIO=cave]   (env: UNTIL s, SUPPORT, FACTOR)
-#include <cstdio>
-#include <cstdlib>
-#include "emtc/sim/scenarios.hpp"
-#include "emtc/sim/self_calibration_replay.hpp"
+#include "demo_walk.hpp"
 using namespace emtc;
-sim::ReferenceRecordingOptions demoWalk(const sim::Scenario& scene, int places) {
-  Eigen::AlignedBox3d box;
-  for (const auto& s : scene.calibration) box.extend(s.position);
-  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
-  sim::ReferenceRecordingOptions o;
-  o.places = places;
-  o.pause_min = 0.6, o.pause_max = 1.2, o.move_min = 0.5, o.move_max = 1.2;
-  o.walk_box = Eigen::AlignedBox3d(box.center() - half, box.center() + half);
-  return o;
-}
-SelfCalibrationOptions demoNode() {
-  SelfCalibrationOptions o;
-  o.unit = LengthUnit::Foot;
-  o.pairing.voxel = 0.5;
-  o.pairing.still_speed = 0.01 / 0.3048;
-  o.min_stations = 15;
-  o.refit_every = 2;
-  return o;
-}
+using emtc::replay::demoNode;
+using emtc::replay::demoWalk;
 int main(int argc, char** argv) {
   const int places = argc > 1 ? atoi(argv[1]) : 300;
   const char* scn = argc > 2 ? argv[2] : "cave";

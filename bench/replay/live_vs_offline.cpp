@@ -3,31 +3,10 @@
 // use at 60 s against emtc_pair + emtc_fit --register hand-eye on the same 60 s, both judged
 // against the reference over the next 60 s. Not built by CMake: bench/replay/run.sh.
 //   bench/replay/run.sh live_vs_offline [FROM=1] [TO=8]
-// False alarms: long walks without metal through the demo's node settings.
-#include <cstdio>
-#include <cstdlib>
-#include "emtc/sim/scenarios.hpp"
-#include "emtc/sim/self_calibration_replay.hpp"
+#include "demo_walk.hpp"
 using namespace emtc;
-sim::ReferenceRecordingOptions demoWalk(const sim::Scenario& scene, int places) {
-  Eigen::AlignedBox3d box;
-  for (const auto& s : scene.calibration) box.extend(s.position);
-  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
-  sim::ReferenceRecordingOptions o;
-  o.places = places;
-  o.pause_min = 0.6, o.pause_max = 1.2, o.move_min = 0.5, o.move_max = 1.2;
-  o.walk_box = Eigen::AlignedBox3d(box.center() - half, box.center() + half);
-  return o;
-}
-SelfCalibrationOptions demoNode() {
-  SelfCalibrationOptions o;
-  o.unit = LengthUnit::Foot;
-  o.pairing.voxel = 0.5;
-  o.pairing.still_speed = 0.01 / 0.3048;
-  o.min_stations = 15;
-  o.refit_every = 2;
-  return o;
-}
+using emtc::replay::demoNode;
+using emtc::replay::demoWalk;
 Calibrationd offlineCalibration(const sim::ReferenceRecording& rec, const SelfCalibrationOptions& node) {
   PairingOptions po = node.pairing;
   PairingReport report;
