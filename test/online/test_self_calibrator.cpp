@@ -534,7 +534,7 @@ TEST(SelfCalibrationReplay, AfterSixtySecondsOfUseWithinFifteenPercentOfPairingA
 // stations alone reported changes at 122, 140 and 152 s: its calibrations, fitted on 60-100
 // stations, miss by 0.3-0.6 ft where the CAVE's distortion is steep, right beside their
 // stations, and by less than 0.05 ft elsewhere. Probes there are judged against the
-// calibration's own cross-validated error where they are.
+// calibration's own error where they are (that of the held-out stations nearest them).
 TEST(SelfCalibrationReplay, NoChangeIsReportedOnMinutesOfUseWithoutMetal) {
   const sim::Scenario scene = sim::makeScenario("cave", 1);
   std::mt19937 rng(1010);
