@@ -17,7 +17,13 @@ series, the normalisation by a product with the inverse half extent, the terms s
 chains, the quaternion normalised by a Newton step): `compare` below ran the tools of 0b81487 and
 of the change side by side, and every output was the same text but for numbers, the largest
 change 1.1e-8 relative (on residual minima of 1e-7, so 1e-15 absolute) and 6e-9 on an
-evaluation; 86 files changed. By
+evaluation; 86 files changed. And once more when the physics fit got faster (session 34: the
+forward model's tracker solve in closed form with Newton's polar iteration, and a
+forward-difference Jacobian in Levenberg-Marquardt): exactly the 16 outputs that fit the physics
+model changed (its row of each `--model auto` table, the files of the models chosen beside it, and
+the bundled table's physics fit), the simulated tables and every other output byte for byte the
+same; the bundled CAVE physics fit evaluates the same to four digits, the Aurora ensemble with
+its physics member the same or better (largest validation error 3.554 -> 3.551 mm). By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

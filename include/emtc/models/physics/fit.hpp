@@ -138,14 +138,14 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
   double cost = r.squaredNorm(), mu = 1e-3;
   const long n = x.size();
   for (int it = 0; it < iterations && n > 0; ++it) {
+    // Forward differences (as MINPACK's lmdif): one residual evaluation per parameter instead of
+    // two, and a Jacobian accurate to about h, which Gauss-Newton steps do not need better.
     Eigen::MatrixXd j(r.size(), n);
     for (long k = 0; k < n; ++k) {
-      const double h = 1e-6 * std::max(1.0, std::abs(x[k]));
-      Eigen::VectorXd xp = x, xm = x;
+      const double h = 1e-7 * std::max(1.0, std::abs(x[k]));
+      Eigen::VectorXd xp = x;
       xp[k] += h;
-      xm[k] -= h;
-      j.col(k) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) -
-                  physicsResiduals<Forward>(table, unpackPhysics(shape, xm, bounds), rotation_weight)) / (2 * h);
+      j.col(k) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) - r) / (xp[k] - x[k]);
     }
     Eigen::VectorXd d = j.colwise().norm().transpose().cwiseMax(1e-12);
     bool improved = false;

@@ -30,6 +30,7 @@ class BasicPhysicsForward {
  public:
   explicit BasicPhysicsForward(const PhysicsParameters& p) : p_(p) {
     tracker_.k = 1;  // the source constant cancels: metal terms scale with it
+    tracker_.fast_solve = true;  // Newton and Levenberg-Marquardt here tolerate 1e-13; most of a fit is this solve
     tracker_.hemisphere = p.hemisphere;
     const Eigen::Matrix3d rt = p.transmitter_orientation.conjugate().toRotationMatrix();
     for (const auto& d : p.dipoles) {
