@@ -57,6 +57,26 @@ TEST(RotationVector, ExpAndLogAgreeWithAngleAxis) {
   EXPECT_EQ(logRotation(Eigen::Quaterniond::Identity()).norm(), 0.0);
 }
 
+TEST(RotationVector, ExpIsFiniteAndUnitForEveryFiniteVectorEvenWhereItsSquareOverflows) {
+  // Found by fuzz_calibration_yaml in session 34: a calibration normalised far from its volume
+  // corrected to a rotation vector near 1e203, whose squared norm is inf (a NaN quaternion).
+  for (const Eigen::Vector3d& w : {Eigen::Vector3d(-5.3e203, 4.4e203, -1.8e203), Eigen::Vector3d(1.7e308, -1.7e308, 1e308),
+                                   Eigen::Vector3d(1e160, 0, 0), Eigen::Vector3d(0, 0, 2e154)}) {
+    const Eigen::Quaterniond q = expRotation(w);
+    ASSERT_TRUE(q.coeffs().allFinite()) << w.transpose();
+    EXPECT_NEAR(q.norm(), 1.0, 1e-15) << w.transpose();
+    // The axis is w's direction: the vector part is parallel to w (the angle itself is |w| mod 4 pi).
+    if (q.vec().norm() > 1e-6) EXPECT_NEAR(std::abs(q.vec().normalized().dot((w / w.cwiseAbs().maxCoeff()).normalized())), 1.0, 1e-12);
+  }
+  const Eigen::Quaternionf qf = expRotation(Eigen::Vector3f(3e19f, -2e19f, 1e19f));  // float overflows at 1.8e19
+  ASSERT_TRUE(qf.coeffs().allFinite());
+  EXPECT_NEAR(qf.norm(), 1.0f, 1e-6f);
+  // Below the overflow the result is bit for bit what sqrt of the square gives.
+  const Eigen::Vector3d w(1e100, -2e100, 3e100);
+  const double theta = std::sqrt(w.squaredNorm());
+  EXPECT_EQ(expRotation(w).w(), std::cos(theta / 2));
+}
+
 TEST(WrapAngle, IntoMinusPiPi) {
   EXPECT_NEAR(wrapAngle(3 * EIGEN_PI / 2), -EIGEN_PI / 2, 1e-15);
   EXPECT_NEAR(wrapAngle(-3 * EIGEN_PI / 2), EIGEN_PI / 2, 1e-15);

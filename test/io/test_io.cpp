@@ -534,6 +534,21 @@ TEST(CalibrationYaml, AnIntegerBeyondWhatADoubleHoldsExactlyIsAnInputErrorNaming
   }
 }
 
+TEST(CalibrationYaml, ACalibrationNormalisedFarFromItsVolumeStillCorrectsToAUnitQuaternion) {
+  // Found by fuzzing in session 34: normalisation centre z = 5.6e102, so inside the volume the
+  // order-2 terms reach 1e204 and the rotation vector's square overflowed (a NaN quaternion).
+  // Reading it is allowed (nothing is out of range on its own); the correction must stay valid.
+  const Calibrationd cal = io::calibrationFromYaml(readFile("fuzz/corpus/calibration_yaml/polynomial_normalised_far_away.yaml"), "far.yaml");
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(cal.volume().box.center()), Eigen::Vector3d(cal.volume().hull_center)}) {
+    const Correction<double> c = cal.correct(Posed(q, p), OutOfVolume::Clamp);
+    ASSERT_TRUE(c.kept);
+    EXPECT_TRUE(c.pose.position.allFinite()) << c.pose.position.transpose();
+    ASSERT_TRUE(c.pose.orientation.coeffs().allFinite()) << c.pose.orientation.coeffs().transpose();
+    EXPECT_NEAR(c.pose.orientation.norm(), 1.0, 1e-12);
+  }
+}
+
 // Issue 13: a calibration file cannot make a reader (or the node) compute or allocate without
 // bound: a format-1 physics file is tabulated when read (grid_nodes^3 Newton solves), a GP's
 // correlation matrix is factorised (O(n^3)), and centres and facets are capped.

@@ -127,6 +127,47 @@ TEST(DipoleTracker, ADistortersEffectFallsOffAsTheDipoleLaw) {
   EXPECT_GT(e_near, 5 * e_far);
 }
 
+TEST(DipoleTracker, NewtonsPolarIterationIsTheSvdsNearestRotationAndRefusesAReflection) {
+  // The fast solve's nearest rotation (X <- (X + X^-T)/2) against U V^T of an SVD, on matrices
+  // from a rotation times a symmetric positive stretch with condition up to 1e3.
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0, 1);
+  std::uniform_real_distribution<double> logc(0, 3);
+  for (int i = 0; i < 500; ++i) {
+    const Eigen::Matrix3d r = emtc::drawQuaternion(n, rng).normalized().toRotationMatrix();
+    const Eigen::Matrix3d q = emtc::drawQuaternion(n, rng).normalized().toRotationMatrix();
+    const Eigen::Vector3d stretch(1.0, std::pow(10.0, logc(rng) / 2), std::pow(10.0, logc(rng)));
+    const Eigen::Matrix3d a = 0.01 * r * q * stretch.asDiagonal() * q.transpose();
+    Eigen::Matrix3d polar;
+    ASSERT_TRUE(DipoleTrackerd::polarByNewton(a, &polar)) << a;
+    Eigen::JacobiSVD<Eigen::Matrix3d> svd(a, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::Matrix3d nearest = svd.matrixU() * svd.matrixV().transpose();
+    EXPECT_LT((polar - nearest).cwiseAbs().maxCoeff(), 1e-12) << a;
+    EXPECT_LT((polar - r).cwiseAbs().maxCoeff(), 1e-12);  // the rotation the matrix was made from
+  }
+  // det <= 0: the nearest rotation is not the polar factor, so the solve must take the SVD.
+  Eigen::Matrix3d polar = Eigen::Matrix3d::Zero();
+  EXPECT_FALSE(DipoleTrackerd::polarByNewton(Eigen::Vector3d(1, 2, -3).asDiagonal().toDenseMatrix(), &polar));
+  EXPECT_FALSE(DipoleTrackerd::polarByNewton(Eigen::Vector3d(1, 2, 0).asDiagonal().toDenseMatrix(), &polar));
+  EXPECT_TRUE(polar.isZero());  // untouched when refused
+}
+
+TEST(DipoleTracker, TheFastSolveReportsTheExactSolvesPoseTo1e12) {
+  DipoleTrackerd exact;
+  exact.k = 2.5;
+  exact.metal.dipoles.push_back({Eigen::Vector3d(0.8, -0.5, 1.5), 0.4 * Eigen::Matrix3d::Identity()});
+  exact.metal.planes.push_back({Eigen::Vector3d::UnitZ(), -1.2, 0.15, sim::ImagePlane<double>::Material::Conductive});
+  DipoleTrackerd fast = exact;
+  fast.fast_solve = true;
+  std::mt19937 rng(8);
+  for (int i = 0; i < 500; ++i) {
+    const Posed truth = randomPoseInHemisphere(rng, Eigen::Vector3d::UnitZ(), 0.3, 4.0);
+    const Posed a = exact.measure(truth), b = fast.measure(truth);
+    EXPECT_LT((a.position - b.position).norm(), 1e-12 * std::max(1.0, a.position.norm()));
+    EXPECT_LT(a.orientation.angularDistance(b.orientation), 1e-12);
+  }
+}
+
 TEST(DipoleTracker, NoiseGivesTheExpectedRangeJitter) {
   // For noise sigma on each element of S, the range jitter is sigma r^4 / (3 sqrt(6) k).
   DipoleTrackerd t;

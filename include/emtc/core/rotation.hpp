@@ -1,7 +1,7 @@
 // emtc: rotations in the tracker frame.
 //
 // R is the sensor's rotation in the tracker frame (v_tracker = R v_sensor, as in tf).
-// The paper paper (Kindratenko, "Calibration of electromagnetic tracking devices") uses
+// The paper (Kindratenko, "Calibration of electromagnetic tracking devices") uses
 // azimuth alpha, elevation beta, roll gamma (radians here) and the matrix M = R^T with
 // R = Rz(alpha) Ry(beta) Rx(gamma).
 #pragma once
@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cmath>
+#include <limits>
 
 namespace emtc {
 
@@ -90,10 +91,18 @@ Eigen::Quaternion<Scalar> expRotation(const Eigen::Matrix<Scalar, 3, 1>& w) {
   Scalar real, k;  // q = (real, k w)
   if (theta2 < Scalar(1)) {
     expRotationSeries<Scalar>(theta2, real, k);
-  } else {
+  } else if (theta2 <= std::numeric_limits<Scalar>::max()) {
     const Scalar theta = sqrt(theta2);
     real = cos(theta / 2);
     k = sin(theta / 2) / theta;
+  } else {
+    // |w|^2 overflows (a wild calibration's correction, |w| > 1e154): the half angle from w
+    // scaled by its largest component, finite for every finite w (|w|/2 <= sqrt(3) max / 2).
+    const Scalar s = w.cwiseAbs().maxCoeff();
+    const Eigen::Matrix<Scalar, 3, 1> u = w / s;
+    const Scalar n = u.norm(), half = (s / 2) * n;
+    const Eigen::Matrix<Scalar, 3, 1> axis = u / n;
+    return Eigen::Quaternion<Scalar>(cos(half), sin(half) * axis.x(), sin(half) * axis.y(), sin(half) * axis.z());
   }
   return Eigen::Quaternion<Scalar>(real, k * w.x(), k * w.y(), k * w.z());
 }
