@@ -110,6 +110,8 @@ emtc_private_master_cleanup() {
   disown -a 2>/dev/null || true  # (no "Killed" notices for the jobs ended here)
   for p in "${PIDS[@]}"; do kill -9 "$p" 2>/dev/null || true; done
   pkill -9 -f "rosmaster --core -p $EMTC_MASTER_PORT" 2>/dev/null || true
+  # roscore killed with -9 leaves its rosout behind: known by its log, which is under $WORK.
+  pkill -9 -f "rosout __name:=rosout __log:=$WORK/" 2>/dev/null || true
   rm -rf "$WORK"
 }
 emtc_wait_master() {

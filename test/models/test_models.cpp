@@ -243,6 +243,38 @@ TEST(PhysicsModel, NewtonInvertsTheForwardModel) {
   }
 }
 
+TEST(PhysicsModel, NoTruePositionIsReportedBehindTheHemispheresPlaneSoNewtonStopsThereAtOnce) {
+  // A transmitter turned and moved: the plane is through it, normal to its hemisphere axis.
+  PhysicsParameters p;
+  p.transmitter_position = Eigen::Vector3d(1, 8, -2);
+  p.transmitter_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()));
+  p.hemisphere = -Eigen::Vector3d::UnitY();
+  p.dipoles.push_back({Eigen::Vector3d(9, 6, 1), 10.0});
+  const PhysicsForward f(p);
+  const Eigen::Vector3d axis = p.transmitter_orientation * p.hemisphere;  // the hemisphere in the table frame
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-10, 10);
+  int behind = 0;
+  for (int i = 0; i < 2000; ++i) {
+    Posed t;
+    t.position = p.transmitter_position + emtc::drawVector3(u, rng);
+    const Posed m = f.measure(t);
+    EXPECT_TRUE(f.reportable(m.position)) << m.position.transpose();  // every reading is in front
+    EXPECT_GE((m.position - p.transmitter_position).dot(axis), -1e-9);
+    // The mirror image of a reading through the plane is never reported.
+    const Eigen::Vector3d r = m.position - p.transmitter_position;
+    const Eigen::Vector3d mirrored = p.transmitter_position + r - 2 * r.dot(axis) * axis;
+    if (r.dot(axis) > 1e-6 * r.norm()) {
+      ++behind;
+      EXPECT_FALSE(f.reportable(mirrored));
+      Eigen::Vector3d back;
+      Eigen::Quaterniond e;
+      EXPECT_FALSE(f.invert(mirrored, mirrored, &back, &e, 1e-10));
+    }
+  }
+  EXPECT_GT(behind, 1900);
+}
+
 TEST(PhysicsModel, FitsTheMetalOfASimulatedRoomAndCorrectsBetweenAndBeyondTheStations) {
   // The model's own class of metal (one dipole, one floor), a coarse 3x3x3 grid of stations.
   PhysicsParameters truth;

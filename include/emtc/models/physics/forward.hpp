@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -54,11 +55,21 @@ class BasicPhysicsForward {
     return out;
   }
 
+  /// False where the tracker never reports: behind its hemisphere's plane (it folds every
+  /// position to the front), so no true position has that reading. The margin is rounding only.
+  bool reportable(const Eigen::Vector3d& measured) const {
+    const Eigen::Vector3d local = p_.transmitter_orientation.conjugate() * (measured - p_.transmitter_position);
+    return local.dot(p_.hemisphere) >= -1e-12 * local.norm();
+  }
+
   /// The true position whose reported position is `measured` (Newton on 3 unknowns with a
   /// finite-difference Jacobian, warm-started at `start`), and the error rotation there.
-  /// False when Newton does not converge.
+  /// False when Newton does not converge, and at once where no position is reported.
   bool invert(const Eigen::Vector3d& measured, const Eigen::Vector3d& start, Eigen::Vector3d* truth,
               Eigen::Quaterniond* error_rotation, double tolerance) const {
+    // Behind the plane Newton can only fail, after all its iterations: a third of the nodes of
+    // a typical lattice (grown past the volume), most of the time of tabulating one.
+    if (!reportable(measured)) return false;
     Eigen::Vector3d x = start;
     const double scale = std::max(1e-9, (measured - p_.transmitter_position).norm());
     for (int it = 0; it < 30; ++it) {
@@ -127,15 +138,22 @@ PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const Calibrate
         }
       }
   });
-  // Nodes where Newton failed (at the transmitter, beyond its range) take the nearest good node.
+  // Nodes where Newton failed (at the transmitter, beyond its range, behind the hemisphere) take
+  // the nearest good node (L1 on the lattice; of equals, the first in index order).
+  std::vector<std::array<long, 4>> good;  // (index, i, j, k), in index order
+  for (long q = 0; q < values.rows(); ++q) {
+    if (ok[std::size_t(q)]) good.push_back({q, q % n, (q / n) % n, q / (long(n) * n)});
+  }
   for (long r = 0; r < values.rows(); ++r) {
     if (ok[std::size_t(r)]) continue;
     long best = -1, bd = std::numeric_limits<long>::max();
     const long ri = r % n, rj = (r / n) % n, rk = r / (long(n) * n);
-    for (long q = 0; q < values.rows(); ++q) {
-      if (!ok[std::size_t(q)]) continue;
-      const long d = std::abs(q % n - ri) + std::abs((q / n) % n - rj) + std::abs(q / (long(n) * n) - rk);
-      if (d < bd) bd = d, best = q;
+    for (const auto& g : good) {
+      const long d = std::abs(g[1] - ri) + std::abs(g[2] - rj) + std::abs(g[3] - rk);
+      if (d < bd) {
+        bd = d, best = g[0];
+        if (d == 1) break;  // a neighbour: none is nearer
+      }
     }
     if (best >= 0) values.row(r) = values.row(best);
   }
