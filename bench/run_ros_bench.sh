@@ -19,11 +19,13 @@ if [ "${1:-}" = refit ]; then
 fi
 if [ "${1:-}" = compare ]; then
   # The node beside a minimal C++ relay (bench/tf_relay.cpp), A B A B; with the order-3 CAVE
-  # calibration and with the default (--model auto) calibration of a 1331-station CAVE table.
+  # calibration and with the default (--model auto) calibration of a simulated dense table (1331
+  # stations asked, 1277 kept in the tracker's range).
   WORK=/tmp/emtc_ros_bench
   rm -rf "$WORK" && mkdir -p "$WORK"
-  "$EMTC_WS/devel/lib/emtc/emtc_simulate" cave --stations 1331 -o "$WORK" >/dev/null
-  /usr/bin/time -f "emtc_fit --model auto on 1331 stations: %e s" "$EMTC_WS/devel/lib/emtc/emtc_fit" "$WORK/cave_calibration.csv" \
+  # (--stations sizes only the dense scenario: `cave --stations 1331` was the CAVE's own 88.)
+  "$EMTC_WS/devel/lib/emtc/emtc_simulate" dense --stations 1331 -o "$WORK" >/dev/null
+  /usr/bin/time -f "emtc_fit --model auto on the dense table: %e s" "$EMTC_WS/devel/lib/emtc/emtc_fit" "$WORK/dense_calibration.csv" \
     -o "$WORK/auto1331.yaml" 2>&1 | grep -E "^(chose|compiled|not compiled|emtc_fit --model)" || true
   roslaunch --screen "$EMTC_ROOT/bench/ros_compare.launch" rounds:="${2:-5}" auto_calibration:="$WORK/auto1331.yaml" 2>&1 |
     grep -E "^(emtc node beside|  round|medians|  emtc)" || true

@@ -19,9 +19,13 @@ namespace {
 
 // The simulated tracker with its fast solve switched off again after BasicPhysicsForward set it.
 struct SvdSolveTracker : sim::DipoleTrackerd {
-  Posed measure(const Posed& t) const {
+  Posed solve(const Eigen::Matrix3d& s) const {
     const_cast<SvdSolveTracker*>(this)->fast_solve = false;  // each forward model is one thread's
-    return sim::DipoleTrackerd::measure(t);
+    return sim::DipoleTrackerd::solve(s);
+  }
+  Eigen::Vector3d solvePosition(const Eigen::Matrix3d& s) const {
+    const_cast<SvdSolveTracker*>(this)->fast_solve = false;
+    return sim::DipoleTrackerd::solvePosition(s);
   }
 };
 

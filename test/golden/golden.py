@@ -23,7 +23,13 @@ forward-difference Jacobian in Levenberg-Marquardt): exactly the 16 outputs that
 model changed (its row of each `--model auto` table, the files of the models chosen beside it, and
 the bundled table's physics fit), the simulated tables and every other output byte for byte the
 same; the bundled CAVE physics fit evaluates the same to four digits, the Aurora ensemble with
-its physics member the same or better (largest validation error 3.554 -> 3.551 mm). By
+its physics member the same or better (largest validation error 3.554 -> 3.551 mm). And once
+more in session 36 (the physics search stagewise, its forward model on precomputed sources; the
+grid solved densely on its penalty's cached factor; the polynomial's singular values by BDCSVD):
+`compare` against the tools of 9b7ca1d, 47 outputs changed, 32 of them only within 1e-9 relative
+(the grid and the singular values' rounding), the other 15 those that fit the physics model (its
+rows of the `--model auto` tables and their standard errors, the Aurora ensemble's weights, 0.74
+/ 0.18 / 0.086 -> 0.72 / 0.13 / 0.16 of the same members, the bundled table's physics fit). By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

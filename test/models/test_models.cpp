@@ -57,6 +57,66 @@ TEST(GridModel, RefusesMoreNodesThanTheStationsAndSmoothingDetermine) {
   }
 }
 
+TEST(LeastSquares, TheQrOfRowsBelowATriangleIsTheQrOfTheWholeStack) {
+  // R^T R of the stack equals [T; A]^T [T; A], and the solution equals a full QR's, to 1e-12.
+  std::mt19937 rng(31);
+  std::normal_distribution<double> g(0, 1);
+  for (const auto& [n, m] : {std::pair<int, int>{5, 3}, {40, 12}, {40, 90}}) {
+    Eigen::MatrixXd t = Eigen::MatrixXd::Zero(n, n + 2), a(m, n + 2);
+    for (int i = 0; i < n; ++i)
+      for (int j = i; j < n; ++j) t(i, j) = g(rng);
+    t.rightCols(2).setZero();  // a penalty's targets
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < n + 2; ++j) a(i, j) = g(rng);
+    const Eigen::MatrixXd r = qrOfRowsBelowTriangle<double>(t, a);
+    Eigen::MatrixXd stack(n + m, n + 2);
+    stack << t, a;
+    const Eigen::MatrixXd rr = r.leftCols(n).triangularView<Eigen::Upper>();
+    const Eigen::MatrixXd want = stack.leftCols(n).transpose() * stack.leftCols(n);
+    EXPECT_LT((rr.transpose() * rr - want).norm(), 1e-12 * want.norm()) << n << " " << m;
+    const Eigen::MatrixXd x = rr.triangularView<Eigen::Upper>().solve(r.rightCols(2));
+    const Eigen::MatrixXd x_full = stack.leftCols(n).householderQr().solve(stack.rightCols(2));
+    EXPECT_LT((x - x_full).norm(), 1e-12 * x_full.norm()) << n << " " << m;
+  }
+}
+
+TEST(GridModel, TheDenseSolveOnThePenaltysFactorEqualsTheSparseQrOfTheWholeSystem) {
+  // Up to 8^3 nodes the grid is solved on the cached factor of its smoothing penalty; the node
+  // values equal a sparse QR of [A; sw P] (the solve beyond 8^3) to 1e-10 of the largest.
+  std::mt19937 rng(32);
+  const RawPolynomial px(3, 0.3, rng), py(3, 0.3, rng), pz(3, 0.3, rng);
+  auto dp = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(px(x), py(x), pz(x)); };
+  const test::Affine w(0.05, rng);
+  const auto table = test::poseTable(dp, w, 90, rng);
+  for (const GridSpec spec : {GridSpec{2, 0.1}, GridSpec{3, 0.01}, GridSpec{7, 0.1}, GridSpec{8, 1.0}}) {
+    const FitOptions o{};
+    const Calibrationd cal = fitGrid(table, spec, o).calibration;
+    const auto& got = std::get<GridField<double>>(cal.field()).values();
+    const ScatteredData<double> d(table, o.rotation, o);
+    const int n = spec.nodes;
+    const std::array<int, 3> nodes{{n, n, n}};
+    const GridField<double> shape(nodes, GridField<double>::Values::Zero(long(GridField<double>::nodeCount(nodes)), 6));
+    const long m = d.u.rows(), nodes_total = long(GridField<double>::nodeCount(nodes));
+    std::vector<Eigen::Triplet<double>> t;
+    int node[8];
+    double wt[8];
+    for (long i = 0; i < m; ++i) {
+      shape.stencil(d.u.row(i).transpose(), node, wt);
+      for (int c = 0; c < 8; ++c) t.emplace_back(int(i), node[c], wt[c]);
+    }
+    const double sw = std::sqrt(spec.smoothing * double(m) / double(nodes_total));
+    const long rows = grid_detail::penaltyRows<double>(shape, n, sw, m, &t);
+    Eigen::SparseMatrix<double> a(rows, nodes_total);
+    a.setFromTriplets(t.begin(), t.end());
+    a.makeCompressed();
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(rows, 6);
+    rhs.topRows(m) = d.b;
+    Eigen::SparseQR<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> qr(a);
+    const Eigen::MatrixXd want = qr.solve(rhs);
+    EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-10 * want.cwiseAbs().maxCoeff()) << spec.label();
+  }
+}
+
 TEST(RbfModel, InterpolatesTheStationsAndReproducesItsLinearTail) {
   std::mt19937 rng(3);
   const RawPolynomial px(3, 0.3, rng), py(3, 0.3, rng), pz(3, 0.3, rng);
@@ -241,6 +301,86 @@ TEST(PhysicsModel, NewtonInvertsTheForwardModel) {
     EXPECT_LT((back - t.position).norm(), 1e-9);
     EXPECT_LT(rotationAngle(e, m.orientation), 1e-9);  // R_meas = E R_true with R_true = I
   }
+}
+
+TEST(PhysicsModel, ItsForwardModelIsTheSimulatedTrackerWithTheSameMetalAndItsPositionSolveIgnoresTheRotation) {
+  // The forward model sums its precomputed sources D(x - a) M; the simulator computes each term
+  // from the metal. A turned, moved transmitter, two dipoles and two planes.
+  PhysicsParameters p;
+  p.transmitter_position = Eigen::Vector3d(1, 8, -2);
+  p.transmitter_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()));
+  p.hemisphere = -Eigen::Vector3d::UnitY();
+  p.dipoles.push_back({Eigen::Vector3d(9, 6, 1), 10.0});
+  p.dipoles.push_back({Eigen::Vector3d(-7, 3, 5), 4.0});
+  p.planes.push_back({Eigen::Vector3d::UnitY(), -1.0, 0.3});
+  p.planes.push_back({Eigen::Vector3d(0, 1, 0.2).normalized(), 12.0, -0.2});
+  const PhysicsForward f(p);
+  sim::DipoleTrackerd sim;
+  sim.hemisphere = p.hemisphere;
+  const Eigen::Matrix3d rt = p.transmitter_orientation.conjugate().toRotationMatrix();
+  for (const auto& d : p.dipoles) sim.metal.dipoles.push_back({rt * (d.position - p.transmitter_position), d.polarisability * Eigen::Matrix3d::Identity()});
+  for (const auto& pl : p.planes) {
+    sim::ImagePlane<double> q;
+    q.normal = rt * pl.normal;
+    q.offset = pl.offset - pl.normal.dot(p.transmitter_position);
+    q.strength = pl.strength;
+    sim.metal.planes.push_back(q);
+  }
+  const Posed transmitter(p.transmitter_orientation, p.transmitter_position);
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-8, 8);
+  for (int i = 0; i < 500; ++i) {
+    Posed t;
+    t.position = p.transmitter_position + p.transmitter_orientation * Eigen::Vector3d(u(rng), -std::abs(u(rng)) - 1, u(rng));
+    t.orientation = test::randomRotation(rng);
+    const Posed want = transmitter * sim.measure(transmitter.inverseTimes(t));  // the exact solve (SVD)
+    const Posed got = f.measure(t);
+    EXPECT_LT((got.position - want.position).norm(), 1e-11 * want.position.norm()) << i;
+    EXPECT_LT(rotationAngle(got.orientation, want.orientation), 1e-11) << i;
+    EXPECT_LT((f.measurePosition(t.position) - got.position).norm(), 1e-12 * got.position.norm()) << i;
+  }
+}
+
+TEST(PhysicsModel, LevenbergMarquardtMovesOnlyTheFreeParametersOfAStagewiseStart) {
+  // The stagewise search fits a new dipole alone first: every other packed parameter held
+  // exactly, the cost no higher than at the start.
+  PhysicsParameters truth;
+  truth.transmitter_position = Eigen::Vector3d(0, 8, 0);
+  truth.hemisphere = -Eigen::Vector3d::UnitY();
+  truth.dipoles.push_back({Eigen::Vector3d(9, 6, 2), 15.0});
+  truth.planes.push_back({Eigen::Vector3d::UnitY(), -1.0, 0.3});
+  const PhysicsForward f(truth);
+  std::mt19937 rng(24);
+  CalibrationTabled t;
+  t.orientation = OrientationColumns::Quaternion;
+  for (int i = 0; i < 40; ++i) {
+    Stationd s;
+    s.true_pose.position = test::randomPoint(rng, Eigen::Vector3d(-4, 1, -4), Eigen::Vector3d(4, 5, 4));
+    s.true_pose.orientation = test::randomRotation(rng);
+    s.measured = f.measure(s.true_pose);
+    t.stations.push_back(s);
+  }
+  PhysicsParameters start = truth;
+  start.dipoles[0] = {Eigen::Vector3d(7, 4, 4), 5.0};  // the dipole moved and weakened, the plane kept
+  start.planes[0].strength = 0.2;                       // and the plane's strength off
+  physics_detail::PhysicsBounds b;
+  b.center = Eigen::Vector3d(0, 3, 0);
+  b.reach = 30;
+  const Eigen::VectorXd x0 = physics_detail::packPhysics(start, b);
+  const double before = physics_detail::physicsResiduals(t, start, 1.0).squaredNorm();
+  PhysicsParameters fitted = start;
+  const double after = physics_detail::levenbergMarquardt(t, &fitted, 1.0, 40, b, {0, 1, 2, 3});
+  const Eigen::VectorXd x1 = physics_detail::packPhysics(fitted, b);
+  EXPECT_LT(after, 0.9 * before);  // the plane, held wrong, keeps the rest
+  EXPECT_GT((x1.head<4>() - x0.head<4>()).norm(), 1e-3);  // the dipole moved
+  const PhysicsParameters held = physics_detail::unpackPhysics(start, x0, b);  // the start as Levenberg-Marquardt sees it
+  EXPECT_EQ(fitted.planes[0].strength, held.planes[0].strength);
+  EXPECT_EQ(fitted.planes[0].offset, held.planes[0].offset);
+  // All free: the plane's strength is recovered with the dipole.
+  PhysicsParameters joint = start;
+  EXPECT_LT(physics_detail::levenbergMarquardt(t, &joint, 1.0, 80, b), 1e-12 * before);
+  EXPECT_NEAR(joint.planes[0].strength, 0.3, 1e-5);
+  EXPECT_LT((joint.dipoles[0].position - truth.dipoles[0].position).norm(), 1e-4);
 }
 
 TEST(PhysicsModel, NoTruePositionIsReportedBehindTheHemispheresPlaneSoNewtonStopsThereAtOnce) {

@@ -101,8 +101,8 @@ Eigen::Quaternion<Scalar> expRotation(const Eigen::Matrix<Scalar, 3, 1>& w) {
     const Scalar s = w.cwiseAbs().maxCoeff();
     const Eigen::Matrix<Scalar, 3, 1> u = w / s;
     const Scalar n = u.norm(), half = (s / 2) * n;
-    const Eigen::Matrix<Scalar, 3, 1> axis = u / n;
-    return Eigen::Quaternion<Scalar>(cos(half), sin(half) * axis.x(), sin(half) * axis.y(), sin(half) * axis.z());
+    const Eigen::Matrix<Scalar, 3, 1> v = (sin(half) / n) * u;  // sin(half) times the unit axis
+    return Eigen::Quaternion<Scalar>(cos(half), v.x(), v.y(), v.z());
   }
   return Eigen::Quaternion<Scalar>(real, k * w.x(), k * w.y(), k * w.z());
 }

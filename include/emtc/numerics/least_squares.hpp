@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "emtc/core/error.hpp"
 
@@ -22,6 +24,43 @@ struct LeastSquaresReport {
   int rank = 0;           ///< numerical rank of A (singular values above tolerance)
   double condition = 0;   ///< 2-norm condition number sigma_max / sigma_min of A
 };
+
+/// The QR of a stacked system [T; A] whose top block T (n x w, w >= n) is already upper
+/// triangular in its first n columns, as a penalty's factor reused across fits is: one Householder
+/// reflector per column j, on T's row j and only the rows of A that reach column j (A's rows taken
+/// in the order of their first nonzero: a sparse row joins at its first column and fills in from
+/// there), so a sparse A costs far less than the O((m + n) w n) of a QR of the whole stack; the
+/// reflectors are the same (a zero entry gives a zero in the Householder vector). Returns
+/// [R | Q^T B] (n x w) for the augmented [A | B].
+template <typename Scalar>
+Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> qrOfRowsBelowTriangle(Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> top,
+                                                                            const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& rows) {
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  const Eigen::Index n = top.rows(), w = top.cols(), m = rows.rows();
+  std::vector<std::pair<Eigen::Index, Eigen::Index>> first(static_cast<std::size_t>(m));  // (first nonzero column, row)
+  for (Eigen::Index i = 0; i < m; ++i) {
+    Eigen::Index c = 0;
+    while (c < w && rows(i, c) == Scalar(0)) ++c;
+    first[std::size_t(i)] = {c, i};
+  }
+  std::stable_sort(first.begin(), first.end());
+  Matrix work(m + 1, w);  // row 0: T's row j while column j is reduced; below: A's rows, by first column
+  for (Eigen::Index i = 0; i < m; ++i) work.row(i + 1) = rows.row(first[std::size_t(i)].second);
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> essential(m), space(w);
+  Eigen::Index active = 0;  // A's rows that reach column j
+  for (Eigen::Index j = 0; j < n; ++j) {
+    while (active < m && first[std::size_t(active)].first <= j) ++active;
+    work.row(0).tail(w - j) = top.row(j).tail(w - j);  // T's rows below j are zero in column j
+    Scalar tau, beta;
+    auto essential_part = essential.head(active);
+    work.col(j).head(active + 1).makeHouseholder(essential_part, tau, beta);
+    work.block(0, j + 1, active + 1, w - j - 1).applyHouseholderOnTheLeft(essential_part, tau, space.data());
+    work(0, j) = beta;
+    work.col(j).segment(1, active).setZero();
+    top.row(j).tail(w - j) = work.row(0).tail(w - j);
+  }
+  return top;
+}
 
 template <typename Scalar>
 class StreamingLeastSquares {
@@ -65,7 +104,9 @@ class StreamingLeastSquares {
     reduce();
     const Matrix r = work_.topLeftCorner(n_, n_).template triangularView<Eigen::Upper>();
     // Singular values of A equal those of its triangular factor R.
-    Eigen::JacobiSVD<Matrix> svd(r);
+    // Divide and conquer: twice as fast as one-sided Jacobi at 56 terms (order 5), and backward
+    // stable, which is what a rank decision at smax * max(m, n) * eps needs.
+    Eigen::BDCSVD<Matrix> svd(r);
     const auto& s = svd.singularValues();
     const Scalar smax = n_ > 0 ? s(0) : Scalar(0);
     const Scalar tol = smax * Scalar(std::max<long>(rows_, n_)) * std::numeric_limits<Scalar>::epsilon();

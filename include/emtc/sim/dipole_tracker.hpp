@@ -115,8 +115,9 @@ class DipoleTracker {
   /// that simulated recordings stay the same bit for bit (the golden tests hash them).
   bool fast_solve = false;
 
-  /// What the tracker reports for signal s (transmitter frame).
-  Pose<Scalar> solve(const M3& s) const {
+  /// The position the tracker reports for signal s (transmitter frame): from S^T S = F^T F
+  /// alone, so the sensor's rotation does not enter it.
+  V3 solvePosition(const M3& s) const {
     const M3 sts = s.transpose() * s;
     Eigen::SelfAdjointEigenSolver<M3> eig;
     if (fast_solve) eig.computeDirect(sts);
@@ -125,8 +126,13 @@ class DipoleTracker {
     if (u.dot(hemisphere) < 0) u = -u;
     // Undistorted S^T S = k^2 / r^6 (I + 3 u u^T): trace 6 k^2 / r^6.
     const Scalar range = std::pow(Scalar(6) * k * k / sts.trace(), Scalar(1) / Scalar(6));
+    return range * u;
+  }
+
+  /// What the tracker reports for signal s (transmitter frame).
+  Pose<Scalar> solve(const M3& s) const {
     Pose<Scalar> out;
-    out.position = range * u;
+    out.position = solvePosition(s);
     // S = R^T F0(p)  =>  R^T = S F0(p)^-1, then the nearest rotation.
     const M3 rt = s * freeCoupling(out.position).inverse();
     M3 r;

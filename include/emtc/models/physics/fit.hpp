@@ -129,23 +129,27 @@ Eigen::VectorXd physicsResiduals(const CalibrationTabled& table, const PhysicsPa
 
 /// Levenberg-Marquardt: each step minimises |J d + r|^2 + mu |D d|^2 by QR of [J; sqrt(mu) D]
 /// (Marquardt's scaling D = column norms of J), never the normal equations.
+/// `free`: the indices of the packed parameters to move (empty: all), the rest held.
 template <typename Forward = PhysicsForward>
 double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, double rotation_weight, int iterations,
-                                 const PhysicsBounds& bounds) {
+                                 const PhysicsBounds& bounds, std::vector<long> free = {}) {
   Eigen::VectorXd x = packPhysics(*p, bounds);
   const PhysicsParameters shape = *p;
   Eigen::VectorXd r = physicsResiduals<Forward>(table, unpackPhysics(shape, x, bounds), rotation_weight);
   double cost = r.squaredNorm(), mu = 1e-3;
-  const long n = x.size();
+  if (free.empty())
+    for (long k = 0; k < x.size(); ++k) free.push_back(k);
+  const long n = long(free.size());
   for (int it = 0; it < iterations && n > 0; ++it) {
     // Forward differences (as MINPACK's lmdif): one residual evaluation per parameter instead of
     // two, and a Jacobian accurate to about h, which Gauss-Newton steps do not need better.
     Eigen::MatrixXd j(r.size(), n);
-    for (long k = 0; k < n; ++k) {
+    for (long c = 0; c < n; ++c) {
+      const long k = free[std::size_t(c)];
       const double h = 1e-7 * std::max(1.0, std::abs(x[k]));
       Eigen::VectorXd xp = x;
       xp[k] += h;
-      j.col(k) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) - r) / (xp[k] - x[k]);
+      j.col(c) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) - r) / (xp[k] - x[k]);
     }
     Eigen::VectorXd d = j.colwise().norm().transpose().cwiseMax(1e-12);
     bool improved = false;
@@ -156,7 +160,8 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
       Eigen::VectorXd rhs = Eigen::VectorXd::Zero(r.size() + n);
       rhs.head(r.size()) = -r;
       const Eigen::VectorXd step = a.householderQr().solve(rhs);
-      const Eigen::VectorXd xn = x + step;
+      Eigen::VectorXd xn = x;
+      for (long c = 0; c < n; ++c) xn[free[std::size_t(c)]] += step[c];
       const Eigen::VectorXd rn = physicsResiduals<Forward>(table, unpackPhysics(shape, xn, bounds), rotation_weight);
       if (rn.squaredNorm() < cost) {
         const double gain = (cost - rn.squaredNorm()) / cost;
@@ -177,12 +182,20 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
 }
 
 /// Fits every start (on all cores) and keeps the best in *p if it lowers *cost by at least 1%.
+/// Stagewise, as in forward selection: each start moves only its new element's parameters
+/// (`added`, packed indices), the others held, which costs a fifth of a joint fit once a few
+/// elements are in; the two best starts are then refined jointly and the better kept.
 template <typename Forward = PhysicsForward>
 bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
-                          int iterations, const PhysicsBounds& bounds, PhysicsParameters* p, double* cost) {
+                          int iterations, const PhysicsBounds& bounds, const std::vector<long>& added, PhysicsParameters* p, double* cost) {
   std::vector<double> costs(tries.size());
-  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, iterations, bounds); });
-  const std::size_t best = std::size_t(std::min_element(costs.begin(), costs.end()) - costs.begin());
+  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, iterations, bounds, added); });
+  std::vector<std::size_t> order(tries.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b]; });
+  order.resize(std::min<std::size_t>(2, order.size()));
+  parallelFor(order.size(), [&](std::size_t i) { costs[order[i]] = levenbergMarquardt<Forward>(table, &tries[order[i]], rotation_weight, iterations, bounds); });
+  const std::size_t best = *std::min_element(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b]; });
   if (!(costs[best] < 0.99 * *cost)) return false;
   *p = tries[best];
   *cost = costs[best];
@@ -277,7 +290,8 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
         pl.strength = 0.1;
         tries[i].planes.push_back(pl);
       }
-      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another plane explains nothing more
+      const long at = 4 * long(p.dipoles.size()) + 2 * long(p.planes.size());  // the new plane's packed parameters
+      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, {at, at + 1}, &p, &cost)) break;  // another plane explains nothing more
     }
     // Dipoles one at a time: random starts in a shell around the volume (metal is outside the
     // calibrated volume), the best fit kept.
@@ -296,7 +310,8 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
         d.polarisability = 0.01 * std::pow((at - p.transmitter_position).norm(), 3);
         t.dipoles.push_back(d);
       }
-      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, &p, &cost)) break;  // another dipole explains nothing more
+      const long at = 4 * long(p.dipoles.size());  // the new dipole's packed parameters (dipoles come before planes)
+      if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, {at, at + 1, at + 2, at + 3}, &p, &cost)) break;  // another dipole explains nothing more
     }
     // A last joint refinement of everything.
     cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds);

@@ -33,26 +33,35 @@ class BasicPhysicsForward {
     tracker_.k = 1;  // the source constant cancels: metal terms scale with it
     tracker_.fast_solve = true;  // Newton and Levenberg-Marquardt here tolerate 1e-13; most of a fit is this solve
     tracker_.hemisphere = p.hemisphere;
-    const Eigen::Matrix3d rt = p.transmitter_orientation.conjugate().toRotationMatrix();
+    rt_ = p.transmitter_orientation.conjugate().toRotationMatrix();
+    // Every metal term of the simulator's coupling is D(x - a) M with a and M fixed by the metal
+    // (sim/dipole_tracker.hpp): a dipole at q with M = chi k D(q), a plane's image transmitter
+    // with M = sigma k P. Made once here, so a reading costs one kernel per term, not two.
     for (const auto& d : p.dipoles) {
-      tracker_.metal.dipoles.push_back({rt * (d.position - p.transmitter_position), d.polarisability * Eigen::Matrix3d::Identity()});
+      const Eigen::Vector3d q = rt_ * (d.position - p.transmitter_position);
+      sources_.push_back({q, d.polarisability * tracker_.freeCoupling(q)});
     }
     for (const auto& pl : p.planes) {
-      sim::ImagePlane<double> q;
-      q.normal = rt * pl.normal.normalized();
-      q.offset = pl.offset - pl.normal.normalized().dot(p.transmitter_position);
-      q.strength = pl.strength;
-      q.material = sim::ImagePlane<double>::Material::Permeable;
-      tracker_.metal.planes.push_back(q);
+      const Eigen::Vector3d n = rt_ * pl.normal.normalized();
+      const double offset = pl.offset - pl.normal.normalized().dot(p.transmitter_position);
+      const Eigen::Matrix3d reflect = Eigen::Matrix3d::Identity() - 2 * n * n.transpose();
+      sources_.push_back({2 * offset * n, -pl.strength * tracker_.k * reflect});  // permeable: sigma = -strength
     }
   }
 
   /// Reported pose (table frame) of a sensor at `truth` (table frame).
   Posed measure(const Posed& truth) const {
-    const Posed transmitter(p_.transmitter_orientation, p_.transmitter_position);
-    Posed out = transmitter * tracker_.measure(transmitter.inverseTimes(truth));
+    const Eigen::Matrix3d r_local = rt_ * truth.orientation.toRotationMatrix();  // sensor rotation, transmitter frame
+    const Posed reported = tracker_.solve(r_local.transpose() * coupling(local(truth.position)));
+    Posed out(p_.transmitter_orientation * reported.orientation, p_.transmitter_orientation * reported.position + p_.transmitter_position);
     out.orientation.normalize();
     return out;
+  }
+
+  /// Reported position (table frame) of a sensor at true position `truth` (table frame), of any
+  /// rotation: the position solve does not see it, and this skips the orientation's.
+  Eigen::Vector3d measurePosition(const Eigen::Vector3d& truth) const {
+    return p_.transmitter_orientation * tracker_.solvePosition(coupling(local(truth))) + p_.transmitter_position;
   }
 
   /// False where the tracker never reports: behind its hemisphere's plane (it folds every
@@ -73,11 +82,11 @@ class BasicPhysicsForward {
     Eigen::Vector3d x = start;
     const double scale = std::max(1e-9, (measured - p_.transmitter_position).norm());
     for (int it = 0; it < 30; ++it) {
-      Posed t;
-      t.position = x;
-      const Eigen::Vector3d f = measure(t).position - measured;
+      const Eigen::Vector3d f = measurePosition(x) - measured;
       if (!f.allFinite()) return false;
       if (f.norm() < tolerance) {
+        Posed t;
+        t.position = x;
         *truth = x;
         *error_rotation = measure(t).orientation;  // R_meas for R_true = I is E itself
         return true;
@@ -85,10 +94,10 @@ class BasicPhysicsForward {
       Eigen::Matrix3d j;
       const double h = 1e-6 * scale;
       for (int a = 0; a < 3; ++a) {
-        Posed tp = t, tm = t;
-        tp.position[a] += h;
-        tm.position[a] -= h;
-        j.col(a) = (measure(tp).position - measure(tm).position) / (2 * h);
+        Eigen::Vector3d xp = x, xm = x;
+        xp[a] += h;
+        xm[a] -= h;
+        j.col(a) = (measurePosition(xp) - measurePosition(xm)) / (2 * h);
       }
       Eigen::Vector3d step = j.colPivHouseholderQr().solve(-f);
       if (!step.allFinite()) return false;
@@ -100,8 +109,24 @@ class BasicPhysicsForward {
   }
 
  private:
+  struct Source {
+    Eigen::Vector3d at;      ///< transmitter frame
+    Eigen::Matrix3d moment;  ///< its field at x is D(x - at) moment
+  };
+
+  Eigen::Vector3d local(const Eigen::Vector3d& x) const { return rt_ * (x - p_.transmitter_position); }
+
+  /// The coupling with the metal at x (transmitter frame): the simulator's, summed in its order.
+  Eigen::Matrix3d coupling(const Eigen::Vector3d& x) const {
+    Eigen::Matrix3d f = tracker_.freeCoupling(x);
+    for (const Source& s : sources_) f.noalias() += sim::dipoleKernel<double>(x - s.at) * s.moment;
+    return f;
+  }
+
   PhysicsParameters p_;
   Tracker tracker_;
+  Eigen::Matrix3d rt_;  ///< table frame to transmitter frame
+  std::vector<Source> sources_;
 };
 
 using PhysicsForward = BasicPhysicsForward<>;
