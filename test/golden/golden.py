@@ -29,7 +29,9 @@ grid solved densely on its penalty's cached factor; the polynomial's singular va
 `compare` against the tools of 9b7ca1d, 47 outputs changed, 32 of them only within 1e-9 relative
 (the grid and the singular values' rounding), the other 15 those that fit the physics model (its
 rows of the `--model auto` tables and their standard errors, the Aurora ensemble's weights, 0.74
-/ 0.18 / 0.086 -> 0.72 / 0.13 / 0.16 of the same members, the bundled table's physics fit). By
+/ 0.18 / 0.086 -> 0.72 / 0.13 / 0.16 of the same members, the bundled table's physics fit); then
+Levenberg-Marquardt's convergence test at SciPy's ftol (1e-8, from 1e-10) moved 14 of those
+again, every model choice and the bundled physics fit's evaluation the same. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

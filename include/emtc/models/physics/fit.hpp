@@ -170,7 +170,10 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
         cost = rn.squaredNorm();
         mu = std::max(1e-9, mu / 4);
         improved = true;
-        if (gain < 1e-10) it = iterations;  // converged
+        // Converged below SciPy's default ftol (1e-8; MINPACK's lmdif1 uses 1.5e-8): past it the fit
+        // crawls along flat directions (1e-8 a step for 160 steps on the CAVE, the RMS the same to
+        // six digits).
+        if (gain < 1e-8) it = iterations;
       } else {
         mu *= 8;
       }
