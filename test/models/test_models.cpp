@@ -26,6 +26,17 @@ double positionError(const Calibrationd& cal, const Eigen::Vector3d& m, const Ei
   return (cal.correctPosition(m) - want).norm();
 }
 
+// The physics model's own class of metal: a frame post beside the volume and a floor, the
+// transmitter above (the room of the physics tests, in feet).
+PhysicsParameters postAndFloor() {
+  PhysicsParameters p;
+  p.transmitter_position = Eigen::Vector3d(0, 8, 0);
+  p.hemisphere = -Eigen::Vector3d::UnitY();
+  p.dipoles.push_back({Eigen::Vector3d(9, 6, 2), 15.0});
+  p.planes.push_back({Eigen::Vector3d::UnitY(), -1.0, 0.3});
+  return p;
+}
+
 }  // namespace
 
 TEST(GridModel, RecoversAnAffineDistortionExactlyEverywhereInTheBox) {
@@ -344,11 +355,7 @@ TEST(PhysicsModel, ItsForwardModelIsTheSimulatedTrackerWithTheSameMetalAndItsPos
 TEST(PhysicsModel, LevenbergMarquardtMovesOnlyTheFreeParametersOfAStagewiseStart) {
   // The stagewise search fits a new dipole alone first: every other packed parameter held
   // exactly, the cost no higher than at the start.
-  PhysicsParameters truth;
-  truth.transmitter_position = Eigen::Vector3d(0, 8, 0);
-  truth.hemisphere = -Eigen::Vector3d::UnitY();
-  truth.dipoles.push_back({Eigen::Vector3d(9, 6, 2), 15.0});
-  truth.planes.push_back({Eigen::Vector3d::UnitY(), -1.0, 0.3});
+  const PhysicsParameters truth = postAndFloor();
   const PhysicsForward f(truth);
   std::mt19937 rng(24);
   CalibrationTabled t;
@@ -417,11 +424,7 @@ TEST(PhysicsModel, NoTruePositionIsReportedBehindTheHemispheresPlaneSoNewtonStop
 
 TEST(PhysicsModel, FitsTheMetalOfASimulatedRoomAndCorrectsBetweenAndBeyondTheStations) {
   // The model's own class of metal (one dipole, one floor), a coarse 3x3x3 grid of stations.
-  PhysicsParameters truth;
-  truth.transmitter_position = Eigen::Vector3d(0, 8, 0);
-  truth.hemisphere = -Eigen::Vector3d::UnitY();
-  truth.dipoles.push_back({Eigen::Vector3d(9, 6, 2), 15.0});
-  truth.planes.push_back({Eigen::Vector3d::UnitY(), -1.0, 0.3});
+  const PhysicsParameters truth = postAndFloor();
   const PhysicsForward f(truth);
   std::mt19937 rng(16);
   CalibrationTabled t;
