@@ -43,7 +43,7 @@ Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> qrOfRowsBelowTriangle(Eige
     while (c < w && rows(i, c) == Scalar(0)) ++c;
     first[std::size_t(i)] = {c, i};
   }
-  std::stable_sort(first.begin(), first.end());
+  std::sort(first.begin(), first.end());  // the row index breaks ties: the order is stable
   Matrix work(m + 1, w);  // row 0: T's row j while column j is reduced; below: A's rows, by first column
   for (Eigen::Index i = 0; i < m; ++i) work.row(i + 1) = rows.row(first[std::size_t(i)].second);
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1> essential(m), space(w);

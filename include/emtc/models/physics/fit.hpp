@@ -195,7 +195,8 @@ bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters
   parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, iterations, bounds, added); });
   std::vector<std::size_t> order(tries.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b]; });
+  // Ties by index, as a stable sort (whose temporary buffer clang's ASan takes for a mismatched free).
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b] || (costs[a] == costs[b] && a < b); });
   order.resize(std::min<std::size_t>(2, order.size()));
   parallelFor(order.size(), [&](std::size_t i) { costs[order[i]] = levenbergMarquardt<Forward>(table, &tries[order[i]], rotation_weight, iterations, bounds); });
   const std::size_t best = *std::min_element(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b]; });
