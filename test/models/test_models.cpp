@@ -155,6 +155,39 @@ TEST(RbfModel, InterpolatesTheStationsAndReproducesItsLinearTail) {
   }
 }
 
+TEST(RbfModel, TheNullSpaceCholeskyGivesTheSaddlePointsLuSolution) {
+  // fitRbf solves the reduced (null-space) system by Cholesky, or the saddle point by LU where
+  // that fails; either way its weights and tail must be the saddle point's solution, here built
+  // and solved by a dense LU from the stored centres.
+  std::mt19937 rng(31);
+  std::normal_distribution<double> noise(0, 0.01);
+  const test::Affine dp(0.3, rng), w(0.05, rng);
+  auto noisy = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(dp(x) + emtc::drawVector3(noise, rng)); };
+  const auto table = test::poseTable(noisy, w, 150, rng);
+  const ScatteredData<double> d(table, RotationMode::RotVec, FitOptions{});
+  const long m = long(table.size()), p = 4;
+  for (RbfKernel k : {RbfKernel::Linear, RbfKernel::Cubic})
+    for (double smoothing : {0.0, 1e-3, 0.1, 10.0}) {
+      const RbfSpec spec{k, smoothing};
+      const Calibrationd cal = fitModel(table, spec, FitOptions{}).calibration;
+      const auto& field = std::get<RbfField<double>>(cal.field());
+      Eigen::MatrixXd a = Eigen::MatrixXd::Zero(m + p, m + p), rhs = Eigen::MatrixXd::Zero(m + p, 6);
+      double mean = 0;
+      for (long i = 0; i < m; ++i)
+        for (long j = 0; j < m; ++j) mean += std::abs(a(i, j) = RbfField<double>::phi(k, (d.u.row(i) - d.u.row(j)).norm()));
+      a.topLeftCorner(m, m).diagonal().array() += smoothing * mean / double(m * m);
+      for (long i = 0; i < m; ++i) {
+        a.block(i, m, 1, p) << 1, d.u(i, 0), d.u(i, 1), d.u(i, 2);
+        a.block(m, i, p, 1) = a.block(i, m, 1, p).transpose();
+      }
+      rhs.topRows(m) = d.b;
+      const Eigen::MatrixXd want = a.partialPivLu().solve(rhs);
+      const double scale = want.cwiseAbs().maxCoeff();
+      EXPECT_LT((field.weights() - want.topRows(m)).cwiseAbs().maxCoeff(), 1e-9 * scale) << spec.label();
+      EXPECT_LT((cal.coefficients() - want.bottomRows(p)).cwiseAbs().maxCoeff(), 1e-9 * scale) << spec.label();
+    }
+}
+
 TEST(RbfModel, SmoothingStopsInterpolatingNoise) {
   std::mt19937 rng(4);
   std::normal_distribution<double> noise(0, 0.01);

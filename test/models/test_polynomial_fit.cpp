@@ -325,6 +325,99 @@ TEST(Fit, StreamingQrMatchesADenseSolveOnManyBlocks) {
   EXPECT_NEAR(rep.condition, svd.singularValues()(0) / svd.singularValues()(cols - 1), 1e-9);
 }
 
+TEST(Fit, TheLeadingBlockOfTheFactorSolvesTheFirstColumnsAloneAndKeepsTheRankTest) {
+  // A graded basis: the fit of the first t columns from the whole design's QR, with and without
+  // the SVD, equals a dense QR of those columns; a rank-deficient leading block is refused
+  // either way, and a full-rank one passes the bound that skips the SVD.
+  std::mt19937 rng(13);
+  std::normal_distribution<double> n(0, 1);
+  const int rows = 300, cols = 10;
+  Eigen::MatrixXd a(rows, cols), b(rows, 3);
+  for (int i = 0; i < rows; ++i) {
+    for (int j = 0; j < cols; ++j) a(i, j) = n(rng);
+    for (int j = 0; j < 3; ++j) b(i, j) = n(rng);
+  }
+  a.col(6) = a.col(1) - 2 * a.col(4);  // columns 0..5 full rank; 0..6 and beyond deficient
+  StreamingLeastSquares<double> ls(cols, 3, 128);
+  for (int i = 0; i < rows; ++i) {
+    const Eigen::VectorXd ar = a.row(i).transpose(), br = b.row(i).transpose();
+    ls.addRow(ar.data(), br.data());
+  }
+  for (int t : {1, 3, 6}) {
+    const Eigen::MatrixXd want = a.leftCols(t).colPivHouseholderQr().solve(b);
+    LeastSquaresReport rep;
+    EXPECT_LT((ls.solveLeading(t, &rep, "test") - want).norm(), 1e-12) << t;
+    EXPECT_EQ(rep.rank, t);
+    EXPECT_EQ(rep.terms, t);
+    EXPECT_LT((ls.solveLeading(t, nullptr, "test") - want).norm(), 1e-12) << t;
+    EXPECT_LT((ls.solveLeading(t, nullptr, "test", true) - want).norm(), 1e-12) << t;
+  }
+  for (int t : {7, 10}) {
+    LeastSquaresReport rep;
+    EXPECT_THROW(ls.solveLeading(t, &rep, "test"), FitError) << t;
+    EXPECT_EQ(rep.rank, t - 1);
+    EXPECT_THROW(ls.solveLeading(t, nullptr, "test"), FitError) << t;  // the bound fails, the SVD refuses
+  }
+  EXPECT_THROW(ls.solve(nullptr, "test"), FitError);
+}
+
+TEST(AutoOrder, EveryOrdersKFoldErrorFromOneFactorPerFoldEqualsRefittingEachOrder) {
+  // kFoldRmsByOrder solves every order of a fold from its highest order's QR, on one volume;
+  // refitting each order on each fold (fitFixedOrder, corrected under clamp) must give the same
+  // errors, and the orders it cannot fit (too few stations per fold) stay NaN.
+  std::mt19937 rng(501);
+  const PositionDistortion e(3, rng);
+  CalibrationTabled t;
+  t.orientation = OrientationColumns::Quaternion;
+  std::normal_distribution<double> noise(0, 0.01);
+  for (int i = 0; i < 150; ++i) {
+    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
+    Stationd s;
+    s.measured.position = m;
+    s.true_pose.position = m + e(m) + emtc::drawVector3(noise, rng);
+    s.measured.orientation = test::angleAxis(Eigen::Vector3d(0.1 * std::sin(m.x()), 0.05 * m.y() / 8, noise(rng)));
+    t.stations.push_back(s);
+  }
+  FitOptions o;
+  PolynomialSpec spec;
+  spec.auto_order = true;
+  const std::vector<char> wanted = {1, 1, 1, 1, 1, 1, 0};  // order 5 needs 56 of the 135 per fold; 6 not asked
+  const auto got = kFoldRmsByOrder(t, wanted, spec, o);
+  ASSERT_EQ(got.size(), wanted.size());
+  const std::vector<int> fold = foldAssignment(t.size(), spec.order_folds, 1);
+  for (int order = 0; order < 6; ++order) {
+    PolynomialSpec fixed;
+    fixed.order = order;
+    double sum[6] = {0};
+    for (int f = 0; f < spec.order_folds; ++f) {
+      const CalibrationTabled train = selectStations(t, [&](std::size_t i) { return fold[i] != f; });
+      const Calibrationd cal = fitFixedOrder(train, fixed, o).calibration;
+      for (std::size_t i = 0; i < t.size(); ++i) {
+        if (fold[i] != f) continue;
+        const auto err = cal.errorFor(t.stations[i].measured.position, OutOfVolume::Clamp).e;
+        double b[6];
+        stationTargets(t, t.stations[i], o.rotation, o, b);
+        for (int k = 0; k < 6; ++k) sum[k] += (b[k] - err[k]) * (b[k] - err[k]);
+      }
+    }
+    for (int k = 0; k < 6; ++k) {
+      const double want = std::sqrt(sum[k] / double(t.size()));
+      EXPECT_NEAR(got[std::size_t(order)][std::size_t(k)], want, 1e-9 * want) << "order " << order << " output " << k;
+    }
+  }
+  for (int k = 0; k < 6; ++k) EXPECT_TRUE(std::isnan(got[6][std::size_t(k)]));
+  // The chosen fit: each output's coefficients are its own order's fit to the whole table.
+  const FitResult<double> fit = fitPolynomial(t, spec, o);
+  for (int k = 0; k < 6; ++k) {
+    PolynomialSpec own;
+    own.order = fit.report.output_orders[std::size_t(k)];
+    const Eigen::VectorXd want = fitFixedOrder(t, own, o).calibration.coefficients().col(k);
+    const Eigen::VectorXd have = fit.calibration.coefficients().col(k).head(want.size());
+    EXPECT_LT((have - want).norm(), 1e-9 * (1 + want.norm())) << "output " << k << " order " << own.order;
+    EXPECT_EQ(fit.calibration.coefficients().col(k).tail(fit.calibration.coefficients().rows() - want.size()).norm(), 0.0);
+  }
+}
+
 TEST(AutoOrder, PressEqualsBruteForceLeaveOneOut) {
   // PRESS from one QR fit must equal refitting without each station in turn.
   std::mt19937 rng(500);

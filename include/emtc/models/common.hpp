@@ -35,6 +35,10 @@ struct FitOptions {
   /// Euler mode: the paper assumes true orientation (0, 0, 0) at every station; a station whose
   /// true orientation is further than this from identity (radians) is refused.
   double euler_identity_tolerance = 1e-9;
+  /// The whole report: residuals on the table it was fitted to, and a polynomial design's
+  /// singular values (its condition). Cross-validation's fold fits leave them out: nothing reads
+  /// them, and they cost a correction per training station and an SVD (the rank test stays).
+  bool full_report = true;
 };
 
 /// Farthest-point sampling: `count` of the rows of u, the first nearest the centroid, each next
@@ -154,6 +158,16 @@ ErrorStatistics correctedStatistics(const Calibration<Scalar>& calibration, cons
     const Station<Scalar>& s = table.stations[i];
     return std::pair<const Pose<Scalar>&, Pose<Scalar>>(s.true_pose, calibration.correct(s.measured));
   });
+}
+
+/// The report's training residuals (before and after) of `calibration` fitted to `table`,
+/// unless options.full_report is off.
+template <typename Scalar>
+void addTrainingResiduals(FitReport& report, const Calibration<Scalar>& calibration, const CalibrationTable<Scalar>& table,
+                          const FitOptions& options) {
+  if (!options.full_report) return;
+  report.residuals_before = uncorrectedStatistics(table);
+  report.residuals_after = correctedStatistics(calibration, table);
 }
 
 /// How well a calibration's own uncertainty (Calibration::uncertaintyAt) describes its errors on
@@ -313,8 +327,7 @@ FitResult<Scalar> scatteredFit(const CalibrationTable<Scalar>& table, const Scat
   parts.field = std::move(field);
   parts.volume = calibratedVolume(table, options.rotation, options);
   FitResult<Scalar> out{Calibration<Scalar>(std::move(parts)), std::move(report)};
-  out.report.residuals_before = uncorrectedStatistics(table);
-  out.report.residuals_after = correctedStatistics(out.calibration, table);
+  addTrainingResiduals(out.report, out.calibration, table, options);
   out.report.settings = label;
   return out;
 }

@@ -8,6 +8,7 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <string>
 #include <utility>
@@ -100,40 +101,65 @@ class StreamingLeastSquares {
   }
 
   /// Solves; throws FitError when rank(A) < n. `what` names the model in the message.
-  Matrix solve(LeastSquaresReport* report, const std::string& what) {
+  Matrix solve(LeastSquaresReport* report, const std::string& what) { return solveLeading(n_, report, what); }
+
+  /// Solves for the first `terms` unknowns alone (the fit of A's first `terms` columns): A's
+  /// factor's leading block is the factor of those columns, so a graded basis gets every lower
+  /// order's fit from one QR. Throws FitError when that block's rank is below `terms`.
+  /// Without a report, the SVD is skipped when a bound on the singular values already passes the
+  /// test, or when `known_full_rank`: the caller has seen a wider leading block pass it, which
+  /// implies this one does (dropping columns cannot lower the smallest singular value nor raise
+  /// the largest).
+  Matrix solveLeading(int terms, LeastSquaresReport* report, const std::string& what, bool known_full_rank = false) {
     reduce();
-    const Matrix r = work_.topLeftCorner(n_, n_).template triangularView<Eigen::Upper>();
+    const int t = std::max(0, std::min(terms, n_));
+    const Matrix r = work_.topLeftCorner(t, t).template triangularView<Eigen::Upper>();
+    if (!report && rows_ >= t && (known_full_rank || clearlyFullRank(r))) {
+      return r.template triangularView<Eigen::Upper>().solve(work_.block(0, n_, t, k_));
+    }
     // Singular values of A equal those of its triangular factor R.
     // Divide and conquer: twice as fast as one-sided Jacobi at 56 terms (order 5), and backward
     // stable, which is what a rank decision at smax * max(m, n) * eps needs.
     Eigen::BDCSVD<Matrix> svd(r);
     const auto& s = svd.singularValues();
-    const Scalar smax = n_ > 0 ? s(0) : Scalar(0);
-    const Scalar tol = smax * Scalar(std::max<long>(rows_, n_)) * std::numeric_limits<Scalar>::epsilon();
+    const Scalar smax = t > 0 ? s(0) : Scalar(0);
+    const Scalar tol = smax * Scalar(std::max<long>(rows_, t)) * std::numeric_limits<Scalar>::epsilon();
     int rank = 0;
-    for (int i = 0; i < n_; ++i) rank += s(i) > tol ? 1 : 0;
+    for (int i = 0; i < t; ++i) rank += s(i) > tol ? 1 : 0;
     LeastSquaresReport rep;
     rep.rows = rows_;
-    rep.terms = n_;
+    rep.terms = t;
     rep.rank = rank;
-    rep.condition = (n_ > 0 && s(n_ - 1) > 0) ? double(smax / s(n_ - 1))
-                                               : std::numeric_limits<double>::infinity();
+    rep.condition = (t > 0 && s(t - 1) > 0) ? double(smax / s(t - 1))
+                                             : std::numeric_limits<double>::infinity();
     if (report) *report = rep;
-    if (rows_ < n_) {
-      throw FitError(what + " has " + std::to_string(n_) + " terms and needs at least " +
-                     std::to_string(n_) + " stations; the table has " + std::to_string(rows_));
+    if (rows_ < t) {
+      throw FitError(what + " has " + std::to_string(t) + " terms and needs at least " +
+                     std::to_string(t) + " stations; the table has " + std::to_string(rows_));
     }
-    if (rank < n_) {
-      throw FitError(what + " needs at least " + std::to_string(n_) +
+    if (rank < t) {
+      throw FitError(what + " needs at least " + std::to_string(t) +
                      " stations spread in all three dimensions; the design matrix of these " +
                      std::to_string(rows_) + " stations has rank " + std::to_string(rank) + " of " +
-                     std::to_string(n_) + " (stations in one plane or on one line?)");
+                     std::to_string(t) + " (stations in one plane or on one line?)");
     }
     // Full rank: R X = Q^T B by back substitution is the Householder least-squares solution.
-    return r.template triangularView<Eigen::Upper>().solve(work_.block(0, n_, n_, k_));
+    return r.template triangularView<Eigen::Upper>().solve(work_.block(0, n_, t, k_));
   }
 
  private:
+  // Whether R passes the rank test below without its SVD: sigma_min >= 1 / |R^-1|_F and
+  // sigma_max <= |R|_F, so when these bounds clear the test (by a factor 2 for the rounding of
+  // R^-1, whose relative error is about cond(R) eps) the singular values can only agree. An
+  // n^3 / 3 triangular inverse instead of the SVD; a block that fails it gets the SVD.
+  bool clearlyFullRank(const Matrix& r) const {
+    const Eigen::Index t = r.rows();
+    if (t == 0) return true;
+    const Matrix inverse = r.template triangularView<Eigen::Upper>().solve(Matrix::Identity(t, t));
+    const Scalar lower = Scalar(1) / inverse.norm(), upper = r.norm();
+    return std::isfinite(double(lower)) && lower > Scalar(2) * upper * Scalar(std::max<long>(rows_, long(t))) * std::numeric_limits<Scalar>::epsilon();
+  }
+
   // QR of [state; new rows], keeping the triangle as the new state.
   void reduce() {
     if (filled_ == 0) return;

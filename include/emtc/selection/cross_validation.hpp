@@ -74,12 +74,14 @@ HeldOut heldOutErrors(const CalibrationTable<Scalar>& table, const ModelSpec& sp
   HeldOut h;
   const std::size_t m = table.size();
   const double nan = std::numeric_limits<double>::quiet_NaN();
+  FitOptions fold_options = options;
+  fold_options.full_report = false;
   h.d.assign(m, 0);
   h.angle.assign(m, table.hasOrientation() ? 0 : nan);
   h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
   for (const auto& fold : splits) {
     const bool fitted = forEachHeldOut(
-        table, fold, [&](const CalibrationTable<Scalar>& train) { return fitModel(train, spec, options).calibration; },
+        table, fold, [&](const CalibrationTable<Scalar>& train) { return fitModel(train, spec, fold_options).calibration; },
         [&](const Calibration<Scalar>& cal, std::size_t i) {
           const Station<Scalar>& s = table.stations[i];
           const ErrorValues<Scalar> ev = cal.errorFor(s.measured.position, OutOfVolume::Clamp);

@@ -339,8 +339,7 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
   summary.design.terms = int(4 * p.dipoles.size() + 2 * p.planes.size());
   summary.design.rank = summary.design.terms;
   summary.design.condition = std::numeric_limits<double>::quiet_NaN();
-  summary.residuals_before = uncorrectedStatistics(table);
-  summary.residuals_after = correctedStatistics(out.calibration, table);
+  addTrainingResiduals(summary, out.calibration, table, options);
   summary.settings = "physics: " + std::to_string(p.dipoles.size()) + " dipoles, " + std::to_string(p.planes.size()) +
                      " planes, weighted RMS residual " + std::to_string(p.rms_residual) + ", inverse tabulated on " +
                      std::to_string(p.grid_nodes) + "^3 nodes";

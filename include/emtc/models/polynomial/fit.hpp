@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -68,23 +69,25 @@ void addRidgeRows(StreamingLeastSquares<Scalar>& ls, int n, long m, double lambd
 
 }  // namespace polynomial_detail
 
-/// Fits all outputs at spec.order (spec.auto_order is ignored; see fitPolynomial). Throws
-/// FitError for a table the order cannot be fitted to (too few stations, rank-deficient,
-/// orientation asked for but absent, non-identity true orientation in Euler mode).
-template <typename Scalar>
-FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const PolynomialSpec& spec, const FitOptions& options) {
-  const PolynomialBasis basis(spec.order, spec.basis);
-  const RotationMode mode = options.rotation;
-  const std::string model = "a polynomial of order " + std::to_string(spec.order);
-  checkTable(table, mode);
-  const BoxNormalization<Scalar> normalization = boxNormalization(table);
+namespace polynomial_detail {
 
+/// The least-squares state of `table`'s stations on `basis` (plus the ridge rows): each chunk of
+/// stations has its own accumulator, merged in chunk order, so the result is the same on any
+/// number of cores.
+template <typename Scalar>
+StreamingLeastSquares<Scalar> accumulate(const CalibrationTable<Scalar>& table, const PolynomialBasis& basis,
+                                         const BoxNormalization<Scalar>& normalization, double ridge, const FitOptions& options) {
+  const RotationMode mode = options.rotation;
   const int n = basis.size();
   const int k = mode == RotationMode::None ? 3 : 6;
-  // Each chunk of stations has its own accumulator; merged in chunk order, so the result is the
-  // same on any number of cores.
   const std::size_t tasks = taskCount(table.size());
-  std::vector<StreamingLeastSquares<Scalar>> parts(tasks, StreamingLeastSquares<Scalar>(n, k));
+  std::vector<StreamingLeastSquares<Scalar>> parts;
+  for (std::size_t task = 0; task < tasks; ++task) {
+    // A block as tall as the chunk and its ridge rows (at most 1024): one reduction, as before, on
+    // a state no larger than the rows need.
+    const std::size_t rows = std::min(table.size(), (task + 1) * kRowsPerTask) - task * kRowsPerTask + std::size_t(n);
+    parts.emplace_back(n, k, int(std::min<std::size_t>(1024, rows)));
+  }
   parallelFor(tasks, [&](std::size_t task) {
     BasisVector<Scalar> phi(n);
     Scalar b[6];
@@ -96,14 +99,35 @@ FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const Pol
       parts[task].addRow(phi.data(), b);
     }
   });
-  StreamingLeastSquares<Scalar>& ls = parts[0];
+  StreamingLeastSquares<Scalar> ls = std::move(parts[0]);
   for (std::size_t t = 1; t < tasks; ++t) ls.merge(parts[t]);
-  polynomial_detail::addRidgeRows(ls, n, long(table.size()), spec.ridge);
+  addRidgeRows(ls, n, long(table.size()), ridge);
+  return ls;
+}
+
+/// "a polynomial of order N", as fit errors name it.
+inline std::string modelName(int order) { return "a polynomial of order " + std::to_string(order); }
+
+}  // namespace polynomial_detail
+
+/// Fits all outputs at spec.order (spec.auto_order is ignored; see fitPolynomial). Throws
+/// FitError for a table the order cannot be fitted to (too few stations, rank-deficient,
+/// orientation asked for but absent, non-identity true orientation in Euler mode).
+template <typename Scalar>
+FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const PolynomialSpec& spec, const FitOptions& options) {
+  const PolynomialBasis basis(spec.order, spec.basis);
+  const RotationMode mode = options.rotation;
+  checkTable(table, mode);
+  const BoxNormalization<Scalar> normalization = boxNormalization(table);
+  const int n = basis.size();
+  const int k = mode == RotationMode::None ? 3 : 6;
+  StreamingLeastSquares<Scalar> ls = polynomial_detail::accumulate(table, basis, normalization, spec.ridge, options);
 
   FitReport report;
   report.ridge = spec.ridge;
-  const auto solution = ls.solve(&report.design, model);
+  const auto solution = ls.solve(options.full_report ? &report.design : nullptr, polynomial_detail::modelName(spec.order));
   report.design.rows = long(table.size());  // not the ridge rows
+  report.design.terms = n;
   CalibrationParts<Scalar> cal;
   cal.order = spec.order;
   cal.basis = spec.basis;
@@ -114,8 +138,7 @@ FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const Pol
   cal.coefficients.leftCols(k) = solution;
   cal.volume = calibratedVolume(table, mode, options);
   FitResult<Scalar> out{Calibration<Scalar>(std::move(cal)), std::move(report)};
-  out.report.residuals_before = uncorrectedStatistics(table);
-  out.report.residuals_after = correctedStatistics(out.calibration, table);
+  addTrainingResiduals(out.report, out.calibration, table, options);
   out.report.settings = spec.label();
   return out;
 }
@@ -166,34 +189,76 @@ std::array<double, 6> leaveOneOutRms(const CalibrationTable<Scalar>& table, int 
   return out;
 }
 
-/// k-fold cross-validated RMS error of each output for a fit of `order`: each held-out
-/// station's six errors predicted by the fit without its fold under out_of_volume clamp. NaN
-/// when a fold cannot be fitted.
+/// k-fold cross-validated RMS error of each output at each order 0..wanted.size()-1 (rows; NaN
+/// rows for the orders not wanted): each held-out station's six errors predicted, under
+/// out_of_volume clamp, by the fit of that order without its fold. One QR per fold at its highest
+/// order gives every lower order's fit too (the graded basis of a lower order is a prefix of the
+/// higher one's, and so is its triangular factor), on one calibrated volume per fold. An order is
+/// NaN when a fold cannot be fitted at it.
 template <typename Scalar>
-std::array<double, 6> kFoldRms(const CalibrationTable<Scalar>& table, int order, const PolynomialSpec& spec, const FitOptions& options) {
-  std::array<double, 6> out;
-  out.fill(std::numeric_limits<double>::quiet_NaN());
+std::vector<std::array<double, 6>> kFoldRmsByOrder(const CalibrationTable<Scalar>& table, const std::vector<char>& wanted,
+                                                   const PolynomialSpec& spec, const FitOptions& options) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const int orders = int(wanted.size());
   const RotationMode mode = options.rotation;
-  const int k = std::max(2, std::min<int>(spec.order_folds, int(table.size())));
-  PolynomialSpec fixed = spec;
-  fixed.auto_order = false;
-  fixed.order = order;
-  std::array<double, 6> sum{};
-  Scalar b[6];
-  const bool fitted = forEachHeldOut(
-      table, k, 1,
-      [&](const CalibrationTable<Scalar>& train) {
-        if (long(train.size()) <= long(termCount(order))) throw FitError("fold too small for order " + std::to_string(order));
-        return fitFixedOrder(train, fixed, options).calibration;
-      },
-      [&](const Calibration<Scalar>& cal, std::size_t i) {
-        const Eigen::Matrix<Scalar, 6, 1> e = cal.errorFor(table.stations[i].measured.position, OutOfVolume::Clamp).e;
-        stationTargets(table, table.stations[i], mode, options, b);
-        for (int c = 0; c < 6; ++c) sum[std::size_t(c)] += double((b[c] - e[c]) * (b[c] - e[c]));
-      });
-  if (!fitted) return out;
   const int outputs = mode == RotationMode::None ? 3 : 6;
-  for (int c = 0; c < outputs; ++c) out[std::size_t(c)] = std::sqrt(sum[std::size_t(c)] / double(table.size()));
+  const int k = std::max(2, std::min<int>(spec.order_folds, int(table.size())));
+  const std::vector<int> fold = foldAssignment(table.size(), k, 1);
+  std::vector<std::array<double, 6>> sum(std::size_t(orders), std::array<double, 6>{});
+  std::vector<char> failed(std::size_t(orders), 0);
+  for (int o = 0; o < orders; ++o) failed[std::size_t(o)] = !wanted[std::size_t(o)];
+  Scalar b[6];
+  for (int f = 0; f < k; ++f) {
+    if (std::find(fold.begin(), fold.end(), f) == fold.end()) continue;
+    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
+    int top = -1;
+    for (int o = 0; o < orders; ++o) {
+      if (failed[std::size_t(o)]) continue;
+      if (long(train.size()) <= long(termCount(o))) failed[std::size_t(o)] = 1;  // the fold is too small for it
+      else top = o;
+    }
+    if (top < 0) break;
+    try {
+      checkTable(train, mode);
+      const BoxNormalization<Scalar> normalization = boxNormalization(train);
+      StreamingLeastSquares<Scalar> ls =
+          polynomial_detail::accumulate(train, PolynomialBasis(top, spec.basis), normalization, spec.ridge, options);
+      CalibrationParts<Scalar> parts;
+      parts.basis = spec.basis;
+      parts.rotation = mode;
+      parts.length_unit = train.length_unit;
+      parts.normalization = normalization;
+      parts.volume = calibratedVolume(train, mode, options);
+      bool full_rank = false;  // once an order passes the rank test, every lower one does
+      for (int o = top; o >= 0; --o) {
+        if (failed[std::size_t(o)]) continue;
+        try {
+          const auto solution = ls.solveLeading(termCount(o), nullptr, polynomial_detail::modelName(o), full_rank);
+          full_rank = true;
+          parts.order = o;
+          parts.coefficients = Calibration<Scalar>::Coefficients::Zero(termCount(o), 6);
+          parts.coefficients.leftCols(outputs) = solution;
+          const Calibration<Scalar> cal(parts);
+          for (std::size_t i = 0; i < table.size(); ++i) {
+            if (fold[i] != f) continue;
+            const Eigen::Matrix<Scalar, 6, 1> e = cal.errorFor(table.stations[i].measured.position, OutOfVolume::Clamp).e;
+            stationTargets(table, table.stations[i], mode, options, b);
+            for (int c = 0; c < 6; ++c) sum[std::size_t(o)][std::size_t(c)] += double((b[c] - e[c]) * (b[c] - e[c]));
+          }
+        } catch (const FitError&) {
+          failed[std::size_t(o)] = 1;
+        }
+      }
+    } catch (const FitError&) {
+      failed.assign(failed.size(), 1);
+    }
+  }
+  std::vector<std::array<double, 6>> out(static_cast<std::size_t>(orders));
+  for (int o = 0; o < orders; ++o) {
+    out[std::size_t(o)].fill(nan);
+    if (failed[std::size_t(o)]) continue;
+    for (int c = 0; c < outputs; ++c) out[std::size_t(o)][std::size_t(c)] = std::sqrt(sum[std::size_t(o)][std::size_t(c)] / double(table.size()));
+  }
   return out;
 }
 
@@ -206,13 +271,20 @@ FitResult<Scalar> fitPolynomial(const CalibrationTable<Scalar>& table, const Pol
   checkTable(table, mode);
   const int k = mode == RotationMode::None ? 3 : 6;
   FitReport cv;
-  for (int order = 0; order <= std::min(spec.max_order, kMaxOrder); ++order) {
-    std::array<double, 6> none;
-    none.fill(std::numeric_limits<double>::quiet_NaN());
-    const bool enough = long(table.size()) >= long(spec.min_stations_per_term) * termCount(order);
-    const bool kfold = spec.order_folds >= 2 && table.size() <= spec.order_kfold_stations;
-    cv.order_cv = kfold ? std::to_string(spec.order_folds) + "-fold" : "press";
-    cv.cv_rms.push_back(!enough ? none : kfold ? kFoldRms(table, order, spec, options) : leaveOneOutRms(table, order, spec, options));
+  const int highest = std::min(spec.max_order, kMaxOrder);
+  const bool kfold = spec.order_folds >= 2 && table.size() <= spec.order_kfold_stations;
+  cv.order_cv = kfold ? std::to_string(spec.order_folds) + "-fold" : "press";
+  std::vector<char> enough;
+  for (int order = 0; order <= highest; ++order)
+    enough.push_back(long(table.size()) >= long(spec.min_stations_per_term) * termCount(order));
+  if (kfold) {
+    cv.cv_rms = kFoldRmsByOrder(table, enough, spec, options);
+  } else {
+    for (int order = 0; order <= highest; ++order) {
+      std::array<double, 6> none;
+      none.fill(std::numeric_limits<double>::quiet_NaN());
+      cv.cv_rms.push_back(enough[std::size_t(order)] ? leaveOneOutRms(table, order, spec, options) : none);
+    }
   }
   cv.output_orders.assign(6, 0);
   int top = 0;
@@ -237,27 +309,30 @@ FitResult<Scalar> fitPolynomial(const CalibrationTable<Scalar>& table, const Pol
     }
     top = std::max(top, cv.output_orders[std::size_t(c)]);
   }
-  // One fit per order in use; output c takes the first termCount(order_c) coefficients of its own
-  // order's fit (the graded basis of a lower order is a prefix of the higher one's).
+  // One QR at the highest order in use; output c takes the first termCount(order_c) coefficients
+  // of its own order's fit, solved from that factor's leading block (the graded basis of a lower
+  // order is a prefix of the higher one's).
   PolynomialSpec fixed = spec;
   fixed.auto_order = false;
   fixed.order = top;
   FitResult<Scalar> result = fitFixedOrder(table, fixed, options);
   CalibrationParts<Scalar> parts = result.calibration.parts();
+  std::optional<StreamingLeastSquares<Scalar>> ls;
   for (int order = 0; order < top; ++order) {
     bool used = false;
     for (int o = 0; o < k; ++o) used |= cv.output_orders[std::size_t(o)] == order;
     if (!used) continue;
-    fixed.order = order;
-    const FitResult<Scalar> lower = fitFixedOrder(table, fixed, options);
+    if (!ls) ls = polynomial_detail::accumulate(table, PolynomialBasis(top, spec.basis), parts.normalization, spec.ridge, options);
+    // The top order's fit passed the rank test, so every lower one does.
+    const auto lower = ls->solveLeading(termCount(order), nullptr, polynomial_detail::modelName(order), true);
     for (int o = 0; o < k; ++o) {
       if (cv.output_orders[std::size_t(o)] != order) continue;
       parts.coefficients.col(o).setZero();
-      parts.coefficients.col(o).head(termCount(order)) = lower.calibration.coefficients().col(o);
+      parts.coefficients.col(o).head(termCount(order)) = lower.col(o);
     }
   }
   FitResult<Scalar> out{Calibration<Scalar>(std::move(parts)), std::move(result.report)};
-  out.report.residuals_after = correctedStatistics(out.calibration, table);
+  if (options.full_report) out.report.residuals_after = correctedStatistics(out.calibration, table);
   out.report.output_orders = cv.output_orders;
   out.report.output_orders.resize(std::size_t(k));
   out.report.cv_rms = cv.cv_rms;

@@ -55,29 +55,74 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
                    std::to_string(m) + " stations give its linear tail rank " + std::to_string(tail_qr.rank()) + " of " +
                    std::to_string(p));
   }
-  Matrix a = Matrix::Zero(m + p, m + p);
-  double mean_phi = 0;
-  for (long i = 0; i < m; ++i)
-    for (long j = 0; j < m; ++j) {
-      a(i, j) = double(RbfField<Scalar>::phi(spec.kernel, (d.u.row(i) - d.u.row(j)).norm()));
-      mean_phi += std::abs(a(i, j));
+  // Phi + s lambda I (s: the mean kernel value, so that lambda is relative).
+  auto kernelMatrix = [&] {
+    Matrix g(m, m);
+    double mean_phi = 0;
+    for (long j = 0; j < m; ++j) {  // symmetric: the upper triangle by columns, mirrored
+      for (long i = 0; i < j; ++i) {
+        const double v = double(RbfField<Scalar>::phi(spec.kernel, (d.u.row(i) - d.u.row(j)).norm()));
+        g(i, j) = g(j, i) = v;
+        mean_phi += 2 * std::abs(v);
+      }
+      g(j, j) = double(RbfField<Scalar>::phi(spec.kernel, Scalar(0)));
+      mean_phi += std::abs(g(j, j));
     }
-  mean_phi /= double(m * m);
-  a.topLeftCorner(m, m).diagonal().array() += std::max(0.0, spec.smoothing) * mean_phi;
-  a.topRightCorner(m, p) = pm;
-  a.bottomLeftCorner(p, m) = pm.transpose();
-  Matrix rhs = Matrix::Zero(m + p, 6);
-  rhs.topRows(m) = d.b.template cast<double>();
-  // The saddle-point system is symmetric indefinite and non-singular for distinct stations
-  // with a determined tail (polyharmonic kernels are conditionally positive definite).
-  Eigen::PartialPivLU<Matrix> lu(a);
-  const Matrix x = lu.solve(rhs);
+    mean_phi /= double(m * m);
+    g.diagonal().array() += std::max(0.0, spec.smoothing) * mean_phi;
+    return g;
+  };
+  const Matrix b = d.b.template cast<double>();
   FitReport summary;
   summary.design.rows = m;
   summary.design.terms = int(m + p);
-  const double rcond = lu.rcond();
-  summary.design.condition = rcond > 0 ? 1 / rcond : std::numeric_limits<double>::infinity();
   summary.design.rank = int(m + p);
+  Matrix x(m + p, 6);  // the weights w, then the tail's coefficients c
+  double rcond = 0;
+  // Null-space method: with P = Q [R1; 0] and Q = [Q1 Q2], the weights w = Q2 z meet P^T w = 0,
+  // and Q2^T G Q2 z = Q2^T b (G = Phi + s lambda I) is definite for a polyharmonic kernel (r^3
+  // positive, r negative: conditionally definite of order 2 and 1, which the linear tail
+  // covers), so one Cholesky of m - p unknowns does what the saddle point's LU does at twice the
+  // flops. Then R1 c = Q1^T (b - G w) = (Q^T b)_1 - (Q^T G Q)_12 z. Smoothing can make r's
+  // system indefinite: then, or for any other failed Cholesky, the LU of the whole saddle point.
+  {
+    const Eigen::HouseholderQR<Matrix> tail_factor(pm);
+    const auto q = tail_factor.householderQ();
+    Matrix g = kernelMatrix();
+    g.applyOnTheLeft(q.transpose());
+    g.applyOnTheRight(q);
+    const double sign = spec.kernel == RbfKernel::Linear ? -1 : 1;
+    Eigen::Ref<Matrix> reduced = g.bottomRightCorner(m - p, m - p);
+    reduced *= sign;
+    const Eigen::LLT<Eigen::Ref<Matrix>> llt(reduced);  // in place, on the lower triangle
+    if (llt.info() == Eigen::Success) {
+      Matrix qb = b;
+      qb.applyOnTheLeft(q.transpose());
+      const Matrix z = sign * llt.solve(qb.bottomRows(m - p));
+      Matrix w = Matrix::Zero(m, 6);
+      w.bottomRows(m - p) = z;
+      w.applyOnTheLeft(q);
+      x.topRows(m) = w;
+      x.bottomRows(p) = tail_factor.matrixQR().topLeftCorner(p, p).template triangularView<Eigen::Upper>().solve(
+          qb.topRows(p) - g.topRightCorner(p, m - p) * z);
+      rcond = llt.rcond();
+    }
+  }
+  if (!(rcond > 0)) {
+    // The saddle-point system is symmetric indefinite and non-singular for distinct stations
+    // with a determined tail.
+    Matrix a = Matrix::Zero(m + p, m + p);
+    a.topLeftCorner(m, m) = kernelMatrix();
+    a.topRightCorner(m, p) = pm;
+    a.bottomLeftCorner(p, m) = pm.transpose();
+    Matrix rhs = Matrix::Zero(m + p, 6);
+    rhs.topRows(m) = b;
+    Eigen::PartialPivLU<Eigen::Ref<Matrix>> lu(a);  // in place: the matrix is most of the fit's memory
+    x = lu.solve(rhs);
+    rcond = lu.rcond();
+  }
+  // The condition of the system solved: the reduced one's, or the saddle point's.
+  summary.design.condition = rcond > 0 ? 1 / rcond : std::numeric_limits<double>::infinity();
   if (!(rcond > 1e3 * std::numeric_limits<double>::epsilon()) || !x.allFinite()) {
     throw FitError("rbf: the interpolation system of these " + std::to_string(m) +
                    " stations is singular (repeated stations?); use smoothing > 0");
