@@ -31,7 +31,13 @@ grid solved densely on its penalty's cached factor; the polynomial's singular va
 rows of the `--model auto` tables and their standard errors, the Aurora ensemble's weights, 0.74
 / 0.18 / 0.086 -> 0.72 / 0.13 / 0.16 of the same members, the bundled table's physics fit); then
 Levenberg-Marquardt's convergence test at SciPy's ftol (1e-8, from 1e-10) moved 14 of those
-again, every model choice and the bundled physics fit's evaluation the same. By
+again, every model choice and the bundled physics fit's evaluation the same. And once more in
+session 37 (every order of `--order auto`'s k-fold from one QR per fold, the RBF solved by the
+null-space Cholesky): 38 outputs changed, the calibration files' hashes and the evaluations only
+within 1e-9 relative but one (the dense table's `--model auto` ensemble, with its RBF member's
+condition of 1.7e4, 1.5e-7), and the RBF's "condition number about" line, which is now the
+condition of the reduced system the fit solves (1200.4 -> 103.9 on the CAVE's 92 unknowns), not
+the saddle point's; every `--model auto` and `--order auto` table the same byte for byte. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 
