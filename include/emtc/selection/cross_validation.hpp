@@ -13,9 +13,11 @@
 #pragma once
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "emtc/calibration/cost.hpp"
@@ -67,43 +69,92 @@ std::vector<std::vector<int>> selectionFolds(const CalibrationTable<Scalar>& tab
 }
 
 /// Held-out errors of `spec` over the given fold splits: each station corrected by the model
-/// fitted without its fold, under out_of_volume clamp as the node would.
+/// fitted without its fold, under out_of_volume clamp as the node would. `parallel_folds`: the
+/// folds are fitted on all cores (for a lone call; the same sums, split by split in order).
 template <typename Scalar>
 HeldOut heldOutErrors(const CalibrationTable<Scalar>& table, const ModelSpec& spec, const FitOptions& options,
-                      const std::vector<std::vector<int>>& splits) {
+                      const std::vector<std::vector<int>>& splits, bool parallel_folds = false) {
   HeldOut h;
   const std::size_t m = table.size();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   FitOptions fold_options = options;
   fold_options.full_report = false;
-  h.d.assign(m, 0);
-  h.angle.assign(m, table.hasOrientation() ? 0 : nan);
-  h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
-  for (const auto& fold : splits) {
-    const bool fitted = forEachHeldOut(
-        table, fold, [&](const CalibrationTable<Scalar>& train) { return fitModel(train, spec, fold_options).calibration; },
-        [&](const Calibration<Scalar>& cal, std::size_t i) {
-          const Station<Scalar>& s = table.stations[i];
-          const ErrorValues<Scalar> ev = cal.errorFor(s.measured.position, OutOfVolume::Clamp);
-          const Pose<Scalar> c = cal.correct(s.measured, OutOfVolume::Clamp).pose;
-          h.d[i] += double((c.position - s.true_pose.position).norm());
-          if (table.hasOrientation()) h.angle[i] += double(rotationAngle(c.orientation, s.true_pose.orientation));
-          h.e.row(long(i)) += ev.e.template cast<double>().transpose();
-        });
-    if (!fitted) {
-      h.d.assign(m, nan);
-      return h;
+  // One task per (split, fold); each split's errors kept apart and added in split order.
+  struct Task {
+    std::size_t split;
+    int fold;
+  };
+  std::vector<Task> tasks;
+  for (std::size_t r = 0; r < splits.size(); ++r) {
+    const std::vector<int>& fold = splits[r];
+    const int folds = fold.empty() ? 0 : *std::max_element(fold.begin(), fold.end()) + 1;
+    for (int f = 0; f < folds; ++f)
+      if (std::find(fold.begin(), fold.end(), f) != fold.end()) tasks.push_back({r, f});
+  }
+  std::vector<std::vector<double>> d(splits.size(), std::vector<double>(m, 0)), angle(d);
+  std::vector<Eigen::Matrix<double, Eigen::Dynamic, 6>> e(splits.size(), Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6));
+  std::vector<char> failed(tasks.size(), 0);
+  auto run = [&](std::size_t t) {
+    const std::vector<int>& fold = splits[tasks[t].split];
+    const int f = tasks[t].fold;
+    const std::size_t r = tasks[t].split;
+    try {
+      const Calibration<Scalar> cal = fitModel(selectStations(table, [&](std::size_t i) { return fold[i] != f; }), spec, fold_options).calibration;
+      for (std::size_t i = 0; i < m; ++i) {
+        if (fold[i] != f) continue;
+        const Station<Scalar>& s = table.stations[i];
+        const ErrorValues<Scalar> ev = cal.errorFor(s.measured.position, OutOfVolume::Clamp);
+        const Pose<Scalar> c = cal.correct(s.measured, OutOfVolume::Clamp).pose;
+        d[r][i] = double((c.position - s.true_pose.position).norm());
+        if (table.hasOrientation()) angle[r][i] = double(rotationAngle(c.orientation, s.true_pose.orientation));
+        e[r].row(long(i)) = ev.e.template cast<double>().transpose();
+      }
+    } catch (const FitError&) {  // too few stations for the model, a rank-deficient fold, ...
+      failed[t] = 1;
+    }
+  };
+  if (parallel_folds) {
+    parallelFor(tasks.size(), run);
+  } else {
+    for (std::size_t t = 0; t < tasks.size(); ++t) {
+      run(t);
+      if (failed[t]) break;
     }
   }
-  const double r = double(splits.size());
+  h.d.assign(m, 0);
+  if (std::any_of(failed.begin(), failed.end(), [](char c) { return c != 0; })) {
+    h.d.assign(m, nan);
+    h.angle.assign(m, table.hasOrientation() ? 0 : nan);
+    h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
+    return h;
+  }
+  h.angle.assign(m, table.hasOrientation() ? 0 : nan);
+  h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
+  for (std::size_t r = 0; r < splits.size(); ++r) {
+    for (std::size_t i = 0; i < m; ++i) {
+      h.d[i] += d[r][i];
+      if (table.hasOrientation()) h.angle[i] += angle[r][i];
+    }
+    h.e += e[r];
+  }
+  const double rs = double(splits.size());
   for (std::size_t i = 0; i < m; ++i) {
-    h.d[i] /= r;
-    h.angle[i] /= r;
+    h.d[i] /= rs;
+    h.angle[i] /= rs;
     if (!std::isfinite(h.d[i])) h.d[i] = nan;
   }
-  h.e /= r;
+  h.e /= rs;
   h.fitted = std::all_of(h.d.begin(), h.d.end(), [](double v) { return std::isfinite(v); });
   return h;
+}
+
+/// 0..n-1 by decreasing `work` (ties in index order): the order to hand tasks of that work to
+/// parallelFor, longest first, so that no long task starts last.
+inline std::vector<std::size_t> longestFirst(const std::vector<double>& work) {
+  std::vector<std::size_t> order(work.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return work[a] > work[b] || (work[a] == work[b] && a < b); });
+  return order;
 }
 
 /// Cost tier of an estimated correction cost: 0 below 256 ns, then one per factor of 4.
@@ -247,12 +298,25 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
   if (candidates.empty()) throw FitError(table.source + ": no model can be fitted to " + std::to_string(table.size()) + " stations");
   const std::size_t n = candidates.size();
   // Every candidate on the whole table first: its cost decides whether it is cross-validated.
+  // The slowest families start first (the physics search, the Gaussian process's
+  // hyperparameters, the RBFs' factorisations), and the cross-validation below takes the
+  // candidates in the order of their measured fit times, so that no long fit starts last while
+  // the other cores idle. Only the schedule: every candidate's result is its own.
   std::vector<std::optional<FitResult<Scalar>>> full(n);
-  parallelFor(n, [&](std::size_t i) {
+  std::vector<double> fit_seconds(n, 0), guess(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::string f = family(candidates[i]);
+    guess[i] = f == "physics" ? 3 : f == "gp" ? 2 : f == "rbf" ? 1 : 0;
+  }
+  const std::vector<std::size_t> first = longestFirst(guess);
+  parallelFor(n, [&](std::size_t t) {
+    const std::size_t i = first[t];
+    const auto start = std::chrono::steady_clock::now();
     try {
       full[i] = fitModel(table, candidates[i], options);
     } catch (const FitError&) {
     }
+    fit_seconds[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   });
   std::vector<FitReport::Candidate> rows(n);
   std::vector<char> eligible(n, 0);
@@ -269,7 +333,9 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
   FoldPlan plan;
   const std::vector<std::vector<int>> splits = selectionFolds(table, sel, &plan);
   std::vector<HeldOut> held(n);
-  parallelFor(n, [&](std::size_t i) {
+  const std::vector<std::size_t> slowest = longestFirst(fit_seconds);
+  parallelFor(n, [&](std::size_t t) {
+    const std::size_t i = slowest[t];
     if (eligible[i]) held[i] = heldOutErrors(table, foldSpec(candidates[i], full[i]->calibration), options, splits);
   });
   RobustScores scores = robustScores(held, sel.trim);
@@ -401,7 +467,7 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
       trimmed_splits.push_back(f);
     }
     const std::size_t c = std::size_t(chosen);
-    const HeldOut h = heldOutErrors(trimmed, foldSpec(all[c], full[c]->calibration), options, trimmed_splits);
+    const HeldOut h = heldOutErrors(trimmed, foldSpec(all[c], full[c]->calibration), options, trimmed_splits, true);
     if (h.fitted) {
       std::vector<double> diff;
       for (std::size_t i = 0, j = 0; i < table.size(); ++i) {

@@ -48,7 +48,7 @@ inline Calibrationd withHeldOutErrorModel(const Calibrationd& cal, const Calibra
   cv.spatial = false;
   cv.folds = 5;
   cv.repeats = 1;
-  const HeldOut h = heldOutErrors(table, foldSpec(*spec, cal), options, selectionFolds(table, cv));
+  const HeldOut h = heldOutErrors(table, foldSpec(*spec, cal), options, selectionFolds(table, cv), true);
   const FitReport::Candidate row = candidateRow(label(*spec), h);
   if (!std::isfinite(row.cv_rms_d)) return cal;
   const double rot = std::isfinite(row.cv_mean_angle) ? rmsFromMeanAngle(row.cv_mean_angle) : NAN;

@@ -67,10 +67,6 @@ void addRidgeRows(StreamingLeastSquares<Scalar>& ls, int n, long m, double lambd
   }
 }
 
-}  // namespace polynomial_detail
-
-namespace polynomial_detail {
-
 /// The least-squares state of `table`'s stations on `basis` (plus the ridge rows): each chunk of
 /// stations has its own accumulator, merged in chunk order, so the result is the same on any
 /// number of cores.
