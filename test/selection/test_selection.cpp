@@ -2,6 +2,7 @@
 // request policy (what a user fixed, what cross-validation chooses).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -158,4 +159,39 @@ TEST(CrossValidation, OnlyAFitErrorMeansAFoldCannotBeFitted) {
   EXPECT_TRUE(forEachHeldOut(table, 5, 1, [&](const CalibrationTabled& train) { ++folds; return int(train.size()); },
                              [](int, std::size_t) {}));
   EXPECT_EQ(folds, 5);
+}
+
+TEST(CrossValidation, HeldOutErrorsOnAllCoresAreTheFoldBySplitSumsBitForBitAndAnUnfittableFoldIsNaN) {
+  const CalibrationTabled table = quadraticTable(60);
+  const std::vector<std::vector<int>> splits = selectionFolds(table, SelectionOptions{});
+  ASSERT_EQ(splits.size(), 2u);
+  for (const ModelSpec& spec : {ModelSpec(PolynomialSpec{2}), ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3})}) {
+    // The reference: each split's folds refitted in turn, a station's errors averaged over splits.
+    std::vector<double> d(table.size(), 0), angle(table.size(), 0);
+    for (const auto& fold : splits) {
+      ASSERT_TRUE(forEachHeldOut(
+          table, fold, [&](const CalibrationTabled& train) { return fitModel(train, spec, FitOptions{}).calibration; },
+          [&](const Calibrationd& cal, std::size_t i) {
+            const Posed c = cal.correct(table.stations[i].measured, OutOfVolume::Clamp).pose;
+            d[i] += (c.position - table.stations[i].true_pose.position).norm();
+            angle[i] += rotationAngle(c.orientation, table.stations[i].true_pose.orientation);
+          }));
+    }
+    for (bool parallel : {false, true}) {
+      const HeldOut h = heldOutErrors(table, spec, FitOptions{}, splits, parallel);
+      ASSERT_TRUE(h.fitted) << label(spec);
+      for (std::size_t i = 0; i < table.size(); ++i) {
+        EXPECT_EQ(h.d[i], d[i] / 2) << label(spec) << " station " << i << (parallel ? " parallel" : "");
+        EXPECT_EQ(h.angle[i], angle[i] / 2) << label(spec) << " station " << i;
+      }
+    }
+  }
+  // Order 7 has 120 terms: no fold of 60 stations can be fitted.
+  for (bool parallel : {false, true}) {
+    const HeldOut h = heldOutErrors(table, ModelSpec(PolynomialSpec{7}), FitOptions{}, splits, parallel);
+    EXPECT_FALSE(h.fitted);
+    EXPECT_TRUE(std::all_of(h.d.begin(), h.d.end(), [](double v) { return std::isnan(v); }));
+  }
+  // The schedule: longest first, ties in index order.
+  EXPECT_EQ(longestFirst({1, 3, 3, 0}), (std::vector<std::size_t>{1, 2, 0, 3}));
 }

@@ -29,7 +29,7 @@
   EXTERN template FitReport::Candidate crossValidate<double>(const CalibrationTable<double>&, const ModelSpec&,               \
                                                              const FitOptions&, const SelectionOptions&);                     \
   EXTERN template HeldOut heldOutErrors<double>(const CalibrationTable<double>&, const ModelSpec&, const FitOptions&,         \
-                                                const std::vector<std::vector<int>>&);                                        \
+                                                const std::vector<std::vector<int>>&, bool);                                  \
   EXTERN template std::vector<LearningPoint> learningCurve<double>(const CalibrationTable<double>&,                           \
                                                                    const std::vector<ModelSpec>&, const FitOptions&,          \
                                                                    const SelectionOptions&, int);

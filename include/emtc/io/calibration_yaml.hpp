@@ -98,6 +98,7 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
   parts.rotation = *mode;
   readPolynomial(r, root, parts);
   parts.volume = readVolume(r, root);
+  std::optional<PhysicsParameters> physics_v1;  // tabulated once everything else has been read
   try {
     switch (*model) {
       case ModelType::Polynomial: break;
@@ -107,7 +108,8 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
       case ModelType::Gp: parts.field = readGp(r, root, *mode); break;
       case ModelType::Ensemble: parts.field = readEnsemble(r, root, parts); break;
       case ModelType::Physics:
-        parts.field = version >= 2 ? readPhysics(r, root, *mode) : readPhysicsV1(r, root, *mode, parts.volume, &parts.normalization);
+        if (version >= 2) parts.field = readPhysics(r, root, *mode);
+        else physics_v1 = readPhysicsV1(r, root, *mode);
         break;
     }
   } catch (const InputError& e) {
@@ -128,6 +130,7 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
   if (prov.IsDefined() && !prov.IsNull()) parts.provenance = r.text(prov, "provenance");
   FitReport report = readFitReport(r, root, *mode, parts.order, parts.coefficients);
   try {
+    if (physics_v1) parts.field = tabulatePhysicsV1(*physics_v1, *mode, parts.volume, &parts.normalization);
     return {Calibrationd(std::move(parts)), std::move(report)};
   } catch (const InputError& e) {
     throw InputError(source + ": " + e.what());

@@ -11,8 +11,10 @@ namespace emtc::io::yaml {
 inline constexpr int kMaxV1GridNodes = 32;             ///< 32^3 solves: about 6 s
 inline constexpr std::size_t kMaxV1Distorters = 64;
 
-inline PhysicsField<double> readPhysicsV1(const Reader& r, const YAML::Node& root, RotationMode mode,
-                                          const CalibratedVolume<double>& volume, BoxNormalization<double>* normalization) {
+/// A format-1 physics section's parameters, checked. Its tabulation, the costly part, is
+/// tabulatePhysicsV1's, once the rest of the file has been read: a file refused for another key
+/// costs no Newton solve.
+inline PhysicsParameters readPhysicsV1(const Reader& r, const YAML::Node& root, RotationMode mode) {
   const YAML::Node ph = r.child(root, "", "physics");
   const PhysicsParameters p = readPhysicsParameters(r, ph);
   // Reading a format-1 file runs grid_nodes^3 Newton solves, each over every dipole and plane: a
@@ -25,6 +27,12 @@ inline PhysicsField<double> readPhysicsV1(const Reader& r, const YAML::Node& roo
     r.fail("physics.dipoles", ph["dipoles"], "a format-1 file is tabulated when read: at most " + std::to_string(kMaxV1Distorters) + " dipoles and planes");
   }
   if (mode == RotationMode::Euler) r.fail("rotation", root["rotation"], "the physics model corrects orientation the rotvec way (rotvec or none)");
+  return p;
+}
+
+/// The field of a checked format-1 section: its inverse tabulated over the volume's box.
+inline PhysicsField<double> tabulatePhysicsV1(const PhysicsParameters& p, RotationMode mode, const CalibratedVolume<double>& volume,
+                                              BoxNormalization<double>* normalization) {
   const PhysicsField<double> f = tabulatePhysics(p, volume, normalization);
   return mode == RotationMode::None ? f.positionOnly() : f;
 }
