@@ -325,6 +325,29 @@ TEST(Fit, StreamingQrMatchesADenseSolveOnManyBlocks) {
   EXPECT_NEAR(rep.condition, svd.singularValues()(0) / svd.singularValues()(cols - 1), 1e-9);
 }
 
+namespace {
+
+// n stations in the box with an order-3 position distortion, 1 cm of noise, and measured
+// orientations that vary smoothly (true orientation identity): the tables of the order-search tests.
+CalibrationTabled noisyOrderThreeTable(int n, unsigned seed) {
+  std::mt19937 rng(seed);
+  const PositionDistortion e(3, rng);
+  CalibrationTabled t;
+  t.orientation = OrientationColumns::Quaternion;
+  std::normal_distribution<double> noise(0, 0.01);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
+    Stationd s;
+    s.measured.position = m;
+    s.true_pose.position = m + e(m) + emtc::drawVector3(noise, rng);
+    s.measured.orientation = test::angleAxis(Eigen::Vector3d(0.1 * std::sin(m.x()), 0.05 * m.y() / 8, noise(rng)));
+    t.stations.push_back(s);
+  }
+  return t;
+}
+
+}  // namespace
+
 TEST(Fit, TheLeadingBlockOfTheFactorSolvesTheFirstColumnsAloneAndKeepsTheRankTest) {
   // A graded basis: the fit of the first t columns from the whole design's QR, with and without
   // the SVD, equals a dense QR of those columns; a rank-deficient leading block is refused
@@ -365,19 +388,7 @@ TEST(AutoOrder, EveryOrdersKFoldErrorFromOneFactorPerFoldEqualsRefittingEachOrde
   // kFoldRmsByOrder solves every order of a fold from its highest order's QR, on one volume;
   // refitting each order on each fold (fitFixedOrder, corrected under clamp) must give the same
   // errors, and the orders it cannot fit (too few stations per fold) stay NaN.
-  std::mt19937 rng(501);
-  const PositionDistortion e(3, rng);
-  CalibrationTabled t;
-  t.orientation = OrientationColumns::Quaternion;
-  std::normal_distribution<double> noise(0, 0.01);
-  for (int i = 0; i < 150; ++i) {
-    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
-    Stationd s;
-    s.measured.position = m;
-    s.true_pose.position = m + e(m) + emtc::drawVector3(noise, rng);
-    s.measured.orientation = test::angleAxis(Eigen::Vector3d(0.1 * std::sin(m.x()), 0.05 * m.y() / 8, noise(rng)));
-    t.stations.push_back(s);
-  }
+  const CalibrationTabled t = noisyOrderThreeTable(150, 501);
   FitOptions o;
   PolynomialSpec spec;
   spec.auto_order = true;
@@ -420,19 +431,7 @@ TEST(AutoOrder, EveryOrdersKFoldErrorFromOneFactorPerFoldEqualsRefittingEachOrde
 
 TEST(AutoOrder, PressEqualsBruteForceLeaveOneOut) {
   // PRESS from one QR fit must equal refitting without each station in turn.
-  std::mt19937 rng(500);
-  const PositionDistortion e(3, rng);
-  CalibrationTabled t;
-  t.orientation = OrientationColumns::Quaternion;
-  std::normal_distribution<double> noise(0, 0.01);
-  for (int i = 0; i < 60; ++i) {
-    const Eigen::Vector3d m = test::randomPoint(rng, kLo, kHi);
-    Stationd s;
-    s.measured.position = m;
-    s.true_pose.position = m + e(m) + emtc::drawVector3(noise, rng);
-    s.measured.orientation = test::angleAxis(Eigen::Vector3d(0.1 * std::sin(m.x()), 0.05 * m.y() / 8, noise(rng)));
-    t.stations.push_back(s);
-  }
+  const CalibrationTabled t = noisyOrderThreeTable(60, 500);
   FitOptions o;
   o.rotation = RotationMode::RotVec;
   for (int order : {1, 2, 3}) {
