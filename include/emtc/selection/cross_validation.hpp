@@ -121,15 +121,13 @@ HeldOut heldOutErrors(const CalibrationTable<Scalar>& table, const ModelSpec& sp
       if (failed[t]) break;
     }
   }
-  h.d.assign(m, 0);
-  if (std::any_of(failed.begin(), failed.end(), [](char c) { return c != 0; })) {
-    h.d.assign(m, nan);
-    h.angle.assign(m, table.hasOrientation() ? 0 : nan);
-    h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
-    return h;
-  }
   h.angle.assign(m, table.hasOrientation() ? 0 : nan);
   h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
+  if (std::any_of(failed.begin(), failed.end(), [](char c) { return c != 0; })) {
+    h.d.assign(m, nan);
+    return h;
+  }
+  h.d.assign(m, 0);
   for (std::size_t r = 0; r < splits.size(); ++r) {
     for (std::size_t i = 0; i < m; ++i) {
       h.d[i] += d[r][i];

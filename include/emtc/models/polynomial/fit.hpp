@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -106,22 +105,20 @@ inline std::string modelName(int order) { return "a polynomial of order " + std:
 
 }  // namespace polynomial_detail
 
-/// Fits all outputs at spec.order (spec.auto_order is ignored; see fitPolynomial). Throws
-/// FitError for a table the order cannot be fitted to (too few stations, rank-deficient,
-/// orientation asked for but absent, non-identity true orientation in Euler mode).
-template <typename Scalar>
-FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const PolynomialSpec& spec, const FitOptions& options) {
-  const PolynomialBasis basis(spec.order, spec.basis);
-  const RotationMode mode = options.rotation;
-  checkTable(table, mode);
-  const BoxNormalization<Scalar> normalization = boxNormalization(table);
-  const int n = basis.size();
-  const int k = mode == RotationMode::None ? 3 : 6;
-  StreamingLeastSquares<Scalar> ls = polynomial_detail::accumulate(table, basis, normalization, spec.ridge, options);
+namespace polynomial_detail {
 
+/// The fit of all outputs at spec.order from `ls`, the least-squares state of `table` on that
+/// order's basis (or a higher one's: its leading block) under `normalization`.
+template <typename Scalar>
+FitResult<Scalar> fixedOrderFit(const CalibrationTable<Scalar>& table, const PolynomialSpec& spec,
+                                const BoxNormalization<Scalar>& normalization, StreamingLeastSquares<Scalar>& ls,
+                                const FitOptions& options) {
+  const RotationMode mode = options.rotation;
+  const int n = termCount(spec.order);
+  const int k = mode == RotationMode::None ? 3 : 6;
   FitReport report;
   report.ridge = spec.ridge;
-  const auto solution = ls.solve(options.full_report ? &report.design : nullptr, polynomial_detail::modelName(spec.order));
+  const auto solution = ls.solveLeading(n, options.full_report ? &report.design : nullptr, modelName(spec.order));
   report.design.rows = long(table.size());  // not the ridge rows
   report.design.terms = n;
   CalibrationParts<Scalar> cal;
@@ -137,6 +134,20 @@ FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const Pol
   addTrainingResiduals(out.report, out.calibration, table, options);
   out.report.settings = spec.label();
   return out;
+}
+
+}  // namespace polynomial_detail
+
+/// Fits all outputs at spec.order (spec.auto_order is ignored; see fitPolynomial). Throws
+/// FitError for a table the order cannot be fitted to (too few stations, rank-deficient,
+/// orientation asked for but absent, non-identity true orientation in Euler mode).
+template <typename Scalar>
+FitResult<Scalar> fitFixedOrder(const CalibrationTable<Scalar>& table, const PolynomialSpec& spec, const FitOptions& options) {
+  checkTable(table, options.rotation);
+  const BoxNormalization<Scalar> normalization = boxNormalization(table);
+  StreamingLeastSquares<Scalar> ls =
+      polynomial_detail::accumulate(table, PolynomialBasis(spec.order, spec.basis), normalization, spec.ridge, options);
+  return polynomial_detail::fixedOrderFit(table, spec, normalization, ls, options);
 }
 
 /// Leave-one-out RMS error of each output for a fit of `order`, by the PRESS statistic: residual
@@ -311,16 +322,16 @@ FitResult<Scalar> fitPolynomial(const CalibrationTable<Scalar>& table, const Pol
   PolynomialSpec fixed = spec;
   fixed.auto_order = false;
   fixed.order = top;
-  FitResult<Scalar> result = fitFixedOrder(table, fixed, options);
+  const BoxNormalization<Scalar> normalization = boxNormalization(table);
+  StreamingLeastSquares<Scalar> ls = polynomial_detail::accumulate(table, PolynomialBasis(top, spec.basis), normalization, spec.ridge, options);
+  FitResult<Scalar> result = polynomial_detail::fixedOrderFit(table, fixed, normalization, ls, options);
   CalibrationParts<Scalar> parts = result.calibration.parts();
-  std::optional<StreamingLeastSquares<Scalar>> ls;
   for (int order = 0; order < top; ++order) {
     bool used = false;
     for (int o = 0; o < k; ++o) used |= cv.output_orders[std::size_t(o)] == order;
     if (!used) continue;
-    if (!ls) ls = polynomial_detail::accumulate(table, PolynomialBasis(top, spec.basis), parts.normalization, spec.ridge, options);
     // The top order's fit passed the rank test, so every lower one does.
-    const auto lower = ls->solveLeading(termCount(order), nullptr, polynomial_detail::modelName(order), true);
+    const auto lower = ls.solveLeading(termCount(order), nullptr, polynomial_detail::modelName(order), true);
     for (int o = 0; o < k; ++o) {
       if (cv.output_orders[std::size_t(o)] != order) continue;
       parts.coefficients.col(o).setZero();
