@@ -455,6 +455,97 @@ TEST(PhysicsModel, NoTruePositionIsReportedBehindTheHemispheresPlaneSoNewtonStop
   EXPECT_GT(behind, 1900);
 }
 
+namespace {
+
+long g_position_solves = 0;  // the forward model's cost: its tracker's position solves (one thread)
+
+/// The dipole tracker, counting its position solves (BasicPhysicsForward calls it statically).
+struct CountingTracker : sim::DipoleTrackerd {
+  Eigen::Vector3d solvePosition(const Eigen::Matrix3d& s) const {
+    ++g_position_solves;
+    return sim::DipoleTrackerd::solvePosition(s);
+  }
+};
+
+/// Newton as a user would write it without emtc: 30 full steps, the same finite differences
+/// and step cap as invert(), no cut.
+template <typename Forward>
+bool plainNewton(const Forward& f, const Eigen::Vector3d& measured, const Eigen::Vector3d& transmitter, double tol, Eigen::Vector3d* truth) {
+  if (!f.reportable(measured)) return false;
+  Eigen::Vector3d x = measured;
+  const double scale = std::max(1e-9, (measured - transmitter).norm());
+  for (int it = 0; it < 30; ++it) {
+    const Eigen::Vector3d r = f.measurePosition(x) - measured;
+    if (!r.allFinite()) return false;
+    if (r.norm() < tol) {
+      *truth = x;
+      return true;
+    }
+    Eigen::Matrix3d j;
+    const double h = 1e-6 * scale;
+    for (int a = 0; a < 3; ++a) {
+      Eigen::Vector3d xp = x, xm = x;
+      xp[a] += h;
+      xm[a] -= h;
+      j.col(a) = (f.measurePosition(xp) - f.measurePosition(xm)) / (2 * h);
+    }
+    Eigen::Vector3d step = j.colPivHouseholderQr().solve(-r);
+    if (!step.allFinite()) return false;
+    if (step.norm() > 0.25 * scale) step *= 0.25 * scale / step.norm();
+    x += step;
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST(PhysicsModel, NewtonCutWhereItCyclesGivesPlainNewtonsAnswerAtEveryNodeOfALatticeGrownPastTheVolumeInFewerSolves) {
+  // The bundled CAVE's fitted metal (test/data/v1/cave_physics.yaml: four dipoles, two planes),
+  // a 12^3 lattice over its volume grown by half on every side as the tabulation grows it, where
+  // many nodes are beyond what any true position reports.
+  PhysicsParameters p;
+  p.transmitter_position = Eigen::Vector3d(0.06, 8.42, -2.32);
+  p.hemisphere = -Eigen::Vector3d::UnitY();
+  p.dipoles.push_back({Eigen::Vector3d(3.986170489327322, 8.010431439521671, 4.053694438633042), -2.5223370328368054e-05});
+  p.dipoles.push_back({Eigen::Vector3d(8.073361611787838, 8.57104857731844, -1.5908136489451201), 30.436594697202022});
+  p.dipoles.push_back({Eigen::Vector3d(-7.159953276426627, 7.792535891674632, 2.939123746647725), 10.949096460899252});
+  p.dipoles.push_back({Eigen::Vector3d(-7.062296653429084, 7.602557222304967, -2.87588973788087), 9.831859033776691});
+  p.planes.push_back({-Eigen::Vector3d::UnitY(), -9.87705034626464, 0.12807001635656004});
+  p.planes.push_back({-Eigen::Vector3d::UnitY(), -0.10658546373162989, 0.20742074302029806});
+  const BasicPhysicsForward<CountingTracker> f(p);
+  const Eigen::Vector3d lo(-3.9091799659551993, 1.654983253394426, -4.20495786422462), hi(3.910242454771432, 7.9843322243163435, 5.231947126577099);
+  const double tol = 1e-10 * (hi - lo).norm();
+  long plain_solves = 0, cut_solves = 0;
+  int solved = 0, unsolved = 0;
+  const int n = 12;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n; ++k) {
+        const Eigen::Vector3d u = Eigen::Vector3d(i, j, k) / double(n - 1);
+        const Eigen::Vector3d m = lo - 0.5 * (hi - lo) + 2 * u.cwiseProduct(hi - lo);
+        Eigen::Vector3d want, got;
+        Eigen::Quaterniond e;
+        g_position_solves = 0;
+        const bool plain = plainNewton(f, m, p.transmitter_position, tol, &want);
+        plain_solves += g_position_solves;
+        g_position_solves = 0;
+        const bool cut = f.invert(m, m, &got, &e, tol);
+        cut_solves += g_position_solves;  // (measure() of the error rotation solves inside the base tracker: not counted)
+        ASSERT_EQ(cut, plain) << m.transpose();
+        if (plain) {
+          EXPECT_EQ(got, want) << m.transpose();  // the same steps, bit for bit
+          ++solved;
+        } else if (f.reportable(m)) {
+          ++unsolved;
+        }
+      }
+  EXPECT_GT(solved, 500);
+  EXPECT_GT(unsolved, 100);  // reportable, yet no true position reports them
+  EXPECT_LT(double(cut_solves), 0.85 * double(plain_solves)) << cut_solves << " of " << plain_solves;
+  std::printf("Newton over 12^3 nodes: %d solved, %d reportable but unsolved; %ld position solves, %ld without the cut\n", solved, unsolved,
+              cut_solves, plain_solves);
+}
+
 TEST(PhysicsModel, FitsTheMetalOfASimulatedRoomAndCorrectsBetweenAndBeyondTheStations) {
   // The model's own class of metal (one dipole, one floor), a coarse 3x3x3 grid of stations.
   const PhysicsParameters truth = postAndFloor();

@@ -81,6 +81,7 @@ class BasicPhysicsForward {
     if (!reportable(measured)) return false;
     Eigen::Vector3d x = start;
     const double scale = std::max(1e-9, (measured - p_.transmitter_position).norm());
+    std::array<Eigen::Vector3d, 4> last;  // the last four iterates, x_{it-1} at last[(it-1) % 4]
     for (int it = 0; it < 30; ++it) {
       const Eigen::Vector3d f = measurePosition(x) - measured;
       if (!f.allFinite()) return false;
@@ -91,6 +92,19 @@ class BasicPhysicsForward {
         *error_rotation = measure(t).orientation;  // R_meas for R_true = I is E itself
         return true;
       }
+      // Where no true position reports `measured` (beyond the tracker's reach, at a fold of the
+      // metal's map) Newton often falls into a cycle and would only go round it to its 30th step
+      // (the most of the time of tabulating a lattice grown past the volume). Cut it once x is
+      // back where it was 2 to 4 steps ago while each step is a thousand times longer: steps
+      // converging, even oscillating about the root, shrink too fast to look like that. (A cut
+      // where the residual has not bettered its best for 12 steps saves more but moved answers:
+      // Newton sometimes converges after wandering.)
+      if (it >= 2) {
+        const double stride = (x - last[std::size_t(it - 1) % 4]).norm();
+        for (int period = 2; period <= std::min(4, it); ++period)
+          if ((x - last[std::size_t(it - period) % 4]).norm() < 1e-3 * stride) return false;
+      }
+      last[std::size_t(it) % 4] = x;
       Eigen::Matrix3d j;
       const double h = 1e-6 * scale;
       for (int a = 0; a < 3; ++a) {
