@@ -467,8 +467,8 @@ struct CountingTracker : sim::DipoleTrackerd {
   }
 };
 
-/// Newton as a user would write it without emtc: 30 full steps, the same finite differences
-/// and step cap as invert(), no cut.
+/// Newton as a user would write it without emtc: 30 full steps, invert()'s finite-difference
+/// Jacobian and step cap, no cut.
 template <typename Forward>
 bool plainNewton(const Forward& f, const Eigen::Vector3d& measured, const Eigen::Vector3d& transmitter, double tol, Eigen::Vector3d* truth) {
   if (!f.reportable(measured)) return false;
@@ -481,15 +481,7 @@ bool plainNewton(const Forward& f, const Eigen::Vector3d& measured, const Eigen:
       *truth = x;
       return true;
     }
-    Eigen::Matrix3d j;
-    const double h = 1e-6 * scale;
-    for (int a = 0; a < 3; ++a) {
-      Eigen::Vector3d xp = x, xm = x;
-      xp[a] += h;
-      xm[a] -= h;
-      j.col(a) = (f.measurePosition(xp) - f.measurePosition(xm)) / (2 * h);
-    }
-    Eigen::Vector3d step = j.colPivHouseholderQr().solve(-r);
+    Eigen::Vector3d step = f.positionJacobian(x, 1e-6 * scale).colPivHouseholderQr().solve(-r);
     if (!step.allFinite()) return false;
     if (step.norm() > 0.25 * scale) step *= 0.25 * scale / step.norm();
     x += step;

@@ -64,6 +64,19 @@ class BasicPhysicsForward {
     return p_.transmitter_orientation * tracker_.solvePosition(coupling(local(truth))) + p_.transmitter_position;
   }
 
+  /// The reported position's Jacobian at true position `x` (table frame), by central
+  /// differences of step h: six position solves.
+  Eigen::Matrix3d positionJacobian(const Eigen::Vector3d& x, double h) const {
+    Eigen::Matrix3d j;
+    for (int a = 0; a < 3; ++a) {
+      Eigen::Vector3d xp = x, xm = x;
+      xp[a] += h;
+      xm[a] -= h;
+      j.col(a) = (measurePosition(xp) - measurePosition(xm)) / (2 * h);
+    }
+    return j;
+  }
+
   /// False where the tracker never reports: behind its hemisphere's plane (it folds every
   /// position to the front), so no true position has that reading. The margin is rounding only.
   bool reportable(const Eigen::Vector3d& measured) const {
@@ -105,15 +118,7 @@ class BasicPhysicsForward {
           if ((x - last[std::size_t(it - period) % 4]).norm() < 1e-3 * stride) return false;
       }
       last[std::size_t(it) % 4] = x;
-      Eigen::Matrix3d j;
-      const double h = 1e-6 * scale;
-      for (int a = 0; a < 3; ++a) {
-        Eigen::Vector3d xp = x, xm = x;
-        xp[a] += h;
-        xm[a] -= h;
-        j.col(a) = (measurePosition(xp) - measurePosition(xm)) / (2 * h);
-      }
-      Eigen::Vector3d step = j.colPivHouseholderQr().solve(-f);
+      Eigen::Vector3d step = positionJacobian(x, 1e-6 * scale).colPivHouseholderQr().solve(-f);
       if (!step.allFinite()) return false;
       const double cap = 0.25 * scale;  // no jumps through the transmitter
       if (step.norm() > cap) step *= cap / step.norm();
