@@ -18,6 +18,11 @@ cmake --build "$OUT" -j "$JOBS" -- $(printf 'fuzz_%s ' "${HARNESSES[@]}") >"$OUT
 mkdir -p "$OUT/artifacts" "$OUT/logs"
 # Leaks are reported (libFuzzer's default), except urdfdom's own (test/fuzz/lsan.supp says why).
 export LSAN_OPTIONS="suppressions=$EMTC_ROOT/test/fuzz/lsan.supp:print_suppressions=0"
+# No stack recorded at each allocation: in the calibration reader's run it was a third of the time
+# (yaml-cpp allocates a node per scalar), for executions 1.4 times as many. Every error is still
+# caught and its input kept; only a report's "allocated by" stack is missing: rerun the input with
+# ASAN_OPTIONS= for it.
+export ASAN_OPTIONS=${ASAN_OPTIONS-malloc_context_size=0}
 run_one() {
   local name=$1 seconds=$2 out=$3 root=$4
   mkdir -p "$out/corpus/$name"
