@@ -108,14 +108,13 @@ class BasicPhysicsForward {
       // Where no true position reports `measured` (beyond the tracker's reach, at a fold of the
       // metal's map) Newton often falls into a cycle and would only go round it to its 30th step
       // (the most of the time of tabulating a lattice grown past the volume). Cut it once x is
-      // back where it was 2 to 4 steps ago while each step is a thousand times longer: steps
-      // converging, even oscillating about the root, shrink too fast to look like that. (A cut
-      // where the residual has not bettered its best for 12 steps saves more but moved answers:
-      // Newton sometimes converges after wandering.)
+      // back within 1e-4 of a step of where it was 2 to 4 steps ago: an attracting cycle closes
+      // geometrically, while of the converging nodes of the bundled CAVE file the nearest to a
+      // cycle came to 2.9e-3 (29 times the cut; a cut at 1e-3 would leave a margin of 3).
       if (it >= 2) {
         const double stride = (x - last[std::size_t(it - 1) % 4]).norm();
         for (int period = 2; period <= std::min(4, it); ++period)
-          if ((x - last[std::size_t(it - period) % 4]).norm() < 1e-3 * stride) return false;
+          if ((x - last[std::size_t(it - period) % 4]).norm() < 1e-4 * stride) return false;
       }
       last[std::size_t(it) % 4] = x;
       Eigen::Vector3d step = positionJacobian(x, 1e-6 * scale).colPivHouseholderQr().solve(-f);
