@@ -86,7 +86,8 @@ class BasicPhysicsForward {
 
   /// The true position whose reported position is `measured` (Newton on 3 unknowns with a
   /// finite-difference Jacobian, warm-started at `start`), and the error rotation there.
-  /// False when Newton does not converge, and at once where no position is reported.
+  /// False when Newton does not converge in 30 steps, as soon as it cycles, and at once where
+  /// no position is reported.
   bool invert(const Eigen::Vector3d& measured, const Eigen::Vector3d& start, Eigen::Vector3d* truth,
               Eigen::Quaterniond* error_rotation, double tolerance) const {
     // Behind the plane Newton can only fail, after all its iterations: a third of the nodes of
