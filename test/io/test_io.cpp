@@ -1,6 +1,8 @@
 // Files: calibration tables (CSV) and calibrations (YAML), their errors, round trips, atomic writes.
 #include <gtest/gtest.h>
 
+#include <charconv>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -327,6 +329,48 @@ TEST(CalibrationYaml, RoundTripIsBitExact) {
     EXPECT_EQ(back.correct(p).orientation.coeffs(), cal.correct(p).orientation.coeffs());
     // Emitting what was read gives the same text.
     EXPECT_EQ(io::calibrationToYaml(back, &back_report), slurp(path));
+  }
+}
+
+// Numbers go through the emitter's streamable path (io/yaml/emit.hpp, ExactNumber), which skips
+// its plain-scalar check: the text must be what the string path wrote, in block and flow context,
+// for ordinary, extreme and special values, and read back bit for bit.
+TEST(CalibrationYaml, NumbersAreWrittenAsTheStringPathWroteThemAndReadBackBitForBit) {
+  std::vector<double> v{0.0, -0.0, 1.0, -3.0, 0.1, 1e21, 1e-7, 123456789012345678.0, 1e300, -1e-300, 5e-324,
+                        2.2250738585072014e-308, std::numeric_limits<double>::max(), std::numeric_limits<double>::lowest(),
+                        std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                        -std::numeric_limits<double>::infinity()};
+  std::mt19937 rng(7);
+  std::normal_distribution<double> n(0, 0.05);
+  std::uniform_int_distribution<int> e(-320, 300);
+  for (int i = 0; i < 2000; ++i) v.push_back(n(rng) * std::pow(10.0, e(rng)));
+  YAML::Emitter by_number, by_string;
+  by_number << YAML::BeginMap << YAML::Key << "flow" << YAML::Value;
+  by_string << YAML::BeginMap << YAML::Key << "flow" << YAML::Value;
+  io::yaml::emitNumbers(by_number, v.data(), int(v.size()));
+  by_string << YAML::Flow << YAML::BeginSeq;
+  for (double x : v) by_string << io::formatExact(x);
+  by_string << YAML::EndSeq;
+  by_number << YAML::Key << "block" << YAML::Value << YAML::BeginSeq;
+  by_string << YAML::Key << "block" << YAML::Value << YAML::BeginSeq;
+  for (double x : v) {
+    by_number << io::yaml::ExactNumber{x};
+    by_string << io::formatExact(x);
+  }
+  by_number << YAML::EndSeq << YAML::EndMap;
+  by_string << YAML::EndSeq << YAML::EndMap;
+  ASSERT_TRUE(by_number.good());
+  EXPECT_EQ(std::string(by_number.c_str()), std::string(by_string.c_str()));
+  const YAML::Node back = YAML::Load(by_number.c_str());
+  for (const char* key : {"flow", "block"}) {
+    ASSERT_EQ(back[key].size(), v.size());
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const std::string& t = back[key][i].Scalar();
+      double r = 0;
+      ASSERT_EQ(std::from_chars(t.data(), t.data() + t.size(), r).ptr, t.data() + t.size()) << t;
+      if (std::isnan(v[i])) EXPECT_TRUE(std::isnan(r));
+      else EXPECT_EQ(std::memcmp(&r, &v[i], sizeof(double)), 0) << key << " " << i << ": " << t;
+    }
   }
 }
 

@@ -83,11 +83,11 @@ inline void emitCompiled(YAML::Emitter& out, const TricubicLattice<double>& l, c
   emitNumbers(out, l.upper().data(), 3);
   out << YAML::Key << "cells" << YAML::Value << YAML::Flow << YAML::BeginSeq << l.cells()[0] << l.cells()[1] << l.cells()[2] << YAML::EndSeq;
   const CompiledDeviation& d = l.deviation();
-  out << YAML::Key << "max_position_deviation" << YAML::Value << formatExact(d.max_position);
-  out << YAML::Key << "max_rotation_deviation" << YAML::Value << formatExact(d.max_rotation);
+  out << YAML::Key << "max_position_deviation" << YAML::Value << ExactNumber{d.max_position};
+  out << YAML::Key << "max_rotation_deviation" << YAML::Value << ExactNumber{d.max_rotation};
   // (A tolerance is left out when infinite: no rotation, or nothing to hold it to.)
-  if (std::isfinite(d.position_tolerance)) out << YAML::Key << "position_tolerance" << YAML::Value << formatExact(d.position_tolerance);
-  if (std::isfinite(d.rotation_tolerance)) out << YAML::Key << "rotation_tolerance" << YAML::Value << formatExact(d.rotation_tolerance);
+  if (std::isfinite(d.position_tolerance)) out << YAML::Key << "position_tolerance" << YAML::Value << ExactNumber{d.position_tolerance};
+  if (std::isfinite(d.rotation_tolerance)) out << YAML::Key << "rotation_tolerance" << YAML::Value << ExactNumber{d.rotation_tolerance};
   out << YAML::Key << "check_points" << YAML::Value << d.check_points;
   std::vector<unsigned char> bytes(std::size_t(l.values().size()) * 8);
   std::memcpy(bytes.data(), l.values().data(), bytes.size());

@@ -7,6 +7,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
+#include <charconv>
+#include <ostream>
 #include <utility>
 #include <vector>
 
@@ -39,9 +41,27 @@ inline std::vector<std::pair<const char*, Summary ErrorStatistics::*>> statistic
   return f;
 }
 
+/// A number as the file holds it, formatExact's text: written through the emitter's streamable
+/// path, because its string path matches every scalar against YAML's plain-scalar rules, character
+/// by character (250 ms of the 83,000 numbers of a 24^3 physics lattice, against 37 ms here).
+/// Such a number is always a valid plain scalar, so the file is the same byte for byte either way.
+/// (Converts to double only for the emitter's NaN check, which every streamable passes through.)
+struct ExactNumber {
+  double value;
+  operator double() const { return value; }
+};
+
+inline std::ostream& operator<<(std::ostream& o, ExactNumber x) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x.value);
+  return o.write(buf, r.ptr - buf);
+}
+
+inline YAML::Emitter& operator<<(YAML::Emitter& out, ExactNumber x) { return out.WriteStreamable(x); }
+
 inline void emitNumbers(YAML::Emitter& out, const double* v, int n) {
   out << YAML::Flow << YAML::BeginSeq;
-  for (int i = 0; i < n; ++i) out << formatExact(v[i]);
+  for (int i = 0; i < n; ++i) out << ExactNumber{v[i]};
   out << YAML::EndSeq;
 }
 
@@ -80,7 +100,7 @@ inline void emitStatistics(YAML::Emitter& out, const ErrorStatistics& s) {
     const Summary& sum = s.*member;
     const double v[] = {sum.mean, sum.std, sum.min, sum.max, sum.rms, sum.p95};
     out << YAML::Key << name << YAML::Value << YAML::Flow << YAML::BeginMap;
-    for (int i = 0; i < 6; ++i) out << YAML::Key << kSummaryFields[i] << YAML::Value << formatExact(v[i]);
+    for (int i = 0; i < 6; ++i) out << YAML::Key << kSummaryFields[i] << YAML::Value << ExactNumber{v[i]};
     out << YAML::EndMap;
   }
   out << YAML::EndMap;

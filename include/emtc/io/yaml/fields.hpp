@@ -43,7 +43,7 @@ inline void emitField(YAML::Emitter& out, const GridField<double>& f, RotationMo
 inline void emitField(YAML::Emitter& out, const LookupField<double>& f, RotationMode mode) {
   out << YAML::Key << "lookup" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "weight" << YAML::Value << std::string(toString(f.weight()));
-  out << YAML::Key << "radius" << YAML::Value << formatExact(f.radius());
+  out << YAML::Key << "radius" << YAML::Value << ExactNumber{f.radius()};
   out << YAML::Key << "centers" << YAML::Value;
   emitRows3(out, f.centers());
   out << YAML::Key << "values" << YAML::Value;
@@ -66,7 +66,7 @@ inline LookupField<double> readLookup(const Reader& r, const YAML::Node& root, R
 inline void emitField(YAML::Emitter& out, const RbfField<double>& f, RotationMode mode) {
   out << YAML::Key << "rbf" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "kernel" << YAML::Value << std::string(toString(f.kernel()));
-  out << YAML::Key << "smoothing" << YAML::Value << formatExact(f.smoothing());
+  out << YAML::Key << "smoothing" << YAML::Value << ExactNumber{f.smoothing()};
   out << YAML::Key << "centers" << YAML::Value;
   emitRows3(out, f.centers());
   out << YAML::Key << "weights" << YAML::Value;
@@ -94,7 +94,7 @@ inline void emitField(YAML::Emitter& out, const GpField<double>& f, RotationMode
     out << YAML::Key << (g == 0 ? "position" : "rotation") << YAML::Value << YAML::BeginMap;
     out << YAML::Key << "lengthscales" << YAML::Value;
     emitNumbers(out, h.lengthscales.data(), 3);
-    out << YAML::Key << "noise_ratio" << YAML::Value << formatExact(h.noise_ratio) << YAML::EndMap;
+    out << YAML::Key << "noise_ratio" << YAML::Value << ExactNumber{h.noise_ratio} << YAML::EndMap;
   }
   out << YAML::Key << "amplitude" << YAML::Value;
   emitNumbers(out, f.amplitude().data(), outputCount(mode));
@@ -153,20 +153,20 @@ inline void emitField(YAML::Emitter& out, const PhysicsField<double>& f, Rotatio
   for (const auto& d : ph.dipoles) {
     out << YAML::Flow << YAML::BeginMap << YAML::Key << "position" << YAML::Value;
     emitNumbers(out, d.position.data(), 3);
-    out << YAML::Key << "polarisability" << YAML::Value << formatExact(d.polarisability) << YAML::EndMap;
+    out << YAML::Key << "polarisability" << YAML::Value << ExactNumber{d.polarisability} << YAML::EndMap;
   }
   out << YAML::EndSeq;
   out << YAML::Key << "planes" << YAML::Value << YAML::BeginSeq;
   for (const auto& pl : ph.planes) {
     out << YAML::Flow << YAML::BeginMap << YAML::Key << "normal" << YAML::Value;
     emitNumbers(out, pl.normal.data(), 3);
-    out << YAML::Key << "offset" << YAML::Value << formatExact(pl.offset);
-    out << YAML::Key << "strength" << YAML::Value << formatExact(pl.strength) << YAML::EndMap;
+    out << YAML::Key << "offset" << YAML::Value << ExactNumber{pl.offset};
+    out << YAML::Key << "strength" << YAML::Value << ExactNumber{pl.strength} << YAML::EndMap;
   }
   out << YAML::EndSeq;
   out << YAML::Key << "grid_nodes" << YAML::Value << ph.grid_nodes;
-  out << YAML::Key << "grid_extension" << YAML::Value << formatExact(ph.grid_extension);
-  out << YAML::Key << "rms_residual" << YAML::Value << formatExact(ph.rms_residual);
+  out << YAML::Key << "grid_extension" << YAML::Value << ExactNumber{ph.grid_extension};
+  out << YAML::Key << "rms_residual" << YAML::Value << ExactNumber{ph.rms_residual};
   out << YAML::Key << "inverse" << YAML::Value << YAML::BeginMap;
   emitLattice(out, f.inverse(), mode);
   out << YAML::EndMap;

@@ -16,7 +16,7 @@ inline void emitFitReport(YAML::Emitter& out, const FitReport& fit, RotationMode
   out << YAML::Key << "stations" << YAML::Value << fit.design.rows;
   out << YAML::Key << "terms" << YAML::Value << fit.design.terms;
   out << YAML::Key << "rank" << YAML::Value << fit.design.rank;
-  out << YAML::Key << "condition" << YAML::Value << formatExact(fit.design.condition);
+  out << YAML::Key << "condition" << YAML::Value << ExactNumber{fit.design.condition};
   out << YAML::Key << "residuals_before" << YAML::Value;
   emitStatistics(out, fit.residuals_before);
   out << YAML::Key << "residuals_after" << YAML::Value;
@@ -31,7 +31,7 @@ inline void emitFitReport(YAML::Emitter& out, const FitReport& fit, RotationMode
     for (const auto& row : fit.cv_rms) emitNumbers(out, row.data(), int(fit.output_orders.size()));
     out << YAML::EndSeq;
   }
-  if (fit.ridge > 0) out << YAML::Key << "ridge" << YAML::Value << formatExact(fit.ridge);
+  if (fit.ridge > 0) out << YAML::Key << "ridge" << YAML::Value << ExactNumber{fit.ridge};
   if (!fit.settings.empty()) out << YAML::Key << "settings" << YAML::Value << fit.settings;
   if (!fit.candidates.empty()) {
     // The cross-validation table the model was chosen from.
@@ -42,13 +42,13 @@ inline void emitFitReport(YAML::Emitter& out, const FitReport& fit, RotationMode
     out << YAML::Key << "candidates" << YAML::Value << YAML::BeginSeq;
     for (const auto& c : fit.candidates) {
       out << YAML::Flow << YAML::BeginMap << YAML::Key << "model" << YAML::Value << c.label;
-      out << YAML::Key << "cv_mean_d" << YAML::Value << formatExact(c.cv_mean_d);
-      out << YAML::Key << "cv_rms_d" << YAML::Value << formatExact(c.cv_rms_d);
-      out << YAML::Key << "cv_p95_d" << YAML::Value << formatExact(c.cv_p95_d);
-      out << YAML::Key << "cv_mean_angle" << YAML::Value << formatExact(c.cv_mean_angle);
-      out << YAML::Key << "cv_score" << YAML::Value << formatExact(c.cv_score);
-      out << YAML::Key << "cv_se" << YAML::Value << formatExact(c.cv_se);
-      out << YAML::Key << "correction_ns" << YAML::Value << formatExact(c.correction_ns);
+      out << YAML::Key << "cv_mean_d" << YAML::Value << ExactNumber{c.cv_mean_d};
+      out << YAML::Key << "cv_rms_d" << YAML::Value << ExactNumber{c.cv_rms_d};
+      out << YAML::Key << "cv_p95_d" << YAML::Value << ExactNumber{c.cv_p95_d};
+      out << YAML::Key << "cv_mean_angle" << YAML::Value << ExactNumber{c.cv_mean_angle};
+      out << YAML::Key << "cv_score" << YAML::Value << ExactNumber{c.cv_score};
+      out << YAML::Key << "cv_se" << YAML::Value << ExactNumber{c.cv_se};
+      out << YAML::Key << "correction_ns" << YAML::Value << ExactNumber{c.correction_ns};
       if (!c.note.empty()) out << YAML::Key << "note" << YAML::Value << c.note;
       out << YAML::EndMap;
     }
@@ -57,8 +57,8 @@ inline void emitFitReport(YAML::Emitter& out, const FitReport& fit, RotationMode
       out << YAML::Key << "suspect_stations" << YAML::Value << YAML::BeginSeq;
       for (const auto& s : fit.suspects) {
         out << YAML::Flow << YAML::BeginMap << YAML::Key << "station" << YAML::Value << s.index << YAML::Key << "line" << YAML::Value
-            << s.line << YAML::Key << "error" << YAML::Value << formatExact(s.error) << YAML::Key << "typical" << YAML::Value
-            << formatExact(s.typical);
+            << s.line << YAML::Key << "error" << YAML::Value << ExactNumber{s.error} << YAML::Key << "typical" << YAML::Value
+            << ExactNumber{s.typical};
         if (s.excluded) out << YAML::Key << "excluded" << YAML::Value << true;
         out << YAML::EndMap;
       }

@@ -18,12 +18,12 @@ inline void emitVolume(YAML::Emitter& out, const CalibratedVolume<double>& vol) 
   emitNumbers(out, vol.box.min().data(), 3);
   out << YAML::Key << "max" << YAML::Value;
   emitNumbers(out, vol.box.max().data(), 3);
-  out << YAML::Key << "margin" << YAML::Value << formatExact(vol.margin);
+  out << YAML::Key << "margin" << YAML::Value << ExactNumber{vol.margin};
   if (std::isfinite(vol.max_position_correction)) {
-    out << YAML::Key << "max_position_correction" << YAML::Value << formatExact(vol.max_position_correction);
+    out << YAML::Key << "max_position_correction" << YAML::Value << ExactNumber{vol.max_position_correction};
   }
   if (std::isfinite(vol.max_rotation_correction)) {
-    out << YAML::Key << "max_rotation_correction" << YAML::Value << formatExact(vol.max_rotation_correction);
+    out << YAML::Key << "max_rotation_correction" << YAML::Value << ExactNumber{vol.max_rotation_correction};
   }
   out << YAML::Key << "hull_center" << YAML::Value;
   emitNumbers(out, vol.hull_center.data(), 3);
@@ -93,11 +93,11 @@ inline std::optional<Registrationd> readRegistration(const Reader& r, const YAML
 inline void emitErrorModel(YAML::Emitter& out, const ErrorModel& m) {
   out << YAML::Key << "error_model" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "source" << YAML::Value << m.source;
-  out << YAML::Key << "position_rms" << YAML::Value << formatExact(m.position_rms);
+  out << YAML::Key << "position_rms" << YAML::Value << ExactNumber{m.position_rms};
   out << YAML::Key << "rotation_rms" << YAML::Value << (std::isfinite(m.rotation_rms) ? formatExact(m.rotation_rms) : std::string("nan"));
-  out << YAML::Key << "spacing" << YAML::Value << formatExact(m.spacing);
-  out << YAML::Key << "position_gradient" << YAML::Value << formatExact(m.position_gradient);
-  out << YAML::Key << "rotation_gradient" << YAML::Value << formatExact(m.rotation_gradient);
+  out << YAML::Key << "spacing" << YAML::Value << ExactNumber{m.spacing};
+  out << YAML::Key << "position_gradient" << YAML::Value << ExactNumber{m.position_gradient};
+  out << YAML::Key << "rotation_gradient" << YAML::Value << ExactNumber{m.rotation_gradient};
   out << YAML::Key << "stations" << YAML::Value << YAML::Flow << YAML::BeginSeq;
   for (const Eigen::Vector3d& p : m.stations) emitNumbers(out, p.data(), 3);
   out << YAML::EndSeq;

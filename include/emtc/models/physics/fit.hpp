@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "emtc/core/parallel.hpp"
 #include "emtc/core/random.hpp"
 #include "emtc/models/common.hpp"
 #include "emtc/models/physics/forward.hpp"
@@ -137,20 +138,27 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
   const PhysicsParameters shape = *p;
   Eigen::VectorXd r = physicsResiduals<Forward>(table, unpackPhysics(shape, x, bounds), rotation_weight);
   double cost = r.squaredNorm(), mu = 1e-3;
-  if (free.empty())
+  const bool joint = free.empty();
+  if (joint)
     for (long k = 0; k < x.size(); ++k) free.push_back(k);
   const long n = long(free.size());
   for (int it = 0; it < iterations && n > 0; ++it) {
     // Forward differences (as MINPACK's lmdif): one residual evaluation per parameter instead of
     // two, and a Jacobian accurate to about h, which Gauss-Newton steps do not need better.
     Eigen::MatrixXd j(r.size(), n);
-    for (long c = 0; c < n; ++c) {
-      const long k = free[std::size_t(c)];
+    auto column = [&](std::size_t c) {
+      const long k = free[c];
       const double h = 1e-7 * std::max(1.0, std::abs(x[k]));
       Eigen::VectorXd xp = x;
       xp[k] += h;
-      j.col(c) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) - r) / (xp[k] - x[k]);
-    }
+      j.col(long(c)) = (physicsResiduals<Forward>(table, unpackPhysics(shape, xp, bounds), rotation_weight) - r) / (xp[k] - x[k]);
+    };
+    // A joint fit's columns on all cores: the search's final refinement and the folds' fits are
+    // its long serial steps (the stagewise starts already run side by side). Each column is
+    // computed the same way on any thread, so the fit is the same bit for bit.
+    if (joint) parallelFor(std::size_t(n), column);
+    else
+      for (std::size_t c = 0; c < std::size_t(n); ++c) column(c);
     Eigen::VectorXd d = j.colwise().norm().transpose().cwiseMax(1e-12);
     bool improved = false;
     for (int tries = 0; tries < 8 && !improved; ++tries) {
