@@ -538,6 +538,52 @@ TEST(PhysicsModel, NewtonCutWhereItCyclesGivesPlainNewtonsAnswerAtEveryNodeOfALa
               cut_solves, plain_solves);
 }
 
+// The lattice nodes Newton cannot invert take the values of the nearest good node (L1 on the
+// lattice, of equals the lowest index): the breadth-first search gives what a scan of every good
+// node gives, on random and structured masks of several sizes and densities.
+TEST(PhysicsModel, FailedLatticeNodesTakeTheNearestGoodNodeOfLowestIndexAsAScanOfEveryGoodNodeFinds) {
+  auto scan = [](const std::vector<char>& good, int n) {
+    std::vector<long> from(good.size(), -1);
+    for (long r = 0; r < long(good.size()); ++r) {
+      long bd = std::numeric_limits<long>::max();
+      for (long g = 0; g < long(good.size()); ++g) {
+        if (!good[std::size_t(g)]) continue;
+        const long d = std::abs(g % n - r % n) + std::abs((g / n) % n - (r / n) % n) + std::abs(g / (long(n) * n) - r / (long(n) * n));
+        if (d < bd) bd = d, from[std::size_t(r)] = g;
+      }
+    }
+    return from;
+  };
+  std::mt19937 rng(5);
+  int masks = 0;
+  for (int n : {2, 3, 5, 8, 13}) {
+    const std::size_t nodes = std::size_t(n) * std::size_t(n) * std::size_t(n);
+    for (double density : {0.0, 0.002, 0.03, 0.2, 0.5, 0.9, 1.0}) {
+      for (int rep = 0; rep < 3; ++rep) {
+        std::bernoulli_distribution keep(density);
+        std::vector<char> good(nodes);
+        for (auto& g : good) g = keep(rng);
+        EXPECT_EQ(nearestGoodNode(good, n), scan(good, n)) << n << "^3, density " << density;
+        ++masks;
+      }
+    }
+    // Structured: one good node at the far corner; a good half-space (as behind the hemisphere's
+    // plane, where every node fails); a good shell with a failed core.
+    std::vector<char> corner(nodes, 0), half(nodes, 0), shell(nodes, 0);
+    corner.back() = 1;
+    for (std::size_t q = 0; q < nodes; ++q) {
+      const long i = long(q) % n, j = (long(q) / n) % n, k = long(q) / (long(n) * n);
+      half[q] = k >= n / 2;
+      shell[q] = i == 0 || j == 0 || k == 0 || i == n - 1 || j == n - 1 || k == n - 1;
+    }
+    for (const auto* mask : {&corner, &half, &shell}) {
+      EXPECT_EQ(nearestGoodNode(*mask, n), scan(*mask, n)) << n << "^3, structured";
+      ++masks;
+    }
+  }
+  EXPECT_EQ(masks, 5 * (7 * 3 + 3));
+}
+
 TEST(PhysicsModel, FitsTheMetalOfASimulatedRoomAndCorrectsBetweenAndBeyondTheStations) {
   // The model's own class of metal (one dipole, one floor), a coarse 3x3x3 grid of stations.
   const PhysicsParameters truth = postAndFloor();

@@ -150,6 +150,45 @@ class BasicPhysicsForward {
 
 using PhysicsForward = BasicPhysicsForward<>;
 
+/// For each node of an n^3 lattice (index i + n (j + n k)), the good node nearest to it in L1
+/// distance on the lattice, of equals the lowest index (itself if good; -1 if none is good). By
+/// a breadth-first search from every good node at once, level by level: a node's nearest good
+/// nodes are those of its neighbours one level nearer, so the lowest index among them is the
+/// lowest of theirs. (A scan of the good nodes per failed node cost 29 ms of the CAVE's 24^3
+/// lattice, and grows with the square of the nodes.)
+inline std::vector<long> nearestGoodNode(const std::vector<char>& good, int n) {
+  const long nodes = long(n) * n * n;
+  std::vector<long> from(std::size_t(nodes), -1);
+  std::vector<int> level(std::size_t(nodes), -1);
+  std::vector<long> frontier, next;
+  for (long q = 0; q < nodes; ++q)
+    if (good[std::size_t(q)]) {
+      from[std::size_t(q)] = q;
+      level[std::size_t(q)] = 0;
+      frontier.push_back(q);
+    }
+  for (int d = 0; !frontier.empty(); ++d) {
+    next.clear();
+    for (long q : frontier) {
+      const long i = q % n, j = (q / n) % n, k = q / (long(n) * n);
+      const long steps[6][2] = {{i > 0, -1}, {i < n - 1, 1}, {j > 0, -long(n)}, {j < n - 1, long(n)}, {k > 0, -long(n) * n}, {k < n - 1, long(n) * n}};
+      for (const auto& s : steps) {
+        if (!s[0]) continue;
+        const std::size_t m = std::size_t(q + s[1]);
+        if (level[m] < 0) {
+          level[m] = d + 1;
+          from[m] = from[std::size_t(q)];
+          next.push_back(long(m));
+        } else if (level[m] == d + 1) {
+          from[m] = std::min(from[m], from[std::size_t(q)]);
+        }
+      }
+    }
+    frontier.swap(next);
+  }
+  return from;
+}
+
 /// The physics model's tabulated inverse over `volume`'s box (grown by p.grid_extension): per
 /// node (a measured position), the position error and the rotation vector of E^-1 at the true
 /// position found by Newton; `normalization` is set to the grown box. (A template for the same
@@ -183,24 +222,10 @@ PhysicsField<double> tabulatePhysics(const PhysicsParameters& p, const Calibrate
       }
   });
   // Nodes where Newton failed (at the transmitter, beyond its range, behind the hemisphere) take
-  // the nearest good node (L1 on the lattice; of equals, the first in index order).
-  std::vector<std::array<long, 4>> good;  // (index, i, j, k), in index order
-  for (long q = 0; q < values.rows(); ++q) {
-    if (ok[std::size_t(q)]) good.push_back({q, q % n, (q / n) % n, q / (long(n) * n)});
-  }
-  for (long r = 0; r < values.rows(); ++r) {
-    if (ok[std::size_t(r)]) continue;
-    long best = -1, bd = std::numeric_limits<long>::max();
-    const long ri = r % n, rj = (r / n) % n, rk = r / (long(n) * n);
-    for (const auto& g : good) {
-      const long d = std::abs(g[1] - ri) + std::abs(g[2] - rj) + std::abs(g[3] - rk);
-      if (d < bd) {
-        bd = d, best = g[0];
-        if (d == 1) break;  // a neighbour: none is nearer
-      }
-    }
-    if (best >= 0) values.row(r) = values.row(best);
-  }
+  // the nearest good node's values.
+  const std::vector<long> from = nearestGoodNode(ok, n);
+  for (long r = 0; r < values.rows(); ++r)
+    if (!ok[std::size_t(r)] && from[std::size_t(r)] >= 0) values.row(r) = values.row(from[std::size_t(r)]);
   *normalization = norm;
   return PhysicsField<double>(GridField<double>(nodes, values), p);
 }
