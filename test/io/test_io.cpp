@@ -593,6 +593,46 @@ TEST(CalibrationYaml, ACalibrationNormalisedFarFromItsVolumeStillCorrectsToAUnit
   }
 }
 
+// Found by fuzzing in session 39: a Gaussian-process centre at 2.85e164 (normalised coordinates)
+// made r^2 inf, and the Matern correlation (1 + s + 5 r^2 / 3) e^-s inf * 0 = NaN, so the file read
+// and corrected every reading to NaN. The correlation's limit there is 0: the file still reads
+// and corrects to finite poses. The same centre in an RBF makes r^3 inf, which is the kernel's
+// true value: that file is refused, naming the key and the line, and so is an absurd weight.
+TEST(CalibrationYaml, AFarCentreCorrectsFinitelyOrIsRefusedNamingTheKey) {
+  const double inf = std::numeric_limits<double>::infinity();
+  for (GpKernel k : {GpKernel::Matern52, GpKernel::SquaredExponential}) {
+    EXPECT_EQ(gpCorrelation(k, inf), 0.0);
+    EXPECT_EQ(gpCorrelation(k, 1e300), 0.0);
+    EXPECT_EQ(gpCorrelation(k, 0.0), 1.0);
+  }
+  for (double r2 : {1e-8, 0.3, 2.0, 40.0, 3e5}) {  // elsewhere the formula as it was, bit for bit
+    const double s = std::sqrt(5 * r2);
+    EXPECT_EQ(gpCorrelation(GpKernel::Matern52, r2), (1 + s + 5.0 / 3.0 * r2) * std::exp(-s)) << r2;
+  }
+  const Calibrationd gp = io::calibrationFromYaml(readFile("fuzz/corpus/calibration_yaml/gp_centre_far_away.yaml"), "gp.yaml");
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  std::vector<Eigen::Vector3d> at{gp.volume().box.center(), gp.volume().hull_center};
+  for (int k = 0; k < 8; ++k) at.push_back(gp.volume().box.corner(Eigen::AlignedBox3d::CornerType(k)));
+  for (const Eigen::Vector3d& p : at) {
+    const Correction<double> c = gp.correct(Posed(q, p), OutOfVolume::Clamp);
+    ASSERT_TRUE(c.kept);
+    EXPECT_TRUE(c.pose.position.allFinite()) << c.pose.position.transpose();
+    ASSERT_TRUE(c.pose.orientation.coeffs().allFinite()) << c.pose.orientation.coeffs().transpose();
+    EXPECT_NEAR(c.pose.orientation.norm(), 1.0, 1e-12);
+  }
+  const std::string rbf = readFile("fuzz/corpus/calibration_yaml/small_rbf.yaml");
+  EXPECT_NO_THROW(io::calibrationFromYaml(rbf, "rbf.yaml"));
+  EXPECT_EQ(yamlError(readFile("fuzz/corpus/calibration_yaml/rbf_centre_far_away.yaml")),
+            "cal.yaml:22: key 'rbf.centers': centre 0 lies more than 1000 half-extents from the calibration box (centres are "
+            "normalised coordinates, within [-1, 1] when fitted)");
+  std::string heavy = rbf;
+  const auto w = heavy.find("    x: [0.0862136,");
+  ASSERT_NE(w, std::string::npos);
+  heavy.replace(w, 18, "    x: [1e101,");
+  const std::string e = yamlError(heavy);
+  EXPECT_NE(e.find("key 'rbf.weights': a weight beyond 1e+100"), std::string::npos) << e;
+}
+
 // Issue 13: a calibration file cannot make a reader (or the node) compute or allocate without
 // bound: a format-1 physics file is tabulated when read (grid_nodes^3 Newton solves), a GP's
 // correlation matrix is factorised (O(n^3)), and centres and facets are capped.

@@ -14,6 +14,11 @@ namespace emtc::io::yaml {
 /// (5000: 200 MB and some seconds; emtc_fit stores one centre per station).
 inline constexpr std::size_t kMaxGpCenters = 5000;
 
+/// How far (in half-extents of the calibration box) an RBF centre may lie, and how large a weight
+/// may be: far beyond what any fit writes, small enough that no kernel sum overflows.
+inline constexpr double kMaxRbfCenterNormalised = 1e3;
+inline constexpr double kMaxRbfWeight = 1e100;
+
 // --- grid ---------------------------------------------------------------------------------
 inline void emitLattice(YAML::Emitter& out, const GridField<double>& f, RotationMode mode) {
   out << YAML::Key << "nodes" << YAML::Value << YAML::Flow << YAML::BeginSeq << f.nodes()[0] << f.nodes()[1] << f.nodes()[2] << YAML::EndSeq;
@@ -81,7 +86,19 @@ inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, Rotatio
   if (!kernel) r.fail("rbf.kernel", b["kernel"], "unknown kernel '" + kt + "' (r, r3)");
   const double smoothing = r.number(r.child(b, "rbf", "smoothing"), "rbf.smoothing");
   const auto centers = r.rows3(r.child(b, "rbf", "centers"), "rbf.centers");
-  return RbfField<double>(centers, r.outputColumns(r.child(b, "rbf", "weights"), "rbf.weights", centers.rows(), mode), *kernel, smoothing);
+  const auto weights = r.outputColumns(r.child(b, "rbf", "weights"), "rbf.weights", centers.rows(), mode);
+  // Centres are stations in the calibration box's normalised coordinates (within [-1, 1] when
+  // fitted) and weights are corrections per kernel unit. Far beyond either, the kernel sum
+  // overflows inside the volume (r^3 of a centre at 1e164 is inf, found by fuzzing) and a finite
+  // reading is corrected to inf or NaN; within these bounds every term is below 1e110.
+  for (long i = 0; i < centers.rows(); ++i)
+    if (!(centers.row(i).cwiseAbs().maxCoeff() <= kMaxRbfCenterNormalised)) {
+      r.fail("rbf.centers", b["centers"][std::size_t(i)],
+             "centre " + std::to_string(i) + " lies more than " + formatExact(kMaxRbfCenterNormalised) +
+                 " half-extents from the calibration box (centres are normalised coordinates, within [-1, 1] when fitted)");
+    }
+  if (!(weights.cwiseAbs().maxCoeff() <= kMaxRbfWeight)) r.fail("rbf.weights", b["weights"], "a weight beyond " + formatExact(kMaxRbfWeight));
+  return RbfField<double>(centers, weights, *kernel, smoothing);
 }
 
 // --- gp -----------------------------------------------------------------------------------

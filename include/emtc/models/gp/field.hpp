@@ -31,7 +31,10 @@ template <typename Scalar>
 Scalar gpCorrelation(GpKernel k, Scalar r2) {
   if (k == GpKernel::SquaredExponential) return std::exp(Scalar(-0.5) * r2);
   const Scalar s = std::sqrt(Scalar(5) * r2);
-  return (Scalar(1) + s + Scalar(5) / Scalar(3) * r2) * std::exp(-s);
+  const Scalar e = std::exp(-s);
+  // Far away the exponential underflows to 0 before the polynomial overflows, except where r2
+  // itself is inf (a centre at 1e164, found by fuzzing): inf * 0 would be NaN; the limit is 0.
+  return e == Scalar(0) ? Scalar(0) : (Scalar(1) + s + Scalar(5) / Scalar(3) * r2) * e;
 }
 
 /// The hyperparameters of one group of outputs of a Gaussian-process field.
