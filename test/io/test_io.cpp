@@ -631,6 +631,14 @@ TEST(CalibrationYaml, AFarCentreCorrectsFinitelyOrIsRefusedNamingTheKey) {
   heavy.replace(w, 18, "    x: [1e101,");
   const std::string e = yamlError(heavy);
   EXPECT_NE(e.find("key 'rbf.weights': a weight beyond 1e+100"), std::string::npos) << e;
+  std::string gp_heavy = readFile("fuzz/corpus/calibration_yaml/small_gp.yaml");
+  EXPECT_NO_THROW(io::calibrationFromYaml(gp_heavy, "gp.yaml"));
+  const std::string first_weight = "weights:\n    x: [0.601783,";
+  const auto gw = gp_heavy.find(first_weight);
+  ASSERT_NE(gw, std::string::npos);
+  gp_heavy.replace(gw, first_weight.size(), "weights:\n    x: [-1e101,");
+  const std::string ge = yamlError(gp_heavy);
+  EXPECT_NE(ge.find("key 'gp.weights': a weight beyond 1e+100"), std::string::npos) << ge;
 }
 
 // Issue 13: a calibration file cannot make a reader (or the node) compute or allocate without

@@ -14,10 +14,11 @@ namespace emtc::io::yaml {
 /// (5000: 200 MB and some seconds; emtc_fit stores one centre per station).
 inline constexpr std::size_t kMaxGpCenters = 5000;
 
-/// How far (in half-extents of the calibration box) an RBF centre may lie, and how large a weight
-/// may be: far beyond what any fit writes, small enough that no kernel sum overflows.
+/// How far (in half-extents of the calibration box) an RBF centre may lie, and how large an RBF
+/// or Gaussian-process weight may be: far beyond what any fit writes, small enough that no kernel
+/// sum overflows.
 inline constexpr double kMaxRbfCenterNormalised = 1e3;
-inline constexpr double kMaxRbfWeight = 1e100;
+inline constexpr double kMaxKernelWeight = 1e100;
 
 // --- grid ---------------------------------------------------------------------------------
 inline void emitLattice(YAML::Emitter& out, const GridField<double>& f, RotationMode mode) {
@@ -97,7 +98,7 @@ inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, Rotatio
              "centre " + std::to_string(i) + " lies more than " + formatExact(kMaxRbfCenterNormalised) +
                  " half-extents from the calibration box (centres are normalised coordinates, within [-1, 1] when fitted)");
     }
-  if (!(weights.cwiseAbs().maxCoeff() <= kMaxRbfWeight)) r.fail("rbf.weights", b["weights"], "a weight beyond " + formatExact(kMaxRbfWeight));
+  if (!(weights.cwiseAbs().maxCoeff() <= kMaxKernelWeight)) r.fail("rbf.weights", b["weights"], "a weight beyond " + formatExact(kMaxKernelWeight));
   return RbfField<double>(centers, weights, *kernel, smoothing);
 }
 
@@ -152,7 +153,10 @@ inline GpField<double> readGp(const Reader& r, const YAML::Node& root, RotationM
   }
   // Reading a GP factorises its n x n correlation matrix: O(n^3) time and O(n^2) memory.
   const auto centers = r.rows3(r.child(g, "gp", "centers"), "gp.centers", kMaxGpCenters);
-  return GpField<double>(centers, r.outputColumns(r.child(g, "gp", "weights"), "gp.weights", centers.rows(), mode), *kernel, h, amplitude);
+  const auto weights = r.outputColumns(r.child(g, "gp", "weights"), "gp.weights", centers.rows(), mode);
+  // Each correlation is at most 1, so bounded weights keep the sum finite wherever the reading is.
+  if (!(weights.cwiseAbs().maxCoeff() <= kMaxKernelWeight)) r.fail("gp.weights", g["weights"], "a weight beyond " + formatExact(kMaxKernelWeight));
+  return GpField<double>(centers, weights, *kernel, h, amplitude);
 }
 
 // --- physics ------------------------------------------------------------------------------
