@@ -1,6 +1,7 @@
 // Files: calibration tables (CSV) and calibrations (YAML), their errors, round trips, atomic writes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cstring>
 #include <filesystem>
@@ -639,6 +640,31 @@ TEST(CalibrationYaml, AFarCentreCorrectsFinitelyOrIsRefusedNamingTheKey) {
   gp_heavy.replace(gw, first_weight.size(), "weights:\n    x: [-1e101,");
   const std::string ge = yamlError(gp_heavy);
   EXPECT_NE(ge.find("key 'gp.weights': a weight beyond 1e+100"), std::string::npos) << ge;
+}
+
+// Found by hand in session 39: every value of a file in range, yet together they overflow (a
+// polynomial's coefficients near 1e308; a normalisation box 1e-300 wide), so the file read and
+// corrected readings at its volume's corners to NaN. Such a file is refused, naming the point.
+TEST(CalibrationYaml, ACalibrationWhoseCorrectionIsNotFiniteInsideItsVolumeIsRefusedNamingThePoint) {
+  const std::string good = readFile("fuzz/corpus/calibration_yaml/small_cave_order3.yaml");
+  EXPECT_NO_THROW(io::calibrationFromYaml(good, "cal.yaml"));
+  std::string huge = good;
+  const auto x = huge.find("coefficients:\n  x: [");
+  ASSERT_NE(x, std::string::npos);
+  const auto from = x + std::string("coefficients:\n  x: [").size(), to = huge.find(']', from);
+  const long terms = long(std::count(huge.begin() + long(from), huge.begin() + long(to), ',')) + 1;
+  std::string row;
+  for (long i = 0; i < terms; ++i) row += (i ? ", " : "") + std::string("1.7e308");
+  huge.replace(from, to - from, row);
+  const std::string e = yamlError(huge);
+  EXPECT_EQ(e.rfind("cal.yaml: model 'polynomial': its correction at (", 0), 0u) << e;
+  EXPECT_NE(e.find("), inside the calibrated volume, is not finite"), std::string::npos) << e;
+  std::string thin = good;
+  const auto h = thin.find("half_extent: [3.90971,");
+  ASSERT_NE(h, std::string::npos);
+  thin.replace(h, std::string("half_extent: [3.90971,").size(), "half_extent: [1e-300,");
+  const std::string t = yamlError(thin);
+  EXPECT_NE(t.find("is not finite"), std::string::npos) << t;
 }
 
 // Issue 13: a calibration file cannot make a reader (or the node) compute or allocate without

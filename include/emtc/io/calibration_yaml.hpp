@@ -66,6 +66,32 @@ inline std::string calibrationToYaml(const Calibrationd& cal, const FitReport* r
   return text;
 }
 
+/// Refuses a calibration whose correction is not finite somewhere in its own volume. Every value
+/// of a file may be in range while together they overflow: a polynomial with coefficients near
+/// 1e308, or a normalisation box 1e-300 wide (found by hand in session 39: NaN at two corners).
+/// Checked as the node corrects (clamp, the identity orientation) at a 5^3 lattice over the
+/// volume's box, its corners included, and at the hull's centre: 126 corrections.
+inline void checkCorrectsFinitely(const Calibrationd& cal, const std::string& source) {
+  const Eigen::AlignedBox3d& box = cal.volume().box;
+  if (box.isEmpty() || !box.min().allFinite() || !box.max().allFinite()) return;
+  std::vector<Eigen::Vector3d> at{cal.volume().hull_center};
+  constexpr int n = 5;
+  for (int k = 0; k < n; ++k)
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d f(double(i) / (n - 1), double(j) / (n - 1), double(k) / (n - 1));
+        at.push_back(box.min() + f.cwiseProduct(box.max() - box.min()));
+      }
+  for (const Eigen::Vector3d& p : at) {
+    if (!p.allFinite()) continue;
+    const Correction<double> c = cal.correct(Posed(Eigen::Quaterniond::Identity(), p), OutOfVolume::Clamp);
+    if (c.pose.position.allFinite() && c.pose.orientation.coeffs().allFinite()) continue;
+    throw InputError(source + ": model '" + std::string(toString(cal.modelType())) + "': its correction at (" + formatExact(p.x()) +
+                     ", " + formatExact(p.y()) + ", " + formatExact(p.z()) +
+                     "), inside the calibrated volume, is not finite (coefficients, centres or weights beyond anything a fit writes)");
+  }
+}
+
 /// Parses calibration YAML (any format version up to this one); `source` names it in messages.
 inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, const std::string& source) {
   using namespace yaml;
@@ -129,12 +155,15 @@ inline CalibrationFile calibrationFileFromYaml(const std::string& yaml_text, con
   const YAML::Node prov = r.optional(root, "provenance");
   if (prov.IsDefined() && !prov.IsNull()) parts.provenance = r.text(prov, "provenance");
   FitReport report = readFitReport(r, root, *mode, parts.order, parts.coefficients);
+  std::optional<Calibrationd> cal;
   try {
     if (physics_v1) parts.field = tabulatePhysicsV1(*physics_v1, *mode, parts.volume, &parts.normalization);
-    return {Calibrationd(std::move(parts)), std::move(report)};
+    cal.emplace(std::move(parts));
   } catch (const InputError& e) {
     throw InputError(source + ": " + e.what());
   }
+  checkCorrectsFinitely(*cal, source);
+  return {std::move(*cal), std::move(report)};
 }
 
 /// Parses calibration YAML, keeping the calibration only.
