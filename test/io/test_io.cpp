@@ -631,7 +631,7 @@ TEST(CalibrationYaml, AFarCentreCorrectsFinitelyOrIsRefusedNamingTheKey) {
   ASSERT_NE(w, std::string::npos);
   heavy.replace(w, 18, "    x: [1e101,");
   const std::string e = yamlError(heavy);
-  EXPECT_NE(e.find("key 'rbf.weights': a weight beyond 1e+100"), std::string::npos) << e;
+  EXPECT_EQ(e, "cal.yaml:24: key 'rbf.weights.x[0]': 1e+101 is beyond the 1e+100 a weight may be");
   std::string gp_heavy = readFile("fuzz/corpus/calibration_yaml/small_gp.yaml");
   EXPECT_NO_THROW(io::calibrationFromYaml(gp_heavy, "gp.yaml"));
   const std::string first_weight = "weights:\n    x: [0.601783,";
@@ -639,7 +639,7 @@ TEST(CalibrationYaml, AFarCentreCorrectsFinitelyOrIsRefusedNamingTheKey) {
   ASSERT_NE(gw, std::string::npos);
   gp_heavy.replace(gw, first_weight.size(), "weights:\n    x: [-1e101,");
   const std::string ge = yamlError(gp_heavy);
-  EXPECT_NE(ge.find("key 'gp.weights': a weight beyond 1e+100"), std::string::npos) << ge;
+  EXPECT_EQ(ge, "cal.yaml:30: key 'gp.weights.x[0]': -1e+101 is beyond the 1e+100 a weight may be");
 }
 
 // Found by hand in session 39: every value of a file in range, yet together they overflow (a

@@ -1,6 +1,7 @@
 // emtc: number formatting and parsing that round-trips doubles exactly and ignores the locale.
 #pragma once
 
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <optional>
@@ -9,11 +10,20 @@
 
 namespace emtc::io {
 
-/// Shortest decimal text that reads back to the same double, bit for bit.
+/// Room for any double's shortest round-trip text (the longest, "-2.2250738585072014e-308", is 24).
+using ExactBuffer = std::array<char, 32>;
+
+/// Shortest decimal text that reads back to the same double, bit for bit, written into `buf`:
+/// formatExact and the calibration files' ExactNumber both write through it.
+inline std::string_view writeExact(double v, ExactBuffer& buf) {
+  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  return {buf.data(), std::size_t(r.ptr - buf.data())};
+}
+
+/// writeExact as a string.
 inline std::string formatExact(double v) {
-  char buf[32];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
+  ExactBuffer buf;
+  return std::string(writeExact(v, buf));
 }
 
 /// Fixed notation with `digits` decimals, for reports.

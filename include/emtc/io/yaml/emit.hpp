@@ -52,9 +52,9 @@ struct ExactNumber {
 };
 
 inline std::ostream& operator<<(std::ostream& o, ExactNumber x) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof buf, x.value);
-  return o.write(buf, r.ptr - buf);
+  ExactBuffer buf;
+  const std::string_view text = writeExact(x.value, buf);
+  return o.write(text.data(), std::streamsize(text.size()));
 }
 
 inline YAML::Emitter& operator<<(YAML::Emitter& out, ExactNumber x) { return out.WriteStreamable(x); }

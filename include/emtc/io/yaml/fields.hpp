@@ -87,7 +87,6 @@ inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, Rotatio
   if (!kernel) r.fail("rbf.kernel", b["kernel"], "unknown kernel '" + kt + "' (r, r3)");
   const double smoothing = r.number(r.child(b, "rbf", "smoothing"), "rbf.smoothing");
   const auto centers = r.rows3(r.child(b, "rbf", "centers"), "rbf.centers");
-  const auto weights = r.outputColumns(r.child(b, "rbf", "weights"), "rbf.weights", centers.rows(), mode);
   // Centres are stations in the calibration box's normalised coordinates (within [-1, 1] when
   // fitted) and weights are corrections per kernel unit. Far beyond either, the kernel sum
   // overflows inside the volume (r^3 of a centre at 1e164 is inf, found by fuzzing) and a finite
@@ -98,7 +97,8 @@ inline RbfField<double> readRbf(const Reader& r, const YAML::Node& root, Rotatio
              "centre " + std::to_string(i) + " lies more than " + formatExact(kMaxRbfCenterNormalised) +
                  " half-extents from the calibration box (centres are normalised coordinates, within [-1, 1] when fitted)");
     }
-  if (!(weights.cwiseAbs().maxCoeff() <= kMaxKernelWeight)) r.fail("rbf.weights", b["weights"], "a weight beyond " + formatExact(kMaxKernelWeight));
+  const auto weights =
+      r.boundedOutputColumns(r.child(b, "rbf", "weights"), "rbf.weights", centers.rows(), mode, kMaxKernelWeight, "a weight");
   return RbfField<double>(centers, weights, *kernel, smoothing);
 }
 
@@ -153,9 +153,9 @@ inline GpField<double> readGp(const Reader& r, const YAML::Node& root, RotationM
   }
   // Reading a GP factorises its n x n correlation matrix: O(n^3) time and O(n^2) memory.
   const auto centers = r.rows3(r.child(g, "gp", "centers"), "gp.centers", kMaxGpCenters);
-  const auto weights = r.outputColumns(r.child(g, "gp", "weights"), "gp.weights", centers.rows(), mode);
   // Each correlation is at most 1, so bounded weights keep the sum finite wherever the reading is.
-  if (!(weights.cwiseAbs().maxCoeff() <= kMaxKernelWeight)) r.fail("gp.weights", g["weights"], "a weight beyond " + formatExact(kMaxKernelWeight));
+  const auto weights =
+      r.boundedOutputColumns(r.child(g, "gp", "weights"), "gp.weights", centers.rows(), mode, kMaxKernelWeight, "a weight");
   return GpField<double>(centers, weights, *kernel, h, amplitude);
 }
 

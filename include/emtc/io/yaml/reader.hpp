@@ -114,8 +114,23 @@ class Reader {
     return m;
   }
 
-  /// A non-empty list of [x, y, z].
-  /// A list of [x, y, z] of at most `max_rows` entries: a file must not make the reader, or the
+  /// outputColumns whose every value is within +-limit (the weights of a kernel sum: bounded, so
+  /// that the sum stays finite), naming the first value beyond it.
+  Rows6 boundedOutputColumns(const YAML::Node& n, const std::string& key, long rows, RotationMode mode, double limit,
+                             const std::string& what) const {
+    const Rows6 m = outputColumns(n, key, rows, mode);
+    const auto keys = outputKeys(mode);
+    for (int col = 0; col < outputCount(mode); ++col)
+      for (long j = 0; j < rows; ++j)
+        if (!(std::fabs(m(j, col)) <= limit)) {
+          const std::string& out = keys[std::size_t(col)];
+          fail(key + "." + out + "[" + std::to_string(j) + "]", n[out][std::size_t(j)],
+               formatExact(m(j, col)) + " is beyond the " + formatExact(limit) + " " + what + " may be");
+        }
+    return m;
+  }
+
+  /// A non-empty list of [x, y, z] of at most `max_rows` entries: a file must not make the reader, or the
   /// node correcting with it, allocate or compute without bound.
   Rows3 rows3(const YAML::Node& n, const std::string& key, std::size_t max_rows = kMaxRows) const {
     if (!n.IsSequence() || n.size() == 0) fail(key, n, "expected a list of [x, y, z]");
