@@ -85,12 +85,8 @@ HeldOut heldOutErrors(const CalibrationTable<Scalar>& table, const ModelSpec& sp
     int fold;
   };
   std::vector<Task> tasks;
-  for (std::size_t r = 0; r < splits.size(); ++r) {
-    const std::vector<int>& fold = splits[r];
-    const int folds = fold.empty() ? 0 : *std::max_element(fold.begin(), fold.end()) + 1;
-    for (int f = 0; f < folds; ++f)
-      if (std::find(fold.begin(), fold.end(), f) != fold.end()) tasks.push_back({r, f});
-  }
+  for (std::size_t r = 0; r < splits.size(); ++r)
+    for (const int f : nonEmptyFolds(splits[r])) tasks.push_back({r, f});
   std::vector<std::vector<double>> d(splits.size(), std::vector<double>(m, 0)), angle(d);
   std::vector<Eigen::Matrix<double, Eigen::Dynamic, 6>> e(splits.size(), Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6));
   std::vector<char> failed(tasks.size(), 0);
@@ -99,7 +95,7 @@ HeldOut heldOutErrors(const CalibrationTable<Scalar>& table, const ModelSpec& sp
     const int f = tasks[t].fold;
     const std::size_t r = tasks[t].split;
     try {
-      const Calibration<Scalar> cal = fitModel(selectStations(table, [&](std::size_t i) { return fold[i] != f; }), spec, fold_options).calibration;
+      const Calibration<Scalar> cal = fitModel(stationsOutsideFold(table, fold, f), spec, fold_options).calibration;
       for (std::size_t i = 0; i < m; ++i) {
         if (fold[i] != f) continue;
         const Station<Scalar>& s = table.stations[i];
@@ -373,8 +369,7 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
       h.e = Eigen::Matrix<double, Eigen::Dynamic, 6>::Zero(long(m), 6);
       h.d.assign(m, 0);
       h.angle.assign(m, std::numeric_limits<double>::quiet_NaN());
-      const int folds = *std::max_element(fold.begin(), fold.end()) + 1;
-      for (int f = 0; f < folds; ++f) {
+      for (const int f : nonEmptyFolds(fold)) {
         std::vector<std::size_t> train;
         for (std::size_t i : kept)
           if (fold[i] != f) train.push_back(i);

@@ -23,16 +23,31 @@ inline std::vector<int> foldAssignment(std::size_t stations, int folds, unsigned
   return fold;
 }
 
+/// The folds of a fold-of-each-station list (numbered 0..max) that hold a station, in order.
+inline std::vector<int> nonEmptyFolds(const std::vector<int>& fold) {
+  const int folds = fold.empty() ? 0 : *std::max_element(fold.begin(), fold.end()) + 1;
+  std::vector<char> held(std::size_t(folds), 0);
+  for (int f : fold) held[std::size_t(f)] = 1;
+  std::vector<int> out;
+  for (int f = 0; f < folds; ++f)
+    if (held[std::size_t(f)]) out.push_back(f);
+  return out;
+}
+
+/// The stations outside fold f: the training set that fold f is held out of.
+template <typename Scalar>
+CalibrationTable<Scalar> stationsOutsideFold(const CalibrationTable<Scalar>& table, const std::vector<int>& fold, int f) {
+  return selectStations(table, [&](std::size_t i) { return fold[i] != f; });
+}
+
 /// Cross-validation over a given fold of each station (folds 0..max): for each fold, model =
 /// fit(the other stations), then visit(model, i) for each held-out station i. Empty folds are
 /// skipped. False as soon as a fold cannot be fitted (fit throws FitError: too few stations for
 /// the model, a rank-deficient fold, ...); any other error is a bug and propagates.
 template <typename Scalar, typename Fit, typename Visit>
 bool forEachHeldOut(const CalibrationTable<Scalar>& table, const std::vector<int>& fold, Fit&& fit, Visit&& visit) {
-  const int folds = fold.empty() ? 0 : *std::max_element(fold.begin(), fold.end()) + 1;
-  for (int f = 0; f < folds; ++f) {
-    if (std::find(fold.begin(), fold.end(), f) == fold.end()) continue;
-    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
+  for (const int f : nonEmptyFolds(fold)) {
+    const CalibrationTable<Scalar> train = stationsOutsideFold(table, fold, f);
     try {
       const auto model = fit(train);
       for (std::size_t i = 0; i < table.size(); ++i)

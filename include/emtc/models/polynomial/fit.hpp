@@ -215,9 +215,8 @@ std::vector<std::array<double, 6>> kFoldRmsByOrder(const CalibrationTable<Scalar
   std::vector<char> failed(std::size_t(orders), 0);
   for (int o = 0; o < orders; ++o) failed[std::size_t(o)] = !wanted[std::size_t(o)];
   Scalar b[6];
-  for (int f = 0; f < k; ++f) {
-    if (std::find(fold.begin(), fold.end(), f) == fold.end()) continue;
-    const CalibrationTable<Scalar> train = selectStations(table, [&](std::size_t i) { return fold[i] != f; });
+  for (const int f : nonEmptyFolds(fold)) {
+    const CalibrationTable<Scalar> train = stationsOutsideFold(table, fold, f);
     int top = -1;
     for (int o = 0; o < orders; ++o) {
       if (failed[std::size_t(o)]) continue;
