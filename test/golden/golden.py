@@ -37,7 +37,13 @@ null-space Cholesky): 38 outputs changed, the calibration files' hashes and the 
 within 1e-9 relative but one (the dense table's `--model auto` ensemble, with its RBF member's
 condition of 1.7e4, 1.5e-7), and the RBF's "condition number about" line, which is now the
 condition of the reduced system the fit solves (1200.4 -> 103.9 on the CAVE's 92 unknowns), not
-the saddle point's; every `--model auto` and `--order auto` table the same byte for byte. By
+the saddle point's; every `--model auto` and `--order auto` table the same byte for byte. And
+once more in session 40 (the RBF's tail factorised once, with column pivots, and Q^T G Q formed
+as one block reflector): `compare` against the tools of 482e8c1's fitting code, 27 outputs
+changed, every RBF calibration and evaluation within 2.3e-7 relative (the dense table's RBF, 1e-12
+or less on the others) and the RBF's "condition number about" line (an estimate from the
+Cholesky factor's 1-norm, which depends on the basis of the tail's null space: 103.9 -> 93.9 on
+the CAVE); every `--model auto` table the same byte for byte. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

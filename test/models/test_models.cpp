@@ -12,6 +12,7 @@
 #include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
 #include "emtc/io/calibration_yaml.hpp"
+#include "emtc/numerics/block_reflector.hpp"
 #include "emtc/sim/scenarios.hpp"
 #include "test_support.hpp"
 
@@ -88,6 +89,37 @@ TEST(LeastSquares, TheQrOfRowsBelowATriangleIsTheQrOfTheWholeStack) {
     const Eigen::MatrixXd x = rr.triangularView<Eigen::Upper>().solve(r.rightCols(2));
     const Eigen::MatrixXd x_full = stack.leftCols(n).householderQr().solve(stack.rightCols(2));
     EXPECT_LT((x - x_full).norm(), 1e-12 * x_full.norm()) << n << " " << m;
+  }
+}
+
+TEST(BlockReflector, IsTheQrsReflectorsAndItsTwoSidedProductIsThemAppliedOneAtATime) {
+  // I - V T V^T equals Eigen's Householder sequence, and the lower triangle of Q^T G Q equals
+  // that of the reflectors applied on both sides one at a time, to 1e-12 of |G|; the strictly
+  // upper triangle is left as it was. Pivoted and plain QR, one to ten reflectors.
+  std::mt19937 rng(33);
+  std::normal_distribution<double> g(0, 1);
+  for (const auto& [m, p] : {std::pair<int, int>{5, 1}, {7, 4}, {60, 4}, {200, 10}}) {
+    Eigen::MatrixXd a(m, p), s(m, m);
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < p; ++j) a(i, j) = g(rng);
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j <= i; ++j) s(i, j) = s(j, i) = g(rng);
+    const Eigen::HouseholderQR<Eigen::MatrixXd> plain(a);
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> pivoted(a);
+    const std::pair<Eigen::MatrixXd, BlockReflector> cases[] = {
+        {Eigen::MatrixXd(plain.householderQ()), BlockReflector(plain.matrixQR(), plain.hCoeffs())},
+        {Eigen::MatrixXd(pivoted.householderQ()), BlockReflector(pivoted.matrixQR(), pivoted.hCoeffs())}};
+    for (const auto& [q, block] : cases) {
+      const Eigen::MatrixXd q_block = Eigen::MatrixXd::Identity(m, m) - block.v * block.t * block.v.transpose();
+      EXPECT_LT((q_block - q).cwiseAbs().maxCoeff(), 1e-13) << m << " " << p;
+      const Eigen::MatrixXd want = q.transpose() * s * q;
+      Eigen::MatrixXd got = s;
+      block.transformSymmetricLower(got);
+      const Eigen::MatrixXd lower_error = (got - want).triangularView<Eigen::Lower>();
+      EXPECT_LT(lower_error.cwiseAbs().maxCoeff(), 1e-12 * s.norm()) << m << " " << p;
+      const Eigen::MatrixXd upper_change = (got - s).triangularView<Eigen::StrictlyUpper>();
+      EXPECT_EQ(upper_change.cwiseAbs().maxCoeff(), 0.0) << m << " " << p;
+    }
   }
 }
 

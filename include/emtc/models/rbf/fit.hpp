@@ -10,6 +10,7 @@
 
 #include "emtc/models/common.hpp"
 #include "emtc/models/rbf/field.hpp"
+#include "emtc/numerics/block_reflector.hpp"
 
 namespace emtc {
 
@@ -85,12 +86,12 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
   // covers), so one Cholesky of m - p unknowns does what the saddle point's LU does at twice the
   // flops. Then R1 c = Q1^T (b - G w) = (Q^T b)_1 - (Q^T G Q)_12 z. Smoothing can make r's
   // system indefinite: then, or for any other failed Cholesky, the LU of the whole saddle point.
+  // With the tail's column pivots Pi, P Pi = Q [R1; 0], so R1 Pi^T c takes R1 c's place.
   {
-    const Eigen::HouseholderQR<Matrix> tail_factor(pm);
-    const auto q = tail_factor.householderQ();
+    const auto q = tail_qr.householderQ();
     Matrix g = kernelMatrix();
-    g.applyOnTheLeft(q.transpose());
-    g.applyOnTheRight(q);
+    // Q^T G Q's lower triangle, as one block reflector: two passes over G, not eight.
+    BlockReflector(tail_qr.matrixQR(), tail_qr.hCoeffs()).transformSymmetricLower(g);
     const double sign = spec.kernel == RbfKernel::Linear ? -1 : 1;
     Eigen::Ref<Matrix> reduced = g.bottomRightCorner(m - p, m - p);
     reduced *= sign;
@@ -103,8 +104,10 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
       w.bottomRows(m - p) = z;
       w.applyOnTheLeft(q);
       x.topRows(m) = w;
-      x.bottomRows(p) = tail_factor.matrixQR().topLeftCorner(p, p).template triangularView<Eigen::Upper>().solve(
-          qb.topRows(p) - g.topRightCorner(p, m - p) * z);
+      // (Q^T G Q)_12 is the transpose of the lower triangle's (Q^T G Q)_21.
+      const Matrix tail_rhs = qb.topRows(p) - g.bottomLeftCorner(m - p, p).transpose() * z;
+      x.bottomRows(p) =
+          tail_qr.colsPermutation() * tail_qr.matrixQR().topLeftCorner(p, p).template triangularView<Eigen::Upper>().solve(tail_rhs);
       rcond = llt.rcond();
     }
   }
