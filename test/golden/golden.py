@@ -43,7 +43,10 @@ as one block reflector): `compare` against the tools of 482e8c1's fitting code, 
 changed, every RBF calibration and evaluation within 2.3e-7 relative (the dense table's RBF, 1e-12
 or less on the others) and the RBF's "condition number about" line (an estimate from the
 Cholesky factor's 1-norm, which depends on the basis of the tail's null space: 103.9 -> 93.9 on
-the CAVE); every `--model auto` table the same byte for byte. By
+the CAVE); every `--model auto` table the same byte for byte. Then the grid's row-by-row QR in
+panels of 32 columns, each applied as a block reflector: 20 outputs changed (the grid and
+`--model auto` calibrations and their evaluations), every calibration within 1e-9 relative and
+every evaluation within 2.3e-10; no text output changed. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <tuple>
 
 #include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
@@ -70,25 +71,30 @@ TEST(GridModel, RefusesMoreNodesThanTheStationsAndSmoothingDetermine) {
 }
 
 TEST(LeastSquares, TheQrOfRowsBelowATriangleIsTheQrOfTheWholeStack) {
-  // R^T R of the stack equals [T; A]^T [T; A], and the solution equals a full QR's, to 1e-12.
+  // R^T R of the stack equals [T; A]^T [T; A], and the solution equals a full QR's, to 1e-12:
+  // dense rows, and rows that start at a random column (as a grid's stencils do), so that rows
+  // join inside and between the panels of 32 columns.
   std::mt19937 rng(31);
   std::normal_distribution<double> g(0, 1);
-  for (const auto& [n, m] : {std::pair<int, int>{5, 3}, {40, 12}, {40, 90}}) {
+  for (const auto& [n, m, staggered] :
+       {std::tuple<int, int, bool>{5, 3, false}, {40, 12, false}, {40, 90, false}, {100, 150, true}, {70, 40, true}}) {
     Eigen::MatrixXd t = Eigen::MatrixXd::Zero(n, n + 2), a(m, n + 2);
     for (int i = 0; i < n; ++i)
       for (int j = i; j < n; ++j) t(i, j) = g(rng);
     t.rightCols(2).setZero();  // a penalty's targets
-    for (int i = 0; i < m; ++i)
-      for (int j = 0; j < n + 2; ++j) a(i, j) = g(rng);
+    for (int i = 0; i < m; ++i) {
+      const int start = staggered ? int(rng() % unsigned(n)) : 0;
+      for (int j = 0; j < n + 2; ++j) a(i, j) = j < start ? 0.0 : g(rng);
+    }
     const Eigen::MatrixXd r = qrOfRowsBelowTriangle<double>(t, a);
     Eigen::MatrixXd stack(n + m, n + 2);
     stack << t, a;
     const Eigen::MatrixXd rr = r.leftCols(n).triangularView<Eigen::Upper>();
     const Eigen::MatrixXd want = stack.leftCols(n).transpose() * stack.leftCols(n);
-    EXPECT_LT((rr.transpose() * rr - want).norm(), 1e-12 * want.norm()) << n << " " << m;
+    EXPECT_LT((rr.transpose() * rr - want).norm(), 1e-12 * want.norm()) << n << " " << m << " " << staggered;
     const Eigen::MatrixXd x = rr.triangularView<Eigen::Upper>().solve(r.rightCols(2));
     const Eigen::MatrixXd x_full = stack.leftCols(n).householderQr().solve(stack.rightCols(2));
-    EXPECT_LT((x - x_full).norm(), 1e-12 * x_full.norm()) << n << " " << m;
+    EXPECT_LT((x - x_full).norm(), 1e-12 * x_full.norm()) << n << " " << m << " " << staggered;
   }
 }
 
@@ -106,9 +112,9 @@ TEST(BlockReflector, IsTheQrsReflectorsAndItsTwoSidedProductIsThemAppliedOneAtAT
       for (int j = 0; j <= i; ++j) s(i, j) = s(j, i) = g(rng);
     const Eigen::HouseholderQR<Eigen::MatrixXd> plain(a);
     const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> pivoted(a);
-    const std::pair<Eigen::MatrixXd, BlockReflector> cases[] = {
-        {Eigen::MatrixXd(plain.householderQ()), BlockReflector(plain.matrixQR(), plain.hCoeffs())},
-        {Eigen::MatrixXd(pivoted.householderQ()), BlockReflector(pivoted.matrixQR(), pivoted.hCoeffs())}};
+    const std::pair<Eigen::MatrixXd, BlockReflectord> cases[] = {
+        {Eigen::MatrixXd(plain.householderQ()), BlockReflectord(plain.matrixQR(), plain.hCoeffs())},
+        {Eigen::MatrixXd(pivoted.householderQ()), BlockReflectord(pivoted.matrixQR(), pivoted.hCoeffs())}};
     for (const auto& [q, block] : cases) {
       const Eigen::MatrixXd q_block = Eigen::MatrixXd::Identity(m, m) - block.v * block.t * block.v.transpose();
       EXPECT_LT((q_block - q).cwiseAbs().maxCoeff(), 1e-13) << m << " " << p;

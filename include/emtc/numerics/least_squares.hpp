@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "emtc/core/error.hpp"
+#include "emtc/numerics/block_reflector.hpp"
 
 namespace emtc {
 
@@ -27,16 +28,19 @@ struct LeastSquaresReport {
 };
 
 /// The QR of a stacked system [T; A] whose top block T (n x w, w >= n) is already upper
-/// triangular in its first n columns, as a penalty's factor reused across fits is: one Householder
-/// reflector per column j, on T's row j and only the rows of A that reach column j (A's rows taken
-/// in the order of their first nonzero: a sparse row joins at its first column and fills in from
-/// there), so a sparse A costs far less than the O((m + n) w n) of a QR of the whole stack; the
-/// reflectors are the same (a zero entry gives a zero in the Householder vector). Returns
-/// [R | Q^T B] (n x w) for the augmented [A | B].
+/// triangular in its first n columns, as a penalty's factor reused across fits is. Column j's
+/// reflector acts on T's row j and only the rows of A that reach column j (A's rows taken in the
+/// order of their first nonzero: a sparse row joins at its first column and fills in from there),
+/// so a sparse A costs far less than the O((m + n) w n) of a QR of the whole stack; T's rows below
+/// j are zero in column j, so leaving them out changes no reflector. The columns are reduced in
+/// panels of kPanel: a panel's reflectors by Householder QR of its columns alone, then applied to
+/// the columns right of it as one block reflector (matrix products, not one pass per column).
+/// Returns [R | Q^T B] (n x w) for the augmented [A | B].
 template <typename Scalar>
 Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> qrOfRowsBelowTriangle(Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> top,
                                                                             const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& rows) {
   using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  constexpr Eigen::Index kPanel = 32;
   const Eigen::Index n = top.rows(), w = top.cols(), m = rows.rows();
   std::vector<std::pair<Eigen::Index, Eigen::Index>> first(static_cast<std::size_t>(m));  // (first nonzero column, row)
   for (Eigen::Index i = 0; i < m; ++i) {
@@ -45,20 +49,21 @@ Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic> qrOfRowsBelowTriangle(Eige
     first[std::size_t(i)] = {c, i};
   }
   std::sort(first.begin(), first.end());  // the row index breaks ties: the order is stable
-  Matrix work(m + 1, w);  // row 0: T's row j while column j is reduced; below: A's rows, by first column
-  for (Eigen::Index i = 0; i < m; ++i) work.row(i + 1) = rows.row(first[std::size_t(i)].second);
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1> essential(m), space(w);
-  Eigen::Index active = 0;  // A's rows that reach column j
-  for (Eigen::Index j = 0; j < n; ++j) {
-    while (active < m && first[std::size_t(active)].first <= j) ++active;
-    work.row(0).tail(w - j) = top.row(j).tail(w - j);  // T's rows below j are zero in column j
-    Scalar tau, beta;
-    auto essential_part = essential.head(active);
-    work.col(j).head(active + 1).makeHouseholder(essential_part, tau, beta);
-    work.block(0, j + 1, active + 1, w - j - 1).applyHouseholderOnTheLeft(essential_part, tau, space.data());
-    work(0, j) = beta;
-    work.col(j).segment(1, active).setZero();
-    top.row(j).tail(w - j) = work.row(0).tail(w - j);
+  Matrix work(m, w);  // A's rows, by first column
+  for (Eigen::Index i = 0; i < m; ++i) work.row(i) = rows.row(first[std::size_t(i)].second);
+  Eigen::Index active = 0;  // A's rows that reach the panel
+  for (Eigen::Index j0 = 0; j0 < n; j0 += kPanel) {
+    const Eigen::Index j1 = std::min(n, j0 + kPanel), nb = j1 - j0, right = w - j1;
+    while (active < m && first[std::size_t(active)].first < j1) ++active;
+    // The panel's columns of T's rows j0..j1 (upper triangular) over those of A's active rows.
+    Matrix panel(nb + active, nb);
+    panel.topRows(nb) = top.block(j0, j0, nb, nb);
+    panel.bottomRows(active) = work.block(0, j0, active, nb);
+    const Eigen::HouseholderQR<Matrix> qr(panel);
+    top.block(j0, j0, nb, nb) = qr.matrixQR().topRows(nb).template triangularView<Eigen::Upper>();
+    if (right > 0) {
+      BlockReflector<Scalar>(qr.matrixQR(), qr.hCoeffs()).applyTransposeOnTheLeft(top.block(j0, j1, nb, right), work.block(0, j1, active, right));
+    }
   }
   return top;
 }

@@ -91,7 +91,7 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
     const auto q = tail_qr.householderQ();
     Matrix g = kernelMatrix();
     // Q^T G Q's lower triangle, as one block reflector: two passes over G, not eight.
-    BlockReflector(tail_qr.matrixQR(), tail_qr.hCoeffs()).transformSymmetricLower(g);
+    BlockReflectord(tail_qr.matrixQR(), tail_qr.hCoeffs()).transformSymmetricLower(g);
     const double sign = spec.kernel == RbfKernel::Linear ? -1 : 1;
     Eigen::Ref<Matrix> reduced = g.bottomRightCorner(m - p, m - p);
     reduced *= sign;
