@@ -505,8 +505,8 @@ struct CountingTracker : sim::DipoleTrackerd {
   }
 };
 
-/// Newton as a user would write it without emtc: 30 full steps, invert()'s finite-difference
-/// Jacobian and step cap, no cut.
+/// Newton as a user would write it without emtc: 30 full steps, a central-difference Jacobian at
+/// every step, invert()'s step cap, no cut.
 template <typename Forward>
 bool plainNewton(const Forward& f, const Eigen::Vector3d& measured, const Eigen::Vector3d& transmitter, double tol, Eigen::Vector3d* truth) {
   if (!f.reportable(measured)) return false;
@@ -529,7 +529,7 @@ bool plainNewton(const Forward& f, const Eigen::Vector3d& measured, const Eigen:
 
 }  // namespace
 
-TEST(PhysicsModel, NewtonCutWhereItCyclesGivesPlainNewtonsAnswerAtEveryNodeOfALatticeGrownPastTheVolumeInFewerSolves) {
+TEST(PhysicsModel, TheInverseSolvesWhatPlainNewtonSolvesInsideTheVolumeAndNearlyAllBeyondItInUnderHalfItsSolves) {
   // The bundled CAVE's fitted metal (test/data/v1/cave_physics.yaml: four dipoles, two planes),
   // a 12^3 lattice over its volume grown by half on every side as the tabulation grows it, where
   // many nodes are beyond what any true position reports.
@@ -546,7 +546,7 @@ TEST(PhysicsModel, NewtonCutWhereItCyclesGivesPlainNewtonsAnswerAtEveryNodeOfALa
   const Eigen::Vector3d lo(-3.9091799659551993, 1.654983253394426, -4.20495786422462), hi(3.910242454771432, 7.9843322243163435, 5.231947126577099);
   const double tol = 1e-10 * (hi - lo).norm();
   long plain_solves = 0, cut_solves = 0;
-  int solved = 0, unsolved = 0;
+  int solved = 0, unsolved = 0, other_root = 0, extra = 0, lost = 0;
   const int n = 12;
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
@@ -561,18 +561,29 @@ TEST(PhysicsModel, NewtonCutWhereItCyclesGivesPlainNewtonsAnswerAtEveryNodeOfALa
         g_position_solves = 0;
         const bool cut = f.invert(m, m, &got, &e, tol);
         cut_solves += g_position_solves;  // (measure() of the error rotation solves inside the base tracker: not counted)
-        ASSERT_EQ(cut, plain) << m.transpose();
-        if (plain) {
-          EXPECT_EQ(got, want) << m.transpose();  // the same steps, bit for bit
+        // Inside the volume the same nodes solved, at the same root to the tolerance (both stop
+        // within it of the root, and the map's Jacobian is near the identity there). Past it,
+        // where the metal folds the map, the two take different paths from the same start: a
+        // few nodes have a second root, and either may find one where the other does not.
+        const bool inside = (m.array() >= lo.array()).all() && (m.array() <= hi.array()).all();
+        if (inside) ASSERT_EQ(cut, plain) << m.transpose();
+        if (cut) EXPECT_LT((f.measurePosition(got) - m).norm(), tol) << m.transpose();
+        if (cut && !plain) ++extra;
+        if (plain && !cut) ++lost;
+        if (plain && cut) {
+          if (inside) EXPECT_LT((got - want).norm(), 10 * tol) << m.transpose();
+          else if ((got - want).norm() > 10 * tol) ++other_root;
           ++solved;
-        } else if (f.reportable(m)) {
+        } else if (f.reportable(m) && !cut && !plain) {
           ++unsolved;
         }
       }
   EXPECT_GT(solved, 500);
   EXPECT_GT(unsolved, 100);  // reportable, yet no true position reports them
-  EXPECT_LT(double(cut_solves), 0.85 * double(plain_solves)) << cut_solves << " of " << plain_solves;
-  std::printf("Newton over 12^3 nodes: %d solved, %d reportable but unsolved; %ld position solves, %ld without the cut\n", solved, unsolved,
+  EXPECT_LE(other_root + extra + lost, solved / 50);
+  EXPECT_LT(double(cut_solves), 0.5 * double(plain_solves)) << cut_solves << " of " << plain_solves;
+  std::printf("Newton-Broyden over 12^3 nodes: %d solved by both (%d past the volume at another root), %d by it alone, %d by plain Newton "
+              "alone, %d reportable but unsolved by both; %ld position solves, %ld by plain Newton\n", solved, other_root, extra, lost, unsolved,
               cut_solves, plain_solves);
 }
 

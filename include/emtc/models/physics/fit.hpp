@@ -128,12 +128,29 @@ Eigen::VectorXd physicsResiduals(const CalibrationTabled& table, const PhysicsPa
   return r;
 }
 
+/// When Levenberg-Marquardt stops: a step that lowers the cost by less than `relative_gain` of
+/// it (SciPy's default ftol 1e-8; MINPACK's lmdif1 uses 1.5e-8), or by less than
+/// `variance_share` of the residual variance s^2 = cost / (residuals - parameters). Near the
+/// optimum the excess cost in units of s^2 is the squared distance to it in standard errors, so
+/// a step below 1e-3 s^2 moves the parameters by about 0.03 of their own uncertainty.
+struct LmStop {
+  double relative_gain = 1e-8;
+  double variance_share = 0;
+};
+
+/// The stop of a refinement that only polishes a local optimum (the search's last joint fit,
+/// the folds' fits from the whole table's metal): past 1e-3 s^2 a step such a fit crawls along
+/// flat directions (on the CAVE 160 steps for 1.6e-5 of the cost, 0.1 of a standard error). Not
+/// the search's own fits: a start's early steps are small before they find a valley, and which
+/// start wins decides the metal.
+inline constexpr LmStop kPolishStop{1e-8, 1e-3};
+
 /// Levenberg-Marquardt: each step minimises |J d + r|^2 + mu |D d|^2 by QR of [J; sqrt(mu) D]
 /// (Marquardt's scaling D = column norms of J), never the normal equations.
 /// `free`: the indices of the packed parameters to move (empty: all), the rest held.
 template <typename Forward = PhysicsForward>
 double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, double rotation_weight, int iterations,
-                                 const PhysicsBounds& bounds, std::vector<long> free = {}) {
+                                 const PhysicsBounds& bounds, std::vector<long> free = {}, LmStop stop = {}) {
   Eigen::VectorXd x = packPhysics(*p, bounds);
   const PhysicsParameters shape = *p;
   Eigen::VectorXd r = physicsResiduals<Forward>(table, unpackPhysics(shape, x, bounds), rotation_weight);
@@ -172,16 +189,14 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
       for (long c = 0; c < n; ++c) xn[free[std::size_t(c)]] += step[c];
       const Eigen::VectorXd rn = physicsResiduals<Forward>(table, unpackPhysics(shape, xn, bounds), rotation_weight);
       if (rn.squaredNorm() < cost) {
-        const double gain = (cost - rn.squaredNorm()) / cost;
+        const double gain = cost - rn.squaredNorm();
+        const double variance = cost / double(std::max<long>(1, r.size() - x.size()));
         x = xn;
         r = rn;
         cost = rn.squaredNorm();
         mu = std::max(1e-9, mu / 4);
         improved = true;
-        // Converged below SciPy's default ftol (1e-8; MINPACK's lmdif1 uses 1.5e-8): past it the fit
-        // crawls along flat directions (1e-8 a step for 160 steps on the CAVE, the RMS the same to
-        // six digits).
-        if (gain < 1e-8) it = iterations;
+        if (gain < stop.relative_gain * (cost + gain) || gain < stop.variance_share * variance) it = iterations;
       } else {
         mu *= 8;
       }
@@ -276,7 +291,7 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
 
   double cost = 0;
   if (po.start) {
-    cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, po.iterations, bounds);
+    cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, po.iterations, bounds, {}, physics_detail::kPolishStop);
   } else {
     // Planes normal to the hemisphere axis: each new plane starts at several offsets (beyond the
     // stations, behind the transmitter), the best fit kept.
@@ -326,7 +341,7 @@ FitResult<double> fitPhysics(const CalibrationTabled& table, const PhysicsSpec& 
       if (!physics_detail::keepBestStart<Forward>(fitted_on, tries, rotation_weight, po.iterations, bounds, {at, at + 1, at + 2, at + 3}, &p, &cost)) break;  // another dipole explains nothing more
     }
     // A last joint refinement of everything.
-    cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds);
+    cost = physics_detail::levenbergMarquardt<Forward>(fitted_on, &p, rotation_weight, 2 * po.iterations, bounds, {}, physics_detail::kPolishStop);
   }
   p.rms_residual = std::sqrt(cost / double(per * long(fitted_on.size())));
   // Position only (rotation none): the tabulated rotations are zero, the volume's cap too.

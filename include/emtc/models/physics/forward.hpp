@@ -64,8 +64,20 @@ class BasicPhysicsForward {
     return p_.transmitter_orientation * tracker_.solvePosition(coupling(local(truth))) + p_.transmitter_position;
   }
 
-  /// The reported position's Jacobian at true position `x` (table frame), by central
-  /// differences of step h: six position solves.
+  /// The reported position's Jacobian at true position `x` (table frame), by forward
+  /// differences of step h from `at_x`, the reported position there: three position solves,
+  /// accurate to about h, which a root-finder's steps do not need better.
+  Eigen::Matrix3d positionJacobian(const Eigen::Vector3d& x, const Eigen::Vector3d& at_x, double h) const {
+    Eigen::Matrix3d j;
+    for (int a = 0; a < 3; ++a) {
+      Eigen::Vector3d xp = x;
+      xp[a] += h;
+      j.col(a) = (measurePosition(xp) - at_x) / (xp[a] - x[a]);
+    }
+    return j;
+  }
+
+  /// The same by central differences of step h: six position solves.
   Eigen::Matrix3d positionJacobian(const Eigen::Vector3d& x, double h) const {
     Eigen::Matrix3d j;
     for (int a = 0; a < 3; ++a) {
@@ -84,20 +96,28 @@ class BasicPhysicsForward {
     return local.dot(p_.hemisphere) >= -1e-12 * local.norm();
   }
 
-  /// The true position whose reported position is `measured` (Newton on 3 unknowns with a
-  /// finite-difference Jacobian, warm-started at `start`), and the error rotation there.
-  /// False when Newton does not converge in 30 steps, as soon as it cycles, and at once where
-  /// no position is reported.
+  /// The true position whose reported position is `measured` (Newton on 3 unknowns, warm-started
+  /// at `start`, Broyden's secant updates where it converges), and the error rotation there.
+  /// Far from the root each step is Newton's with a forward-difference Jacobian (three position
+  /// solves); once a step has halved the residual, the next Jacobian is Broyden's rank-one update
+  /// of the last (no solve), kept while each step halves it again and replaced by Newton's step
+  /// from the same point as soon as one does not. So the global phase is Newton's (a secant model
+  /// far from the root wanders off where Newton finds it) and the local phase superlinear at a
+  /// quarter of the solves. False when it does not converge in 30 steps, as soon as it cycles, and
+  /// at once where no position is reported.
   bool invert(const Eigen::Vector3d& measured, const Eigen::Vector3d& start, Eigen::Vector3d* truth,
               Eigen::Quaterniond* error_rotation, double tolerance) const {
-    // Behind the plane Newton can only fail, after all its iterations: a third of the nodes of
-    // a typical lattice (grown past the volume), most of the time of tabulating one.
+    // Behind the plane the solve can only fail, after all its steps: a third of the nodes of a
+    // typical lattice (grown past the volume), most of the time of tabulating one.
     if (!reportable(measured)) return false;
     Eigen::Vector3d x = start;
     const double scale = std::max(1e-9, (measured - p_.transmitter_position).norm());
+    const double h = 1e-6 * scale;
+    Eigen::Vector3d f = measurePosition(x) - measured;
+    Eigen::Matrix3d jacobian;
+    bool secant = false;  // the Jacobian is Broyden's update, after a step that halved the residual
     std::array<Eigen::Vector3d, 4> last;  // the last four iterates, x_{it-1} at last[(it-1) % 4]
     for (int it = 0; it < 30; ++it) {
-      const Eigen::Vector3d f = measurePosition(x) - measured;
       if (!f.allFinite()) return false;
       if (f.norm() < tolerance) {
         Posed t;
@@ -118,11 +138,24 @@ class BasicPhysicsForward {
           if ((x - last[std::size_t(it - period) % 4]).norm() < 1e-4 * stride) return false;
       }
       last[std::size_t(it) % 4] = x;
-      Eigen::Vector3d step = positionJacobian(x, 1e-6 * scale).colPivHouseholderQr().solve(-f);
+      Eigen::Vector3d step, fn;
+      auto take = [&] {
+        step = jacobian.colPivHouseholderQr().solve(-f);
+        const double cap = 0.25 * scale;  // no jumps through the transmitter
+        if (step.norm() > cap) step *= cap / step.norm();
+        fn = measurePosition(x + step) - measured;
+      };
+      if (!secant) jacobian = positionJacobian(x, f + measured, h);
+      take();
+      if (secant && !(fn.norm() < 0.5 * f.norm())) {  // the secant model no longer holds: Newton's step
+        jacobian = positionJacobian(x, f + measured, h);
+        take();
+      }
       if (!step.allFinite()) return false;
-      const double cap = 0.25 * scale;  // no jumps through the transmitter
-      if (step.norm() > cap) step *= cap / step.norm();
+      secant = fn.norm() < 0.5 * f.norm();
+      jacobian += ((fn - f) - jacobian * step) * (step.transpose() / step.squaredNorm());  // Broyden: J s = df
       x += step;
+      f = fn;
     }
     return false;
   }
