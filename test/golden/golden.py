@@ -46,7 +46,13 @@ Cholesky factor's 1-norm, which depends on the basis of the tail's null space: 1
 the CAVE); every `--model auto` table the same byte for byte. Then the grid's row-by-row QR in
 panels of 32 columns, each applied as a block reflector: 20 outputs changed (the grid and
 `--model auto` calibrations and their evaluations), every calibration within 1e-9 relative and
-every evaluation within 2.3e-10; no text output changed. By
+every evaluation within 2.3e-10; no text output changed. And once more in session 41 (the physics
+fit's polishing fits stop at 1e-3 of the residual variance a step, its starts by successive
+halving, its inverse by Newton-Broyden, its polar iteration stopped one step sooner): exactly the
+16 outputs that fit the physics model changed (its rows of the `--model auto` tables and the
+standard errors paired against the chosen model, the calibrations chosen beside it, the Aurora
+ensemble's weights 0.72 / 0.13 / 0.16 -> 0.72 / 0.19 / 0.092 of the same members, the bundled
+table's physics fit, whose evaluation is the same to four digits); every model choice the same. By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

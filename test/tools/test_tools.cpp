@@ -463,7 +463,11 @@ TEST_F(Tools, FormatOneCalibrationsEvaluateAsAtF85cff0) {
     std::ifstream in(v1 + ".eval.json");
     std::stringstream want;
     want << in.rdbuf();
-    expectSameButRounding(e.out, want.str(), 1e-9, name);
+    // A format-1 physics file is tabulated when read: its lattice holds roots the inverse finds
+    // to 1e-10 of the volume's diagonal (about 1.3e-9 ft here), so two root-finders (Newton then,
+    // Newton-Broyden since session 41) agree to a few times that, not to the correction's rounding.
+    const double rel = std::string(name) == "cave_physics" ? 1e-8 : 1e-9;
+    expectSameButRounding(e.out, want.str(), rel, name);
   }
 }
 

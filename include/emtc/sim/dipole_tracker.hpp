@@ -151,7 +151,7 @@ class DipoleTracker {
 
   /// The rotation nearest to `a` (Frobenius) as its orthogonal polar factor, by Newton's iteration
   /// X <- (X + X^-T) / 2: quadratic for det(a) > 0, a few 3x3 inverses (about 3 times faster than
-  /// an SVD, the same to about 1e-13). False, for an SVD to do it, when det(a) <= 0 (the nearest
+  /// an SVD, the same to about 1e-14). False, for an SVD to do it, when det(a) <= 0 (the nearest
   /// rotation is then not the polar factor) or Newton has not converged in 30 steps.
   static bool polarByNewton(const M3& a, M3* rotation) {
     if (!(a.determinant() > Scalar(0))) return false;
@@ -161,7 +161,9 @@ class DipoleTracker {
       const Scalar change = (next - x).cwiseAbs().maxCoeff();
       x = next;
       if (!x.allFinite()) return false;
-      if (change < Scalar(64) * std::numeric_limits<Scalar>::epsilon()) {
+      // Quadratic: a step that changed x by d leaves an error of about d^2 / 2, so once d is below
+      // the square root of 64 eps this step's x is as exact as the next one's would be.
+      if (change < std::sqrt(Scalar(64) * std::numeric_limits<Scalar>::epsilon())) {
         *rotation = x;
         return true;
       }

@@ -138,11 +138,11 @@ struct LmStop {
   double variance_share = 0;
 };
 
-/// The stop of a refinement that only polishes a local optimum (the search's last joint fit,
-/// the folds' fits from the whole table's metal): past 1e-3 s^2 a step such a fit crawls along
-/// flat directions (on the CAVE 160 steps for 1.6e-5 of the cost, 0.1 of a standard error). Not
-/// the search's own fits: a start's early steps are small before they find a valley, and which
-/// start wins decides the metal.
+/// The stop of a refinement that polishes a local optimum (the joint fits of a stage's two best
+/// starts, the search's last joint fit, the folds' fits from the whole table's metal): past 1e-3
+/// s^2 a step such a fit crawls along flat directions (on the CAVE 160 steps for 1.6e-5 of the
+/// cost, 0.1 of a standard error). Not the stagewise starts' fits: a start's early steps are small
+/// before it finds a valley.
 inline constexpr LmStop kPolishStop{1e-8, 1e-3};
 
 /// Levenberg-Marquardt: each step minimises |J d + r|^2 + mu |D d|^2 by QR of [J; sqrt(mu) D]
@@ -210,18 +210,26 @@ double levenbergMarquardt(const CalibrationTabled& table, PhysicsParameters* p, 
 /// Fits every start (on all cores) and keeps the best in *p if it lowers *cost by at least 1%.
 /// Stagewise, as in forward selection: each start moves only its new element's parameters
 /// (`added`, packed indices), the others held, which costs a fifth of a joint fit once a few
-/// elements are in; the two best starts are then refined jointly and the better kept.
+/// elements are in; by successive halving (every start for an eighth of the steps, the better
+/// half for the rest: most starts fall into a poor valley at once); the two best starts are then
+/// refined jointly, to the polishing stop, and the better kept.
 template <typename Forward = PhysicsForward>
 bool keepBestStart(const CalibrationTabled& table, std::vector<PhysicsParameters>& tries, double rotation_weight,
                           int iterations, const PhysicsBounds& bounds, const std::vector<long>& added, PhysicsParameters* p, double* cost) {
   std::vector<double> costs(tries.size());
-  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, iterations, bounds, added); });
   std::vector<std::size_t> order(tries.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   // Ties by index, as a stable sort (whose temporary buffer clang's ASan takes for a mismatched free).
-  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b] || (costs[a] == costs[b] && a < b); });
+  auto rank = [&] { std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b] || (costs[a] == costs[b] && a < b); }); };
+  // Successive halving: every start for an eighth of the steps, then the better half for the rest.
+  const int first = std::max(5, iterations / 8);
+  parallelFor(tries.size(), [&](std::size_t i) { costs[i] = levenbergMarquardt<Forward>(table, &tries[i], rotation_weight, first, bounds, added); });
+  rank();
+  order.resize((order.size() + 1) / 2);
+  parallelFor(order.size(), [&](std::size_t i) { costs[order[i]] = levenbergMarquardt<Forward>(table, &tries[order[i]], rotation_weight, iterations - first, bounds, added); });
+  rank();
   order.resize(std::min<std::size_t>(2, order.size()));
-  parallelFor(order.size(), [&](std::size_t i) { costs[order[i]] = levenbergMarquardt<Forward>(table, &tries[order[i]], rotation_weight, iterations, bounds); });
+  parallelFor(order.size(), [&](std::size_t i) { costs[order[i]] = levenbergMarquardt<Forward>(table, &tries[order[i]], rotation_weight, iterations, bounds, {}, kPolishStop); });
   const std::size_t best = *std::min_element(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return costs[a] < costs[b]; });
   if (!(costs[best] < 0.99 * *cost)) return false;
   *p = tries[best];

@@ -171,7 +171,13 @@ class BasicPhysicsForward {
   /// The coupling with the metal at x (transmitter frame): the simulator's, summed in its order.
   Eigen::Matrix3d coupling(const Eigen::Vector3d& x) const {
     Eigen::Matrix3d f = tracker_.freeCoupling(x);
-    for (const Source& s : sources_) f.noalias() += sim::dipoleKernel<double>(x - s.at) * s.moment;
+    for (const Source& s : sources_) {
+      // D(r) M = (3 r (r^T M) / |r|^2 - M) / |r|^3, without forming D: half the multiplications.
+      const Eigen::Vector3d r = x - s.at;
+      const double n2 = r.squaredNorm();
+      const double inv3 = 1 / (n2 * std::sqrt(n2));
+      f.noalias() += ((3 * inv3 / n2) * r) * (r.transpose() * s.moment) - inv3 * s.moment;
+    }
     return f;
   }
 
