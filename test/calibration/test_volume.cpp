@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <random>
+#include <thread>
 
 #include "emtc/calibration/volume.hpp"
 #include "emtc/numerics/convex_hull.hpp"
@@ -98,4 +99,34 @@ TEST(Volume, TheInscribedBallShortcutGivesWhatEveryFacetGives) {
   EXPECT_LT(v.inner_radius2, 0);
   EXPECT_FALSE(v.contains(Eigen::Vector3d(0, 5, 0)));
   EXPECT_TRUE(v.contains(Eigen::Vector3d(-2, 5, 0)));
+}
+
+// The hull cache that selection shares over its candidates' fold fits: each distinct point set's
+// hull is made once, is exactly convexHullPlanes' for those points, and a point set that differs
+// in one coordinate's last bit, in order or in count is another set, with its own hull.
+TEST(Volume, TheHullCacheGivesEachPointSetExactlyItsOwnHullAndMakesItOnce) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Vector3d> a(300);
+  for (auto& p : a) p = Eigen::Vector3d(u(rng), u(rng), u(rng));
+  std::vector<Eigen::Vector3d> nudged = a, reordered = a, fewer(a.begin(), a.end() - 1);
+  nudged[17].x() = std::nextafter(nudged[17].x(), 2.0);
+  std::swap(reordered[0], reordered[1]);
+  // A point moved out: its hull differs from a's, so a stale hit would show.
+  std::vector<Eigen::Vector3d> moved = a;
+  moved[5] = Eigen::Vector3d(3, 0, 0);
+  HullCache cache;
+  std::vector<std::vector<Eigen::Vector4d>> got(8);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 8; ++t) threads.emplace_back([&, t] { got[std::size_t(t)] = cache.planes(a); });
+  for (auto& t : threads) t.join();
+  const std::vector<Eigen::Vector4d> want = convexHullPlanes(a);
+  ASSERT_FALSE(want.empty());
+  for (const auto& g : got) EXPECT_EQ(g, want);
+  EXPECT_EQ(cache.size(), 1u);
+  for (const auto* other : {&nudged, &reordered, &fewer, &moved}) EXPECT_EQ(cache.planes(*other), convexHullPlanes(*other));
+  EXPECT_EQ(cache.size(), 5u);
+  EXPECT_NE(cache.planes(moved), want);
+  EXPECT_EQ(cache.planes(a), want);
+  EXPECT_EQ(cache.size(), 5u);
 }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
 
 #include "emtc/core/random.hpp"
@@ -165,6 +166,9 @@ TEST(CrossValidation, HeldOutErrorsOnAllCoresAreTheFoldBySplitSumsBitForBitAndAn
   const CalibrationTabled table = quadraticTable(60);
   const std::vector<std::vector<int>> splits = selectionFolds(table, SelectionOptions{});
   ASSERT_EQ(splits.size(), 2u);
+  // Selection's hull cache, shared by both models as fitSelected shares it: the same bits.
+  FitOptions cached;
+  cached.hulls = std::make_shared<HullCache>();
   for (const ModelSpec& spec : {ModelSpec(PolynomialSpec{2}), ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3})}) {
     // The reference: each split's folds refitted in turn, a station's errors averaged over splits.
     std::vector<double> d(table.size(), 0), angle(table.size(), 0);
@@ -177,15 +181,19 @@ TEST(CrossValidation, HeldOutErrorsOnAllCoresAreTheFoldBySplitSumsBitForBitAndAn
             angle[i] += rotationAngle(c.orientation, table.stations[i].true_pose.orientation);
           }));
     }
-    for (bool parallel : {false, true}) {
-      const HeldOut h = heldOutErrors(table, spec, FitOptions{}, splits, parallel);
-      ASSERT_TRUE(h.fitted) << label(spec);
-      for (std::size_t i = 0; i < table.size(); ++i) {
-        EXPECT_EQ(h.d[i], d[i] / 2) << label(spec) << " station " << i << (parallel ? " parallel" : "");
-        EXPECT_EQ(h.angle[i], angle[i] / 2) << label(spec) << " station " << i;
+    for (bool parallel : {false, true})
+      for (const FitOptions& options : {FitOptions{}, cached}) {
+        const HeldOut h = heldOutErrors(table, spec, options, splits, parallel);
+        ASSERT_TRUE(h.fitted) << label(spec);
+        for (std::size_t i = 0; i < table.size(); ++i) {
+          EXPECT_EQ(h.d[i], d[i] / 2) << label(spec) << " station " << i << (parallel ? " parallel" : "") << (options.hulls ? " cached" : "");
+          EXPECT_EQ(h.angle[i], angle[i] / 2) << label(spec) << " station " << i;
+        }
       }
-    }
   }
+  std::size_t training_sets = 0;  // one hull per fold's training stations, whichever model and thread asked
+  for (const auto& fold : splits) training_sets += nonEmptyFolds(fold).size();
+  EXPECT_EQ(cached.hulls->size(), training_sets);
   // Order 7 has 120 terms: no fold of 60 stations can be fitted.
   for (bool parallel : {false, true}) {
     const HeldOut h = heldOutErrors(table, ModelSpec(PolynomialSpec{7}), FitOptions{}, splits, parallel);

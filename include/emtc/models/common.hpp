@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,9 @@ struct FitOptions {
   /// singular values (its condition). Cross-validation's fold fits leave them out: nothing reads
   /// them, and they cost a correction per training station and an SVD (the rank test stays).
   bool full_report = true;
+  /// Hulls already made (selection shares one cache over every candidate's fold fits, whose
+  /// stations are the same folds); null: each fit makes its own. The same planes either way.
+  std::shared_ptr<HullCache> hulls = nullptr;
 };
 
 /// Farthest-point sampling: `count` of the rows of u, the first nearest the centroid, each next
@@ -281,7 +285,7 @@ CalibratedVolume<Scalar> calibratedVolume(const CalibrationTable<Scalar>& table,
     max_dp = std::max(max_dp, std::sqrt(double(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])));
     max_dr = std::max(max_dr, std::sqrt(double(b[3] * b[3] + b[4] * b[4] + b[5] * b[5])));
   }
-  v.hull = convexHullPlanes(points);
+  v.hull = options.hulls ? options.hulls->planes(points) : convexHullPlanes(points);
   v.hull_center = (center / double(std::max<std::size_t>(1, table.size()))).template cast<Scalar>();
   v.margin = options.volume_margin;
   v.max_position_correction = max_dp * (1 + options.correction_headroom);

@@ -5,10 +5,14 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <numeric>
 #include <random>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -143,5 +147,60 @@ inline std::vector<Eigen::Vector4d> convexHullPlanes(const std::vector<Eigen::Ve
   }
   return planes;
 }
+
+/// Hulls already made, by their points bit for bit: cross-validation fits every candidate to the
+/// same folds, and each fit's calibrated volume needs the hull of its stations, the same for all
+/// of them (4% of a 1277-station `--model auto` when each fit made its own). Thread-safe; a new
+/// hull is made outside the lock, so two threads asking for the same one at once both make it
+/// (the same planes).
+class HullCache {
+ public:
+  /// convexHullPlanes(points), made once per distinct point set.
+  std::vector<Eigen::Vector4d> planes(const std::vector<Eigen::Vector3d>& points) {
+    const std::uint64_t key = fingerprint(points);
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const auto range = hulls_.equal_range(key);
+      for (auto it = range.first; it != range.second; ++it)
+        if (it->second.points == points) return it->second.planes;
+    }
+    Entry e{points, convexHullPlanes(points)};
+    std::vector<Eigen::Vector4d> out = e.planes;
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto range = hulls_.equal_range(key);
+    for (auto it = range.first; it != range.second; ++it)
+      if (it->second.points == points) return out;  // another thread made it meanwhile
+    hulls_.emplace(key, std::move(e));
+    return out;
+  }
+
+  /// Distinct point sets held.
+  std::size_t size() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return hulls_.size();
+  }
+
+ private:
+  struct Entry {
+    std::vector<Eigen::Vector3d> points;
+    std::vector<Eigen::Vector4d> planes;
+  };
+
+  /// FNV-1a over the coordinates' bits and the count (equal points: equal keys; a collision only
+  /// costs the comparison of the points).
+  static std::uint64_t fingerprint(const std::vector<Eigen::Vector3d>& points) {
+    std::uint64_t h = 1469598103934665603ull;
+    for (const auto& p : points)
+      for (int a = 0; a < 3; ++a) {
+        std::uint64_t bits;
+        std::memcpy(&bits, &p[a], sizeof bits);
+        h = (h ^ bits) * 1099511628211ull;
+      }
+    return h ^ std::uint64_t(points.size());
+  }
+
+  mutable std::mutex mutex_;
+  std::unordered_multimap<std::uint64_t, Entry> hulls_;
+};
 
 }  // namespace emtc

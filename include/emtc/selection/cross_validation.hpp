@@ -286,9 +286,12 @@ inline std::vector<double> simplexWeights(const std::vector<Eigen::MatrixXd>& p,
 /// order; none where it could not be fitted), so that a comparison need not refit them.
 template <typename Scalar>
 FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::vector<ModelSpec>& candidates,
-                              const FitOptions& options, const SelectionOptions& sel,
+                              const FitOptions& given, const SelectionOptions& sel,
                               std::vector<std::optional<Calibration<Scalar>>>* fitted = nullptr) {
-  checkTable(table, options.rotation);
+  checkTable(table, given.rotation);
+  // Every candidate is fitted to the same folds: their stations' hulls are made once.
+  FitOptions options = given;
+  if (!options.hulls) options.hulls = std::make_shared<HullCache>();
   if (candidates.empty()) throw FitError(table.source + ": no model can be fitted to " + std::to_string(table.size()) + " stations");
   const std::size_t n = candidates.size();
   // Every candidate on the whole table first: its cost decides whether it is cross-validated.
