@@ -348,6 +348,42 @@ BENCHMARK(BM_Fit)->ArgNames({"stations", "order"})
     ->Args({100, 5})->Args({10000, 5})->Args({1000000, 5})
     ->Unit(benchmark::kMillisecond)->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
+// --- the fits' dense factorisation ------------------------------------------------------------
+// The RBF's reduced system (the kernel matrix of the stations projected onto the tail's null
+// space) and the Gaussian process's correlation matrix are factorised by InPlaceCholesky; the
+// baseline is what a user of Eigen writes: LLT<Ref<MatrixXd>> in place, with its rcond. 1018 is
+// the reduced system of a dense 1277-station table's training fold (4/5 of it, less the tail).
+Eigen::MatrixXd choleskyCase(long n) {
+  std::mt19937 g(1);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd x(n, n + 3);
+  for (long i = 0; i < x.size(); ++i) x.data()[i] = normal(g);
+  Eigen::MatrixXd a = x * x.transpose() / double(n);
+  a.diagonal().array() += 1e-3;
+  return a;
+}
+template <bool Ours>
+void BM_Cholesky(benchmark::State& state) {
+  const Eigen::MatrixXd a = choleskyCase(state.range(0));
+  Eigen::MatrixXd work = a;
+  for (auto _ : state) {
+    state.PauseTiming();
+    work = a;
+    state.ResumeTiming();
+    double rcond;
+    if constexpr (Ours) {
+      const InPlaceCholesky c(work);
+      rcond = c.rcond();
+    } else {
+      const Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> c(work);
+      rcond = c.rcond();
+    }
+    benchmark::DoNotOptimize(rcond);
+  }
+}
+BENCHMARK_TEMPLATE(BM_Cholesky, false)->Arg(300)->Arg(1018)->Unit(benchmark::kMillisecond);
+BENCHMARK_TEMPLATE(BM_Cholesky, true)->Arg(300)->Arg(1018)->Unit(benchmark::kMillisecond);
+
 // --- ratio table -----------------------------------------------------------------------------
 class RatioReporter : public bench::RecordingReporter {
  public:
@@ -435,6 +471,13 @@ class RatioReporter : public bench::RecordingReporter {
     if (one > 0 && batch > 0) {
       std::printf("a message of 16 sensors (order 3, rotvec) and 16 other frames through TfCorrector: transform by transform %.0f ns, "
                   "processMessage (the node's path) %.0f ns, %.2fx\n", one, batch, one / batch);
+    }
+    for (long n : {300L, 1018L}) {
+      const double eigen = realNs("BM_Cholesky<false>/" + std::to_string(n)), ours = realNs("BM_Cholesky<true>/" + std::to_string(n));
+      if (eigen > 0 && ours > 0) {
+        std::printf("Cholesky with rcond, n %4ld: Eigen's LLT %7.2f ms, InPlaceCholesky (%s) %7.2f ms, %.2fx\n", n, eigen / 1e6,
+                    avx2 ? "AVX2 + FMA" : "Eigen's LLT", ours / 1e6, eigen / ours);
+      }
     }
     for (int order : {3, 5}) {
       for (long n : {100L, 10000L, 1000000L}) {

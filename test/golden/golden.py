@@ -52,7 +52,18 @@ halving, its inverse by Newton-Broyden, its polar iteration stopped one step soo
 16 outputs that fit the physics model changed (its rows of the `--model auto` tables and the
 standard errors paired against the chosen model, the calibrations chosen beside it, the Aurora
 ensemble's weights 0.72 / 0.13 / 0.16 -> 0.72 / 0.19 / 0.092 of the same members, the bundled
-table's physics fit, whose evaluation is the same to four digits); every model choice the same. By
+table's physics fit, whose evaluation is the same to four digits); every model choice the same. And
+once more in session 42, when the linear-kernel RBF's smoothing took the sign under which the
+kernel is conditionally positive definite (it was added with the cubic kernel's, which made the
+system pass through singularity: `rbf r smoothing 0.1` scored 2.48 ft on the dense table against
+0.021 unsmoothed, 0.022 now): exactly the 54 outputs that fit an RBF of the linear kernel with
+smoothing or choose beside one changed (the `rbf` fits, `--kernel r --smoothing 0.001`, on every
+table; every `--model auto` table, whose trimmed score and standard errors depend on every
+candidate's errors; the learning curve's RBF; the two emtc_compare tables); the CAVE's
+`--model auto` ensemble and the learning curve now take `rbf r smoothing 0` where they took
+`smoothing 0.001` (0.1066 against 0.1067), every other model choice the same, every evaluation the
+same to the third digit. (The AVX2 Cholesky of the same session does not show here: the tools run
+with EMTC_NO_AVX2=1, which keeps Eigen's LLT, bit for bit.) By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 

@@ -213,7 +213,8 @@ TEST(RbfModel, TheNullSpaceCholeskyGivesTheSaddlePointsLuSolution) {
       double mean = 0;
       for (long i = 0; i < m; ++i)
         for (long j = 0; j < m; ++j) mean += std::abs(a(i, j) = RbfField<double>::phi(k, (d.u.row(i) - d.u.row(j)).norm()));
-      a.topLeftCorner(m, m).diagonal().array() += smoothing * mean / double(m * m);
+      // Smoothing with the sign under which the kernel is conditionally positive definite.
+      a.topLeftCorner(m, m).diagonal().array() += (k == RbfKernel::Linear ? -1 : 1) * smoothing * mean / double(m * m);
       for (long i = 0; i < m; ++i) {
         a.block(i, m, 1, p) << 1, d.u(i, 0), d.u(i, 1), d.u(i, 2);
         a.block(m, i, p, 1) = a.block(i, m, 1, p).transpose();
@@ -224,6 +225,52 @@ TEST(RbfModel, TheNullSpaceCholeskyGivesTheSaddlePointsLuSolution) {
       EXPECT_LT((field.weights() - want.topRows(m)).cwiseAbs().maxCoeff(), 1e-9 * scale) << spec.label();
       EXPECT_LT((cal.coefficients() - want.bottomRows(p)).cwiseAbs().maxCoeff(), 1e-9 * scale) << spec.label();
     }
+}
+
+TEST(RbfModel, SmoothingMovesEitherKernelsFitFromInterpolationToItsTailsLeastSquaresFitMonotonically) {
+  // The smoothing spline: as lambda grows the misfit at the stations grows, the spline's energy
+  // (w^T sigma Phi w, sigma the kernel's definite sign) falls, and the fit tends to the linear
+  // tail's least-squares fit. Smoothing r with the wrong sign makes its system pass through
+  // singularity on the way: the misfit jumps past the tail's.
+  std::mt19937 rng(41);
+  std::normal_distribution<double> noise(0, 0.01);
+  const RawPolynomial px(3, 0.3, rng), py(3, 0.3, rng), pz(3, 0.3, rng);
+  auto dp = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(px(x), py(x), pz(x)) + emtc::drawVector3(noise, rng); };
+  const test::Affine w(0.05, rng);
+  const auto table = test::poseTable(dp, w, 300, rng);
+  const ScatteredData<double> d(table, RotationMode::RotVec, FitOptions{});
+  const long m = long(table.size());
+  // The tail alone: the affine least-squares fit of the position errors.
+  Eigen::MatrixXd tail(m, 4);
+  for (long i = 0; i < m; ++i) tail.row(i) << 1, d.u(i, 0), d.u(i, 1), d.u(i, 2);
+  const Eigen::MatrixXd b = d.b.leftCols(3);
+  const double tail_misfit = (b - tail * tail.colPivHouseholderQr().solve(b)).norm();
+  for (RbfKernel k : {RbfKernel::Linear, RbfKernel::Cubic}) {
+    const double sigma = k == RbfKernel::Linear ? -1 : 1;
+    double last_misfit = -1, last_energy = std::numeric_limits<double>::infinity();
+    for (double smoothing : {0.0, 1e-4, 1e-3, 1e-2, 0.1, 1.0, 10.0, 1e3, 1e5}) {
+      const RbfSpec spec{k, smoothing};
+      const Calibrationd cal = fitModel(table, spec, FitOptions{}).calibration;
+      const auto& field = std::get<RbfField<double>>(cal.field());
+      Eigen::MatrixXd fitted(m, 3);
+      for (long i = 0; i < m; ++i) {
+        const ErrorValues<double> e = cal.errorFor(table.stations[std::size_t(i)].measured.position, OutOfVolume::Extrapolate);
+        fitted.row(i) = e.e.head<3>().transpose();
+      }
+      const double misfit = (b - fitted).norm();
+      double energy = 0;
+      for (long i = 0; i < m; ++i)
+        for (long j = 0; j < m; ++j)
+          energy += sigma * RbfField<double>::phi(k, (d.u.row(i) - d.u.row(j)).norm()) * field.weights().row(i).head<3>().dot(field.weights().row(j).head<3>());
+      EXPECT_GE(misfit, last_misfit - 1e-12) << spec.label();
+      EXPECT_LE(energy, last_energy * (1 + 1e-9) + 1e-15) << spec.label();
+      EXPECT_GE(energy, -1e-12) << spec.label();
+      EXPECT_LE(misfit, tail_misfit * (1 + 1e-9)) << spec.label();
+      last_misfit = misfit;
+      last_energy = energy;
+    }
+    EXPECT_NEAR(last_misfit, tail_misfit, 1e-3 * tail_misfit) << toString(k);
+  }
 }
 
 TEST(RbfModel, SmoothingStopsInterpolatingNoise) {

@@ -17,16 +17,11 @@
 #include <type_traits>
 
 #include "emtc/calibration/policies.hpp"
+#include "emtc/core/cpu_dispatch.hpp"
 #include "emtc/core/pose.hpp"
 #include "emtc/core/rotation.hpp"
 #include "emtc/numerics/polynomial_basis.hpp"
 
-#if (defined(__GNUC__) || defined(__clang__)) && !defined(EMTC_NO_VECTOR_EXTENSIONS)
-#define EMTC_VECTOR_EXTENSIONS 1
-#if (defined(__x86_64__) || defined(__i386__)) && !defined(EMTC_NO_AVX2_DISPATCH)
-#define EMTC_AVX2_DISPATCH 1
-#endif
-#endif
 
 namespace emtc {
 namespace detail {
@@ -220,18 +215,6 @@ __attribute__((target("avx2,fma"))) void polynomialBlockAvx2(const PolynomialBat
   polynomialBlockBody<Scalar, 2>(v, in, out, m);
 }
 
-/// Whether the CPU has AVX2 and FMA, and EMTC_NO_AVX2 is unset (or 0): with EMTC_NO_AVX2=1 every
-/// correction takes the SSE2 code, whose results are the same bits on every x86-64 CPU (the golden
-/// outputs are checked that way; the AVX2 kernels are held to them by tests to 1e-12).
-inline bool cpuHasAvx2Fma() {
-  static const bool has = [] {
-    const char* off = std::getenv("EMTC_NO_AVX2");
-    if (off && *off && std::strcmp(off, "0") != 0) return false;
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  }();
-  return has;
-}
 #endif
 
 /// Highest order the single-reading AVX2 kernels below are compiled for (56 terms); higher

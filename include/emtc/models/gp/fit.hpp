@@ -20,6 +20,7 @@
 
 #include "emtc/models/common.hpp"
 #include "emtc/models/gp/field.hpp"
+#include "emtc/numerics/cholesky.hpp"
 
 namespace emtc {
 
@@ -54,11 +55,11 @@ inline double negLogLikelihood(const Eigen::Matrix<double, Eigen::Dynamic, 3>& u
       k(i, j) = k(j, i) = gpCorrelation(kernel, r2);
     }
   k.diagonal().array() += h.noise_ratio;
-  Eigen::LLT<Eigen::MatrixXd> llt(k);
-  if (llt.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  const InPlaceCholesky llt(k);
+  if (!llt.ok()) return std::numeric_limits<double>::infinity();
   const Eigen::MatrixXd ly = llt.matrixL().solve(y);
   double logdet = 0;
-  for (long i = 0; i < n; ++i) logdet += 2 * std::log(llt.matrixL()(i, i));
+  for (long i = 0; i < n; ++i) logdet += 2 * std::log(k(i, i));  // L's diagonal, in k's place
   double f = 0.5 * double(y.cols()) * logdet;
   for (long c = 0; c < y.cols(); ++c) f += 0.5 * double(n) * std::log(std::max(ly.col(c).squaredNorm() / double(n), 1e-300));
   return std::isfinite(f) ? f : std::numeric_limits<double>::infinity();
@@ -221,8 +222,8 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
       for (long j = 0; j <= i; ++j)
         k(i, j) = k(j, i) = gpCorrelation(spec.kernel, ((u.row(i) - u.row(j)).transpose().array() * inv).matrix().squaredNorm());
     k.diagonal().array() += hg.noise_ratio;
-    Eigen::LLT<Eigen::MatrixXd> llt(k);
-    if (llt.info() != Eigen::Success) throw FitError(table.source + ": the Gaussian process's correlation matrix is singular (repeated stations?)");
+    const InPlaceCholesky llt(k);
+    if (!llt.ok()) throw FitError(table.source + ": the Gaussian process's correlation matrix is singular (repeated stations?)");
     const Eigen::MatrixXd alpha = llt.solve(yg);
     // The amplitude: the profiled sigma^2 = y^T K^-1 y / n (standardised units). (Rescaling it by
     // the stations' leave-one-out z-scores was tried: stations are nearer each other than the

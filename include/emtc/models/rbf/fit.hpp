@@ -11,11 +11,12 @@
 #include "emtc/models/common.hpp"
 #include "emtc/models/rbf/field.hpp"
 #include "emtc/numerics/block_reflector.hpp"
+#include "emtc/numerics/cholesky.hpp"
 
 namespace emtc {
 
 /// The RBF model's settings: kernel, smoothing (relative to the mean kernel value; 0
-/// interpolates), and the basis of its linear tail.
+/// interpolates; see fitRbf for its sign), and the basis of its linear tail.
 struct RbfSpec {
   RbfKernel kernel = RbfKernel::Cubic;
   double smoothing = 0;
@@ -31,9 +32,14 @@ struct RbfSpec {
 };
 
 /// Polyharmonic RBF with a linear polynomial tail: solves
-///   [Phi + s lambda I   P] [w]   [b]
-///   [P^T                0] [c] = [0]
-/// (s: mean kernel value, so lambda is relative; lambda = 0 interpolates the stations).
+///   [Phi + sigma s lambda I   P] [w]   [b]
+///   [P^T                      0] [c] = [0]
+/// (s: mean kernel value, so lambda is relative; lambda = 0 interpolates the stations; sigma = +1
+/// for r^3 and -1 for r, the sign under which the kernel is conditionally positive definite, so
+/// that the fit is the smoothing spline's: least misfit plus lambda times the spline's energy,
+/// moving from interpolation to the tail's least-squares fit as lambda grows. With sigma = +1 for
+/// r the smoothing would cancel the kernel's eigenvalues instead: the system passes through
+/// singularity, and on a dense table r with smoothing 0.1 missed by 75 times r without it.)
 template <typename Scalar>
 FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& spec, const FitOptions& options) {
   const RotationMode mode = options.rotation;
@@ -56,7 +62,9 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
                    std::to_string(m) + " stations give its linear tail rank " + std::to_string(tail_qr.rank()) + " of " +
                    std::to_string(p));
   }
-  // Phi + s lambda I (s: the mean kernel value, so that lambda is relative).
+  // sigma Phi is conditionally positive definite of order 2 (r^3) or 1 (r); the linear tail covers both.
+  const double sign = spec.kernel == RbfKernel::Linear ? -1 : 1;
+  // Phi + sigma s lambda I (s: the mean kernel value, so that lambda is relative).
   auto kernelMatrix = [&] {
     Matrix g(m, m);
     double mean_phi = 0;
@@ -70,7 +78,7 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
       mean_phi += std::abs(g(j, j));
     }
     mean_phi /= double(m * m);
-    g.diagonal().array() += std::max(0.0, spec.smoothing) * mean_phi;
+    g.diagonal().array() += sign * std::max(0.0, spec.smoothing) * mean_phi;
     return g;
   };
   const Matrix b = d.b.template cast<double>();
@@ -81,22 +89,20 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
   Matrix x(m + p, 6);  // the weights w, then the tail's coefficients c
   double rcond = 0;
   // Null-space method: with P = Q [R1; 0] and Q = [Q1 Q2], the weights w = Q2 z meet P^T w = 0,
-  // and Q2^T G Q2 z = Q2^T b (G = Phi + s lambda I) is definite for a polyharmonic kernel (r^3
-  // positive, r negative: conditionally definite of order 2 and 1, which the linear tail
-  // covers), so one Cholesky of m - p unknowns does what the saddle point's LU does at twice the
-  // flops. Then R1 c = Q1^T (b - G w) = (Q^T b)_1 - (Q^T G Q)_12 z. Smoothing can make r's
-  // system indefinite: then, or for any other failed Cholesky, the LU of the whole saddle point.
+  // and sigma Q2^T G Q2 z = sigma Q2^T b (G = Phi + sigma s lambda I) is positive definite for
+  // either kernel and any lambda >= 0, so one Cholesky of m - p unknowns does what the saddle
+  // point's LU does at twice the flops. Then R1 c = Q1^T (b - G w) = (Q^T b)_1 - (Q^T G Q)_12 z.
+  // Where Cholesky fails all the same (stations repeated to rounding), the LU of the saddle point.
   // With the tail's column pivots Pi, P Pi = Q [R1; 0], so R1 Pi^T c takes R1 c's place.
   {
     const auto q = tail_qr.householderQ();
     Matrix g = kernelMatrix();
     // Q^T G Q's lower triangle, as one block reflector: two passes over G, not eight.
     BlockReflectord(tail_qr.matrixQR(), tail_qr.hCoeffs()).transformSymmetricLower(g);
-    const double sign = spec.kernel == RbfKernel::Linear ? -1 : 1;
     Eigen::Ref<Matrix> reduced = g.bottomRightCorner(m - p, m - p);
     reduced *= sign;
-    const Eigen::LLT<Eigen::Ref<Matrix>> llt(reduced);  // in place, on the lower triangle
-    if (llt.info() == Eigen::Success) {
+    const InPlaceCholesky llt(reduced);  // in place, on the lower triangle
+    if (llt.ok()) {
       Matrix qb = b;
       qb.applyOnTheLeft(q.transpose());
       const Matrix z = sign * llt.solve(qb.bottomRows(m - p));
