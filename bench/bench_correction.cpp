@@ -473,7 +473,11 @@ class RatioReporter : public bench::RecordingReporter {
                   "processMessage (the node's path) %.0f ns, %.2fx\n", one, batch, one / batch);
     }
     for (long n : {300L, 1018L}) {
-      const double eigen = realNs("BM_Cholesky<false>/" + std::to_string(n)), ours = realNs("BM_Cholesky<true>/" + std::to_string(n));
+      auto timeOf = [&](const std::string& key) {  // a single run, or the median of repetitions
+        const double v = realNs(key);
+        return v > 0 ? v : realNs(key + "_median");
+      };
+      const double eigen = timeOf("BM_Cholesky<false>/" + std::to_string(n)), ours = timeOf("BM_Cholesky<true>/" + std::to_string(n));
       if (eigen > 0 && ours > 0) {
         std::printf("Cholesky with rcond, n %4ld: Eigen's LLT %7.2f ms, InPlaceCholesky (%s) %7.2f ms, %.2fx\n", n, eigen / 1e6,
                     avx2 ? "AVX2 + FMA" : "Eigen's LLT", ours / 1e6, eigen / ours);
