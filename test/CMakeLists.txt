@@ -75,6 +75,9 @@ if(EMTC_BUILD_TESTS)
     # The same suite on the portable code the dispatch would give a CPU without AVX2 + FMA.
     add_test(NAME test_batch_portable COMMAND test_batch WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
     set_tests_properties(test_batch_portable PROPERTIES ENVIRONMENT EMTC_NO_AVX2=1)
+    # And on the AVX2 + FMA kernels a CPU without AVX-512 would be given.
+    add_test(NAME test_batch_avx2 COMMAND test_batch WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(test_batch_avx2 PROPERTIES ENVIRONMENT EMTC_NO_AVX512=1)
     emtc_add_gtest(test_compile calibration/test_compile.cpp)
     emtc_add_gtest(test_polynomial_fit models/test_polynomial_fit.cpp)
     emtc_add_gtest(test_models models/test_models.cpp)

@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "emtc/calibration/calibration.hpp"
@@ -131,28 +134,43 @@ TEST(BatchCorrection, UnderEveryOutOfVolumePolicyEqualsTheSinglePosePath) {
   }
 }
 
-// Both compiled kernels, whichever the CPU would be given: the SSE2 one always, the AVX2 + FMA
-// one where the CPU has it (the dispatch picks it then; FMA rounds once where SSE2 rounds twice).
-TEST(BatchCorrection, EveryInstructionSetGivesTheSinglePoseResult) {
+// Every compiled kernel, whichever the CPU would be given: the SSE2 one always, the AVX2 + FMA and
+// AVX-512 ones where the CPU has them (the dispatch picks the widest; FMA rounds once where SSE2
+// rounds twice); double and float, a whole block and a part of one (float reads and writes eight
+// readings at a time by transposition, the rest one by one).
+template <typename Scalar>
+void expectEveryKernelGivesTheSinglePoseResult(double tol) {
   std::mt19937 rng(10);
   for (int order : {1, 3, 6}) {
-    const Calibrationd cal = randomCalibration<double>(order, BasisType::Legendre, RotationMode::RotVec, rng);
-    const auto in = readings<double>(detail::kBatchBlock, rng);
+    const Calibration<Scalar> cal = randomCalibration<double>(order, BasisType::Legendre, RotationMode::RotVec, rng).template cast<Scalar>();
+    const auto in = readings<Scalar>(detail::kBatchBlock, rng);
     const PolynomialBasis b(order, BasisType::Legendre);
-    const detail::PolynomialBatchView<double> v{cal.coefficients().data(), b.exponents().data(), b.size(), order, BasisType::Legendre,
+    const detail::PolynomialBatchView<Scalar> v{cal.coefficients().data(), b.exponents().data(), b.size(), order, BasisType::Legendre,
                                                 RotationMode::RotVec, cal.normalization().center, cal.normalization().half_extent.cwiseInverse()};
-    std::vector<Posed> out(in.size());
-    detail::polynomialBlockDefault(v, in.data(), out.data(), int(in.size()));
-    for (std::size_t i = 0; i < in.size(); ++i) expectSame(out[i], cal.correct(in[i]), 1e-12, "SSE2, order " + std::to_string(order));
+    using Kernel = void (*)(const detail::PolynomialBatchView<Scalar>&, const Pose<Scalar>*, Pose<Scalar>*, int);
+    std::vector<std::pair<std::string, Kernel>> kernels{{"SSE2", &detail::polynomialBlockDefault<Scalar>}};
 #if EMTC_AVX2_DISPATCH
-    if (detail::cpuHasAvx2Fma()) {
-      detail::polynomialBlockAvx2(v, in.data(), out.data(), int(in.size()));
-      for (std::size_t i = 0; i < in.size(); ++i) expectSame(out[i], cal.correct(in[i]), 1e-12, "AVX2, order " + std::to_string(order));
-    } else {
-      std::printf("this CPU has no AVX2 + FMA: only the SSE2 kernel is checked\n");
-    }
+    if (detail::cpuHasAvx2Fma()) kernels.emplace_back("AVX2", &detail::polynomialBlockAvx2<Scalar>);
+    if (detail::cpuHasAvx512()) kernels.emplace_back("AVX-512", &detail::polynomialBlockAvx512<Scalar>);
 #endif
+    if (kernels.size() < 3 && order == 1) std::printf("this CPU (or EMTC_NO_AVX2 / EMTC_NO_AVX512) leaves %zu of the 3 kernels to check\n", kernels.size());
+    for (const auto& [name, kernel] : kernels) {
+      for (int m : {detail::kBatchBlock, 13}) {
+        std::vector<Pose<Scalar>> out(in.size());
+        kernel(v, in.data(), out.data(), m);
+        for (int i = 0; i < m; ++i) {
+          expectSame(out[std::size_t(i)], cal.correct(in[std::size_t(i)]), tol,
+                     name + (sizeof(Scalar) == 4 ? " float" : " double") + ", order " + std::to_string(order) + ", " + std::to_string(m) +
+                         " readings, i " + std::to_string(i));
+        }
+      }
+    }
   }
+}
+
+TEST(BatchCorrection, EveryInstructionSetGivesTheSinglePoseResult) {
+  expectEveryKernelGivesTheSinglePoseResult<double>(1e-12);
+  expectEveryKernelGivesTheSinglePoseResult<float>(2e-6);
 }
 
 namespace {

@@ -42,37 +42,117 @@ struct PolynomialBatchView {
 };
 
 #if EMTC_VECTOR_EXTENSIONS
-/// 32 bytes of lanes: 4 doubles or 8 floats (two SSE registers, or one AVX register); may alias
-/// its scalars, as the compilers' own __m256d does.
-template <typename Scalar>
+/// 32 bytes of lanes: 4 doubles or 8 floats (two SSE registers, or one AVX register), or 64 (one
+/// AVX-512 register); may alias its scalars, as the compilers' own __m256d does.
+template <typename Scalar, int Bytes = 32>
 struct Lanes {
-  typedef Scalar type __attribute__((vector_size(32), may_alias, aligned(32)));
-  static constexpr int size = int(32 / sizeof(Scalar));
+  typedef Scalar type __attribute__((vector_size(Bytes), may_alias, aligned(Bytes)));
+  static constexpr int size = int(Bytes / sizeof(Scalar));
 };
 #else
-template <typename Scalar>
+template <typename Scalar, int Bytes = 32>
 struct Lanes {  // one lane: the same code, scalar
   using type = Scalar;
   static constexpr int size = 1;
 };
 #endif
 
-/// The block kernel's body; instantiated once per instruction set (always inlined into each).
-template <typename Scalar, int U>
+/// Whether a Pose<float> is one vector of eight floats [x y z pad | qx qy qz qw] (the position
+/// padded to the quaternion's 16-byte alignment; Eigen stores a quaternion x y z w): then a block
+/// is read and written eight readings at a time, by transposition. Float only: in double (a
+/// reading's two halves, two 4 x 4 transposes) it measured 5% slower than the scalar conversion.
+template <typename Scalar>
+inline constexpr bool kPoseIsEightLanes = sizeof(Scalar) == 4 && sizeof(Pose<Scalar>) == 8 * sizeof(Scalar) && alignof(Pose<Scalar>) >= 16;
+
+#if EMTC_VECTOR_EXTENSIONS
+/// r[0..8) (8 floats each) become their transpose in place (AVX's unpack, shuffle, permute).
+template <typename V>
+__attribute__((always_inline)) inline void transpose8(V* r) {
+  const V t0 = __builtin_shufflevector(r[0], r[1], 0, 8, 1, 9, 4, 12, 5, 13), t1 = __builtin_shufflevector(r[0], r[1], 2, 10, 3, 11, 6, 14, 7, 15);
+  const V t2 = __builtin_shufflevector(r[2], r[3], 0, 8, 1, 9, 4, 12, 5, 13), t3 = __builtin_shufflevector(r[2], r[3], 2, 10, 3, 11, 6, 14, 7, 15);
+  const V t4 = __builtin_shufflevector(r[4], r[5], 0, 8, 1, 9, 4, 12, 5, 13), t5 = __builtin_shufflevector(r[4], r[5], 2, 10, 3, 11, 6, 14, 7, 15);
+  const V t6 = __builtin_shufflevector(r[6], r[7], 0, 8, 1, 9, 4, 12, 5, 13), t7 = __builtin_shufflevector(r[6], r[7], 2, 10, 3, 11, 6, 14, 7, 15);
+  const V s0 = __builtin_shufflevector(t0, t2, 0, 1, 8, 9, 4, 5, 12, 13), s1 = __builtin_shufflevector(t0, t2, 2, 3, 10, 11, 6, 7, 14, 15);
+  const V s2 = __builtin_shufflevector(t1, t3, 0, 1, 8, 9, 4, 5, 12, 13), s3 = __builtin_shufflevector(t1, t3, 2, 3, 10, 11, 6, 7, 14, 15);
+  const V s4 = __builtin_shufflevector(t4, t6, 0, 1, 8, 9, 4, 5, 12, 13), s5 = __builtin_shufflevector(t4, t6, 2, 3, 10, 11, 6, 7, 14, 15);
+  const V s6 = __builtin_shufflevector(t5, t7, 0, 1, 8, 9, 4, 5, 12, 13), s7 = __builtin_shufflevector(t5, t7, 2, 3, 10, 11, 6, 7, 14, 15);
+  r[0] = __builtin_shufflevector(s0, s4, 0, 1, 2, 3, 8, 9, 10, 11);
+  r[1] = __builtin_shufflevector(s1, s5, 0, 1, 2, 3, 8, 9, 10, 11);
+  r[2] = __builtin_shufflevector(s2, s6, 0, 1, 2, 3, 8, 9, 10, 11);
+  r[3] = __builtin_shufflevector(s3, s7, 0, 1, 2, 3, 8, 9, 10, 11);
+  r[4] = __builtin_shufflevector(s0, s4, 4, 5, 6, 7, 12, 13, 14, 15);
+  r[5] = __builtin_shufflevector(s1, s5, 4, 5, 6, 7, 12, 13, 14, 15);
+  r[6] = __builtin_shufflevector(s2, s6, 4, 5, 6, 7, 12, 13, 14, 15);
+  r[7] = __builtin_shufflevector(s3, s7, 4, 5, 6, 7, 12, 13, 14, 15);
+}
+
+/// Eight readings to their eight components f[0..8) by lane: x, y, z, padding, qx, qy, qz, qw.
+template <typename Scalar, typename V>
+__attribute__((always_inline)) inline void loadPoseLanes(const Pose<Scalar>* p, V* f) {
+  static_assert(kPoseIsEightLanes<Scalar> && sizeof(V) == sizeof(Pose<Scalar>), "a reading is one vector");
+  for (int l = 0; l < 8; ++l) std::memcpy(&f[l], p + l, sizeof(V));  // (unaligned loads)
+  transpose8(f);
+}
+
+/// The inverse of loadPoseLanes: f (modified) written as eight readings.
+template <typename Scalar, typename V>
+__attribute__((always_inline)) inline void storePoseLanes(V* f, Pose<Scalar>* p) {
+  transpose8(f);
+  for (int l = 0; l < 8; ++l) std::memcpy(static_cast<void*>(p + l), &f[l], sizeof(V));
+}
+#endif
+
+/// The block kernel's body; instantiated once per instruction set (always inlined into each), its
+/// vectors of Bytes (32: SSE2 and AVX2; 64: AVX-512).
+template <typename Scalar, int U, int Bytes = 32>
 #if EMTC_VECTOR_EXTENSIONS
 __attribute__((always_inline))
 #endif
 inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose<Scalar>* in, Pose<Scalar>* out, int m) {
   constexpr int B = kBatchBlock;
+  using V = typename Lanes<Scalar, Bytes>::type;
+  constexpr int L = Lanes<Scalar, Bytes>::size;
+  static_assert(B % (U * L) == 0, "whole vectors");
+  // Every row below starts on a 64-byte boundary and i0 is a multiple of L: aligned vectors.
+  const auto lanes = [](Scalar* p) -> V& { return *reinterpret_cast<V*>(p); };
+  const auto clanes = [](const Scalar* p) -> const V& { return *reinterpret_cast<const V*>(p); };
+  // Readings are read and written eight at a time (float), in 32-byte vectors whatever Bytes is.
+  using V8 = typename Lanes<Scalar, 32>::type;
+  const auto lanes8 = [](Scalar* p) -> V8& { return *reinterpret_cast<V8*>(p); };
+  const auto clanes8 = [](const Scalar* p) -> const V8& { return *reinterpret_cast<const V8*>(p); };
   // Per-axis basis values P_k(u_a) for the block's readings; lanes past m repeat reading 0
-  // (finite, never written back).
+  // (finite, never written back). The measured positions and orientations by component.
   alignas(64) Scalar pw[3][kMaxOrder + 1][B];
+  alignas(64) Scalar mx[B], my[B], mz[B];
   alignas(64) Scalar qw[B], qx[B], qy[B], qz[B];
-  for (int i = 0; i < B; ++i) {
+  int first_scalar = 0;  // readings before it are read (and written) eight at a time, by transposition
+#if EMTC_VECTOR_EXTENSIONS
+  if constexpr (kPoseIsEightLanes<Scalar>) {
+    for (; first_scalar + 8 <= m; first_scalar += 8) {
+      V8 f[8];
+      loadPoseLanes<Scalar>(in + first_scalar, f);
+      const int i = first_scalar;
+      lanes8(mx + i) = f[0];
+      lanes8(my + i) = f[1];
+      lanes8(mz + i) = f[2];
+      lanes8(pw[0][1] + i) = (f[0] - v.center.x()) * v.inverse_half_extent.x();
+      lanes8(pw[1][1] + i) = (f[1] - v.center.y()) * v.inverse_half_extent.y();
+      lanes8(pw[2][1] + i) = (f[2] - v.center.z()) * v.inverse_half_extent.z();
+      lanes8(qx + i) = f[4];
+      lanes8(qy + i) = f[5];
+      lanes8(qz + i) = f[6];
+      lanes8(qw + i) = f[7];
+    }
+  }
+#endif
+  for (int i = first_scalar; i < B; ++i) {
     const int s = i < m ? i : 0;
-    pw[0][1][i] = (in[s].position.x() - v.center.x()) * v.inverse_half_extent.x();
-    pw[1][1][i] = (in[s].position.y() - v.center.y()) * v.inverse_half_extent.y();
-    pw[2][1][i] = (in[s].position.z() - v.center.z()) * v.inverse_half_extent.z();
+    mx[i] = in[s].position.x();
+    my[i] = in[s].position.y();
+    mz[i] = in[s].position.z();
+    pw[0][1][i] = (mx[i] - v.center.x()) * v.inverse_half_extent.x();
+    pw[1][1][i] = (my[i] - v.center.y()) * v.inverse_half_extent.y();
+    pw[2][1][i] = (mz[i] - v.center.z()) * v.inverse_half_extent.z();
     qw[i] = in[s].orientation.w();
     qx[i] = in[s].orientation.x();
     qy[i] = in[s].orientation.y();
@@ -93,12 +173,6 @@ inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose
       }
     }
   }
-  using V = typename Lanes<Scalar>::type;
-  constexpr int L = Lanes<Scalar>::size;
-  static_assert(B % L == 0, "whole vectors");
-  // Every row below starts on a 32-byte boundary and i0 is a multiple of L: aligned vectors.
-  const auto lanes = [](Scalar* p) -> V& { return *reinterpret_cast<V*>(p); };
-  const auto clanes = [](const Scalar* p) -> const V& { return *reinterpret_cast<const V*>(p); };
   // The six error values: one pass over the terms per U vectors of readings, each term's value
   // used for all six outputs, the 6 U accumulators in registers (U = 2 fits AVX's 16 registers,
   // U = 1 SSE2's).
@@ -184,23 +258,46 @@ inline void polynomialBlockBody(const PolynomialBatchView<Scalar>& v, const Pose
     redo = true;
 #endif
   }
-  for (int i = 0; i < m; ++i) {
-    const Eigen::Matrix<Scalar, 3, 1> r(e[3][i], e[4][i], e[5][i]);
-    Eigen::Quaternion<Scalar> q;
-    if (v.rotation == RotationMode::RotVec) {
-      q = Eigen::Quaternion<Scalar>(qw[i], qx[i], qy[i], qz[i]);
-      if (redo) {
+  // The readings the vector path leaves (rotations of 1 rad or more, readings not unit to
+  // rounding, Euler angles), one by one into the same lanes; `in` is still unwritten.
+  if (redo || v.rotation == RotationMode::Euler) {
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Matrix<Scalar, 3, 1> r(e[3][i], e[4][i], e[5][i]);
+      Eigen::Quaternion<Scalar> q;
+      if (v.rotation == RotationMode::RotVec) {
         const Scalar n2 = in[i].orientation.squaredNorm(), d = n2 - Scalar(1);
-        if (!(r.squaredNorm() < Scalar(1)) || !(d * d < Scalar(1e-8))) q = (expRotation(r) * in[i].orientation).normalized();
+        if (r.squaredNorm() < Scalar(1) && d * d < Scalar(1e-8)) continue;
+        q = (expRotation(r) * in[i].orientation).normalized();
+      } else {
+        // The paper's M~ = M M*, M = R^T, lane by lane (trigonometry of its angles): R~ = M*^T R.
+        q = Eigen::Quaternion<Scalar>(paperMatrix(r[0], r[1], r[2]).transpose() * in[i].orientation.toRotationMatrix()).normalized();
       }
-    } else if (v.rotation == RotationMode::Euler) {
-      // The paper's M~ = M M*, M = R^T, lane by lane (trigonometry of its angles): R~ = M*^T R.
-      q = Eigen::Quaternion<Scalar>(paperMatrix(r[0], r[1], r[2]).transpose() * in[i].orientation.toRotationMatrix()).normalized();
-    } else {
-      q = in[i].orientation;
+      qw[i] = q.w();
+      qx[i] = q.x();
+      qy[i] = q.y();
+      qz[i] = q.z();
     }
-    out[i].position = in[i].position + Eigen::Matrix<Scalar, 3, 1>(e[0][i], e[1][i], e[2][i]);
-    out[i].orientation = q;
+  }
+  // (RotationMode::None: the lanes hold the measured orientation.)
+#if EMTC_VECTOR_EXTENSIONS
+  if constexpr (kPoseIsEightLanes<Scalar>) {
+    for (int i = 0; i < first_scalar; i += 8) {
+      V8 f[8];
+      f[0] = clanes8(mx + i) + clanes8(e[0] + i);
+      f[1] = clanes8(my + i) + clanes8(e[1] + i);
+      f[2] = clanes8(mz + i) + clanes8(e[2] + i);
+      f[3] = V8{};  // the padding
+      f[4] = clanes8(qx + i);
+      f[5] = clanes8(qy + i);
+      f[6] = clanes8(qz + i);
+      f[7] = clanes8(qw + i);
+      storePoseLanes<Scalar>(f, out + i);
+    }
+  }
+#endif
+  for (int i = first_scalar; i < m; ++i) {
+    out[i].position = Eigen::Matrix<Scalar, 3, 1>(mx[i] + e[0][i], my[i] + e[1][i], mz[i] + e[2][i]);
+    out[i].orientation = Eigen::Quaternion<Scalar>(qw[i], qx[i], qy[i], qz[i]);
   }
 }
 
@@ -213,6 +310,14 @@ void polynomialBlockDefault(const PolynomialBatchView<Scalar>& v, const Pose<Sca
 template <typename Scalar>
 __attribute__((target("avx2,fma"))) void polynomialBlockAvx2(const PolynomialBatchView<Scalar>& v, const Pose<Scalar>* in, Pose<Scalar>* out, int m) {
   polynomialBlockBody<Scalar, 2>(v, in, out, m);
+}
+
+/// The same on AVX-512 registers (16 floats or 8 doubles a vector, the 12 accumulators of 2
+/// vectors each in 32 registers), where the CPU has it.
+template <typename Scalar>
+__attribute__((target("avx512f,avx2,fma"))) void polynomialBlockAvx512(const PolynomialBatchView<Scalar>& v, const Pose<Scalar>* in,
+                                                                      Pose<Scalar>* out, int m) {
+  polynomialBlockBody<Scalar, 2, 64>(v, in, out, m);
 }
 
 #endif
@@ -387,6 +492,7 @@ PolynomialPoseKernel<Scalar> polynomialPoseKernel(int order) {
 template <typename Scalar>
 void correctPolynomialBlock(const PolynomialBatchView<Scalar>& v, const Pose<Scalar>* in, Pose<Scalar>* out, int m) {
 #if EMTC_AVX2_DISPATCH
+  if (cpuHasAvx512()) return polynomialBlockAvx512(v, in, out, m);
   if (cpuHasAvx2Fma()) return polynomialBlockAvx2(v, in, out, m);
 #endif
   polynomialBlockDefault(v, in, out, m);

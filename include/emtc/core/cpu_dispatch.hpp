@@ -29,6 +29,18 @@ inline bool cpuHasAvx2Fma() {
   }();
   return has;
 }
+
+/// Whether the CPU also has AVX-512F (the block kernels' widest form), and EMTC_NO_AVX512 is unset
+/// (or 0); never without cpuHasAvx2Fma().
+inline bool cpuHasAvx512() {
+  static const bool has = [] {
+    const char* off = std::getenv("EMTC_NO_AVX512");
+    if (off && *off && std::strcmp(off, "0") != 0) return false;
+    __builtin_cpu_init();
+    return cpuHasAvx2Fma() && __builtin_cpu_supports("avx512f");
+  }();
+  return has;
+}
 #endif
 
 }  // namespace detail
