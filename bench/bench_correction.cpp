@@ -318,6 +318,38 @@ BENCHMARK_TEMPLATE(BM_CorrectBatch, float)->Apply(poseArgs);
 BENCHMARK_TEMPLATE(BM_CorrectBatchBaseline, SeedBaseline)->Apply(poseArgs);
 BENCHMARK_TEMPLATE(BM_CorrectBatchBaseline, SeedLiteral)->Apply(poseArgs);
 
+// The batch path's block kernels side by side (order 3, rotvec, 4096 readings): kernel 0 the
+// portable SSE2 one, 1 AVX2 + FMA, 2 AVX-512 (skipped where the CPU lacks it), so that the wider
+// kernels' gain is a ratio in one process.
+template <typename Scalar>
+void BM_BatchKernel(benchmark::State& state) {
+  using Kernel = void (*)(const detail::PolynomialBatchView<Scalar>&, const Pose<Scalar>*, Pose<Scalar>*, int);
+  Kernel kernel = &detail::polynomialBlockDefault<Scalar>;
+#if EMTC_AVX2_DISPATCH
+  if (state.range(0) == 1 && detail::cpuHasAvx2Fma()) kernel = &detail::polynomialBlockAvx2<Scalar>;
+  if (state.range(0) == 2 && detail::cpuHasAvx512()) kernel = &detail::polynomialBlockAvx512<Scalar>;
+#endif
+  if (state.range(0) > 0 && kernel == &detail::polynomialBlockDefault<Scalar>) {
+    state.SkipWithError("this CPU lacks the kernel's instruction set");
+    return;
+  }
+  const Calibration<Scalar> cal = calibration(3, RotationMode::RotVec).template cast<Scalar>();
+  const PolynomialBasis basis(3, cal.basis().type());
+  const detail::PolynomialBatchView<Scalar> v{cal.coefficients().data(), basis.exponents().data(), basis.size(), 3, cal.basis().type(),
+                                              RotationMode::RotVec, cal.normalization().center, cal.normalization().half_extent.cwiseInverse()};
+  std::vector<Pose<Scalar>> q;
+  for (const auto& p : queries(4096)) q.push_back(p.template cast<Scalar>());
+  std::vector<Pose<Scalar>> out(q.size());
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < q.size(); i += detail::kBatchBlock) kernel(v, q.data() + i, out.data() + i, detail::kBatchBlock);
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * long(q.size()));
+}
+BENCHMARK_TEMPLATE(BM_BatchKernel, double)->ArgName("kernel")->DenseRange(0, 2);
+BENCHMARK_TEMPLATE(BM_BatchKernel, float)->ArgName("kernel")->DenseRange(0, 2);
+
 // --- the machine's clock, for the fraction of the arithmetic limit -------------------------
 // A chain of dependent integer additions runs at one a cycle on every x86 core.
 void BM_ClockCycle(benchmark::State& state) {
@@ -391,15 +423,16 @@ class RatioReporter : public bench::RecordingReporter {
     ConsoleReporter::Finalize();
     // The order-r rotvec correction's arithmetic, per pose: normalisation 6, axis powers 3(r-1),
     // basis 2n, six sums 12n, exp series and quaternion product, normalisation ~70. The limit:
-    // AVX2 + FMA (the batch kernel's choice where the CPU has it): 2 FMAs a cycle on 4 doubles =
-    // 16 flops (32 in float); SSE2 without FMA: 2 multiplications and 2 additions on 2 = 8 (16).
+    // the batch kernel's instruction set: AVX-512, 2 FMAs a cycle on 8 doubles = 32 flops (64 in
+    // float); AVX2 + FMA, 2 on 4 = 16 (32); SSE2 without FMA: 2 multiplications and 2 additions
+    // on 2 = 8 (16).
     const double cycle_ns = std::max(0.0, realNs("BM_ClockCycle") / 1000);
 #if EMTC_AVX2_DISPATCH
-    const bool avx2 = detail::cpuHasAvx2Fma();
+    const bool avx2 = detail::cpuHasAvx2Fma(), avx512 = detail::cpuHasAvx512();
 #else
-    const bool avx2 = false;
+    const bool avx2 = false, avx512 = false;
 #endif
-    const double peak_double = avx2 ? 16 : 8;
+    const double peak_double = avx512 ? 32 : avx2 ? 16 : 8;
     auto flops = [](int order) { return 6 + 3 * (order - 1) + 14 * termCount(order) + 70; };
     // A filtered run (--benchmark_filter) times only some cases: rows and cells without their
     // runs are left out or shown as "-", never as 0 ns and NaN ratios.
@@ -435,7 +468,7 @@ class RatioReporter : public bench::RecordingReporter {
                         "angle extraction) and the term-by-term one (three std::pow a term, each output its own sum);\n"
                         "same process, same calibration, same poses. Clock: %s; batch kernel: %s.\n",
                         clock,
-                        avx2 ? "AVX2 + FMA" : "SSE2");
+                        avx512 ? "AVX-512" : avx2 ? "AVX2 + FMA" : "SSE2");
             std::printf("%-31s %11s %11s %11s %11s %9s %9s %8s\n", "case", "emtc double", "emtc float", "literal", "term-wise", "x literal",
                         "x termwise", "of limit");
             header = true;
@@ -481,6 +514,20 @@ class RatioReporter : public bench::RecordingReporter {
       if (eigen > 0 && ours > 0) {
         std::printf("Cholesky with rcond, n %4ld: Eigen's LLT %7.2f ms, InPlaceCholesky (%s) %7.2f ms, %.2fx\n", n, eigen / 1e6,
                     avx2 ? "AVX2 + FMA" : "Eigen's LLT", ours / 1e6, eigen / ours);
+      }
+    }
+    for (const char* scalar : {"double", "float"}) {
+      const std::string k = std::string("BM_BatchKernel<") + scalar + ">/kernel:";
+      auto timeOf = [&](const std::string& key) {  // the median of repetitions, or a single run
+        const double median = realNs(key + "_median");
+        return median > 0 ? median : realNs(key);
+      };
+      const double sse2 = timeOf(k + "0"), avx2_ns = timeOf(k + "1"), avx512_ns = timeOf(k + "2");
+      if (sse2 > 0 && avx2_ns > 0) {
+        std::printf("batch kernels, %s, order 3, rotvec, per pose: SSE2 %.2f ns, AVX2 + FMA %.2f ns (%.2fx)", scalar, sse2 / 4096, avx2_ns / 4096,
+                    sse2 / avx2_ns);
+        if (avx512_ns > 0) std::printf(", AVX-512 %.2f ns (%.2fx SSE2, %.2fx AVX2)", avx512_ns / 4096, sse2 / avx512_ns, avx2_ns / avx512_ns);
+        std::printf("\n");
       }
     }
     for (int order : {3, 5}) {
