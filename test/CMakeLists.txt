@@ -66,6 +66,9 @@ if(EMTC_BUILD_TESTS)
     # Eigen's LLT, which InPlaceCholesky is on a CPU without AVX2 + FMA: the same bits.
     add_test(NAME test_cholesky_portable COMMAND test_cholesky WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
     set_tests_properties(test_cholesky_portable PROPERTIES ENVIRONMENT EMTC_NO_AVX2=1)
+    # And the AVX2 + FMA kernel, which a CPU without AVX-512 gets.
+    add_test(NAME test_cholesky_avx2 COMMAND test_cholesky WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(test_cholesky_avx2 PROPERTIES ENVIRONMENT EMTC_NO_AVX512=1)
     emtc_add_gtest(test_volume calibration/test_volume.cpp)
     emtc_add_gtest(test_registration calibration/test_registration.cpp)
     emtc_add_gtest(test_hand_eye calibration/test_hand_eye.cpp)

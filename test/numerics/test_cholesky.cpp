@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "emtc/numerics/cholesky.hpp"
 
@@ -100,4 +101,41 @@ TEST(Cholesky, RefusesAMatrixThatIsNotPositiveDefiniteWhereverItsBadPivotFalls) 
   const emtc::InPlaceCholesky ours(a);
   if (avx2Kernel()) EXPECT_FALSE(ours.ok());
   else EXPECT_FALSE(ours.ok() && ours.solve(Eigen::VectorXd::Ones(80)).allFinite());
+}
+
+// The AVX-512 trailing update (8 x 8 tiles) against the AVX2 one (8 x 4): the same chain of fused
+// multiply-adds for every element, so the same bits, at sizes around both tiles; the strict upper
+// triangle and everything past s untouched.
+TEST(Cholesky, TheAvx512TrailingUpdateGivesTheAvx2OnesBits) {
+#if EMTC_AVX2_DISPATCH
+  if (!emtc::detail::cpuHasAvx512()) GTEST_SKIP() << "this CPU (or EMTC_NO_AVX512) has no AVX-512 kernel to compare";
+  std::mt19937 g(5);
+  std::normal_distribution<double> normal;
+  for (long s : {1L, 3L, 4L, 5L, 8L, 9L, 12L, 13L, 16L, 61L, 100L}) {
+    for (long b : {1L, 7L, 64L}) {
+      const long strips = (s + 7) / 8, ld = s + 3;
+      std::vector<double> packed(std::size_t(strips * b * 8), 0.0);
+      for (long t = 0; t < strips; ++t)
+        for (long l = 0; l < b; ++l)
+          for (long r = 0; r < 8 && t * 8 + r < s; ++r) packed[std::size_t((t * b + l) * 8 + r)] = normal(g);
+      std::vector<double> c(std::size_t(ld * s));
+      for (double& v : c) v = normal(g);
+      std::vector<double> c2 = c, c512 = c;
+      emtc::detail::choleskyTrailingUpdateAvx2(c2.data(), ld, s, b, packed.data());
+      emtc::detail::choleskyTrailingUpdateAvx512(c512.data(), ld, s, b, packed.data());
+      long changed = 0;
+      for (std::size_t k = 0; k < c.size(); ++k) {
+        ASSERT_EQ(c512[k], c2[k]) << "s " << s << " b " << b << " element " << k;
+        const long col = long(k) / ld, row = long(k) % ld;
+        if (row < col || row >= s) {
+          ASSERT_EQ(c512[k], c[k]) << "s " << s << " b " << b << ": outside the lower triangle, element " << k;
+        }
+        changed += c512[k] != c[k];
+      }
+      EXPECT_EQ(changed, s * (s + 1) / 2) << "s " << s << " b " << b;  // every element of the lower triangle updated
+    }
+  }
+#else
+  GTEST_SKIP() << "no AVX dispatch in this build";
+#endif
 }
