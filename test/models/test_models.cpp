@@ -166,6 +166,33 @@ TEST(GridModel, TheDenseSolveOnThePenaltysFactorEqualsTheSparseQrOfTheWholeSyste
   }
 }
 
+TEST(GridModel, ASizesSmoothingsShareOneFactorOfTheStationsRowsAndGiveTheUncachedFitsBits) {
+  // The selection's factor cache: a grid size's fits at every smoothing reduce the same stations'
+  // rows, made once per (size, stations); a fit with the cache is the fit without it, bit for bit.
+  std::mt19937 rng(33);
+  const RawPolynomial px(3, 0.3, rng), py(3, 0.3, rng), pz(3, 0.3, rng);
+  auto dp = [&](const Eigen::Vector3d& x) { return Eigen::Vector3d(px(x), py(x), pz(x)); };
+  const test::Affine w(0.05, rng);
+  const auto table = test::poseTable(dp, w, 150, rng);
+  FitOptions cached;
+  cached.factors = std::make_shared<FactorCache>();
+  auto values = [](const FitResult<double>& f) { return std::get<GridField<double>>(f.calibration.field()).values(); };
+  std::size_t expected_entries = 0;
+  for (int n : {4, 6}) {
+    ++expected_entries;
+    for (double smoothing : {0.01, 0.1, 1.0}) {
+      const GridSpec spec{n, smoothing};
+      EXPECT_EQ(values(fitGrid(table, spec, cached)), values(fitGrid(table, spec, FitOptions{}))) << spec.label();
+      EXPECT_EQ(cached.factors->size(), expected_entries) << spec.label();
+    }
+  }
+  // Other stations (one coordinate moved by an ulp): their own factor.
+  auto moved = table;
+  moved.stations[17].measured.position.x() = std::nextafter(moved.stations[17].measured.position.x(), 1e9);
+  EXPECT_EQ(values(fitGrid(moved, GridSpec{4, 0.1}, cached)), values(fitGrid(moved, GridSpec{4, 0.1}, FitOptions{})));
+  EXPECT_EQ(cached.factors->size(), expected_entries + 1);
+}
+
 TEST(RbfModel, InterpolatesTheStationsAndReproducesItsLinearTail) {
   std::mt19937 rng(3);
   const RawPolynomial px(3, 0.3, rng), py(3, 0.3, rng), pz(3, 0.3, rng);

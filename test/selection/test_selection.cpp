@@ -166,10 +166,12 @@ TEST(CrossValidation, HeldOutErrorsOnAllCoresAreTheFoldBySplitSumsBitForBitAndAn
   const CalibrationTabled table = quadraticTable(60);
   const std::vector<std::vector<int>> splits = selectionFolds(table, SelectionOptions{});
   ASSERT_EQ(splits.size(), 2u);
-  // Selection's hull cache, shared by both models as fitSelected shares it: the same bits.
+  // Selection's hull and factor caches, shared by the models as fitSelected shares them: the same bits.
   FitOptions cached;
   cached.hulls = std::make_shared<HullCache>();
-  for (const ModelSpec& spec : {ModelSpec(PolynomialSpec{2}), ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3})}) {
+  cached.factors = std::make_shared<FactorCache>();
+  for (const ModelSpec& spec : {ModelSpec(PolynomialSpec{2}), ModelSpec(RbfSpec{RbfKernel::Cubic, 1e-3}), ModelSpec(GridSpec{3, 0.1}),
+                                ModelSpec(GridSpec{3, 1.0})}) {
     // The reference: each split's folds refitted in turn, a station's errors averaged over splits.
     std::vector<double> d(table.size(), 0), angle(table.size(), 0);
     for (const auto& fold : splits) {
@@ -194,6 +196,7 @@ TEST(CrossValidation, HeldOutErrorsOnAllCoresAreTheFoldBySplitSumsBitForBitAndAn
   std::size_t training_sets = 0;  // one hull per fold's training stations, whichever model and thread asked
   for (const auto& fold : splits) training_sets += nonEmptyFolds(fold).size();
   EXPECT_EQ(cached.hulls->size(), training_sets);
+  EXPECT_EQ(cached.factors->size(), training_sets);  // the grid 3^3's, shared by its two smoothings
   // Order 7 has 120 terms: no fold of 60 stations can be fitted.
   for (bool parallel : {false, true}) {
     const HeldOut h = heldOutErrors(table, ModelSpec(PolynomialSpec{7}), FitOptions{}, splits, parallel);

@@ -20,6 +20,7 @@
 #include "emtc/core/rotation.hpp"
 #include "emtc/core/statistics.hpp"
 #include "emtc/numerics/convex_hull.hpp"
+#include "emtc/numerics/factor_cache.hpp"
 #include "emtc/numerics/least_squares.hpp"
 #include "emtc/numerics/polynomial_basis.hpp"
 
@@ -43,6 +44,10 @@ struct FitOptions {
   /// Hulls already made (selection shares one cache over every candidate's fold fits, whose
   /// stations are the same folds); null: each fit makes its own. The same planes either way.
   std::shared_ptr<HullCache> hulls = nullptr;
+  /// Factorisations of the stations' rows already made (selection shares one cache over every
+  /// candidate's fold fits: a grid size's smoothings all reduce the same stations); null: each fit
+  /// makes its own. The same numbers either way.
+  std::shared_ptr<FactorCache> factors = nullptr;
 };
 
 /// Farthest-point sampling: `count` of the rows of u, the first nearest the centroid, each next

@@ -289,9 +289,11 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
                               const FitOptions& given, const SelectionOptions& sel,
                               std::vector<std::optional<Calibration<Scalar>>>* fitted = nullptr) {
   checkTable(table, given.rotation);
-  // Every candidate is fitted to the same folds: their stations' hulls are made once.
+  // Every candidate is fitted to the same folds: their stations' hulls, and the grids' QR of their
+  // stations' rows, are made once.
   FitOptions options = given;
   if (!options.hulls) options.hulls = std::make_shared<HullCache>();
+  if (!options.factors) options.factors = std::make_shared<FactorCache>();
   if (candidates.empty()) throw FitError(table.source + ": no model can be fitted to " + std::to_string(table.size()) + " stations");
   const std::size_t n = candidates.size();
   // Every candidate on the whole table first: its cost decides whether it is cross-validated.

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "emtc/models/common.hpp"
@@ -121,20 +122,38 @@ FitResult<Scalar> fitGrid(const CalibrationTable<Scalar>& table, const GridSpec&
                    " stations and the smoothing determine only " + std::to_string(rank) + " (use fewer nodes or more smoothing)");
   };
   if (g <= grid_detail::kDenseNodes) {
-    // [sw R | 0] on top of [A | b]: the same least-squares problem as [A; sw P] (Q^T is orthogonal
-    // and P's targets are zero), reduced in O(m g^2) on the cached factor.
+    // Two reductions, each the same least-squares problem as [A; sw P] with targets [b; 0]: first
+    // the stations' rows alone, [A | b] to [R_A | Q_A^T b] (their part of every smoothing's fit,
+    // kept in options.factors when the selection shares one), then [sw R | 0] on top of it (R the
+    // penalty's cached factor; Q^T is orthogonal and P's targets are zero), in O(g^3) instead of
+    // O(m g^2) per smoothing.
     using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+    const auto stationFactor = [&] {
+      Matrix rows = Matrix::Zero(m, g + 6);
+      for (const auto& e : t) rows(e.row(), e.col()) += e.value();
+      rows.rightCols(6) = d.b;
+      return qrOfRowsBelowTriangle<Scalar>(Matrix::Zero(g, g + 6), rows);
+    };
+    std::shared_ptr<const Matrix> cached;
+    if constexpr (std::is_same_v<Scalar, double>) {
+      if (options.factors) {
+        Eigen::MatrixXd key(m, 9);  // the stations' normalised positions and targets: all the rows are made of
+        key.leftCols(3) = d.u;
+        key.rightCols(6) = d.b;
+        cached = options.factors->get(n, key, stationFactor);
+      }
+    }
+    const Matrix made = cached ? Matrix() : stationFactor();
+    const Matrix& ra = cached ? *cached : made;
     Matrix top = Matrix::Zero(g, g + 6);
     if (sw > 0) top.leftCols(g) = sw * *grid_detail::penaltyFactor<Scalar>(n);
-    Matrix rows = Matrix::Zero(m, g + 6);
-    for (const auto& e : t) rows(e.row(), e.col()) += e.value();
-    rows.rightCols(6) = d.b;
-    const Matrix r = qrOfRowsBelowTriangle<Scalar>(top, rows);
+    const Matrix r = qrOfRowsBelowTriangle<Scalar>(top, ra);
     // Rank from R's diagonal at the sparse QR's default tolerance: 20 (rows + columns) eps times
     // the largest column norm of the system (the same for [A; sw P] and [A; sw R]).
     const long system_rows = m + (sw > 0 ? 3L * (n - 2) * n * n : 0);
+    // (A's column norms are R_A's: Q_A is orthogonal.)
     const Eigen::Matrix<Scalar, 1, Eigen::Dynamic> column_norms =
-        (rows.leftCols(g).colwise().squaredNorm() + top.leftCols(g).colwise().squaredNorm()).cwiseSqrt();
+        (ra.leftCols(g).colwise().squaredNorm() + top.leftCols(g).colwise().squaredNorm()).cwiseSqrt();
     const Scalar tol = Scalar(20) * Scalar(system_rows + g) * std::numeric_limits<Scalar>::epsilon() * column_norms.maxCoeff();
     long rank = 0;
     for (long j = 0; j < g; ++j) rank += std::abs(r(j, j)) > tol ? 1 : 0;
