@@ -69,6 +69,13 @@ if(EMTC_BUILD_TESTS)
     # And the AVX2 + FMA kernel, which a CPU without AVX-512 gets.
     add_test(NAME test_cholesky_avx2 COMMAND test_cholesky WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
     set_tests_properties(test_cholesky_avx2 PROPERTIES ENVIRONMENT EMTC_NO_AVX512=1)
+    emtc_add_gtest(test_gemm numerics/test_gemm.cpp)
+    # Eigen's products, which the packed ones are on a CPU without AVX2 + FMA: the same bits; and
+    # the AVX2 + FMA kernel, which a CPU without AVX-512 gets.
+    add_test(NAME test_gemm_portable COMMAND test_gemm WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(test_gemm_portable PROPERTIES ENVIRONMENT EMTC_NO_AVX2=1)
+    add_test(NAME test_gemm_avx2 COMMAND test_gemm WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    set_tests_properties(test_gemm_avx2 PROPERTIES ENVIRONMENT EMTC_NO_AVX512=1)
     emtc_add_gtest(test_volume calibration/test_volume.cpp)
     emtc_add_gtest(test_registration calibration/test_registration.cpp)
     emtc_add_gtest(test_hand_eye calibration/test_hand_eye.cpp)

@@ -6,6 +6,9 @@
 #pragma once
 
 #include <Eigen/Dense>
+#include <type_traits>
+
+#include "emtc/numerics/gemm.hpp"
 
 namespace emtc {
 
@@ -40,6 +43,17 @@ struct BlockReflector {
   /// in different matrices: C -= V (T^T (V^T C)).
   void applyTransposeOnTheLeft(Eigen::Ref<Matrix> head, Eigen::Ref<Matrix> tail) const {
     const Eigen::Index h = head.rows();
+    if constexpr (std::is_same_v<Scalar, double>) {
+      if (packedProductsRun()) {  // the products on AVX2 or AVX-512 (gemm.hpp)
+        Matrix vc = Matrix::Zero(v.cols(), head.cols());
+        addProduct(vc, 1, v.topRows(h), true, head);
+        addProduct(vc, 1, v.bottomRows(v.rows() - h), true, tail);
+        const Matrix m = t.template triangularView<Eigen::Upper>().transpose() * vc;
+        addProduct(head, -1, v.topRows(h), false, m);
+        addProduct(tail, -1, v.bottomRows(v.rows() - h), false, m);
+        return;
+      }
+    }
     Matrix vc = v.topRows(h).transpose() * head;
     vc.noalias() += v.bottomRows(v.rows() - h).transpose() * tail;
     const Matrix m = t.template triangularView<Eigen::Upper>().transpose() * vc;
@@ -58,7 +72,8 @@ struct BlockReflector {
     Matrix left(m, 2 * p), right(m, 2 * p);
     left << a - Scalar(0.5) * (v * c), v;
     right << v, left.leftCols(p);
-    g.template triangularView<Eigen::Lower>() -= left * right.transpose();
+    if constexpr (std::is_same_v<Scalar, double>) subtractProductLower(g, left, right);
+    else g.template triangularView<Eigen::Lower>() -= left * right.transpose();
   }
 };
 
