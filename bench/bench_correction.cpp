@@ -16,6 +16,7 @@
 #include "emtc/calibration/compile.hpp"
 #include "emtc/core/random.hpp"
 #include "emtc/fitting.hpp"
+#include "emtc/numerics/gemm.hpp"
 #include "emtc/stream/tf_corrector.hpp"
 #include "recording_reporter.hpp"
 
@@ -416,6 +417,37 @@ void BM_Cholesky(benchmark::State& state) {
 BENCHMARK_TEMPLATE(BM_Cholesky, false)->Arg(300)->Arg(1018)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_Cholesky, true)->Arg(300)->Arg(1018)->Unit(benchmark::kMillisecond);
 
+// The block reflector's largest product in a grid fit's QR, C (m x 480) -= V (m x 32) M (32 x 480)
+// at m = 1018 stations, and its transposed one, W (32 x 480) += V^T C: Eigen's (SSE2 without
+// -march) against addProduct (packed, AVX2 + FMA or AVX-512 where the CPU has them).
+template <bool Ours>
+void BM_Product(benchmark::State& state) {
+  std::mt19937 g(11);
+  std::normal_distribution<double> normal;
+  auto random = [&](long r, long c) {
+    Eigen::MatrixXd x(r, c);
+    for (long i = 0; i < x.size(); ++i) x.data()[i] = normal(g);
+    return x;
+  };
+  const long m = state.range(0);
+  const Eigen::MatrixXd v = random(m, 32), mm = random(32, 480);
+  Eigen::MatrixXd c = random(m, 480), w = Eigen::MatrixXd::Zero(32, 480);
+  for (auto _ : state) {
+    if constexpr (Ours) {
+      addProduct(w, 1, v, true, c);
+      addProduct(c, -1, v, false, mm);
+    } else {
+      w.noalias() += v.transpose() * c;
+      c.noalias() -= v * mm;
+    }
+    benchmark::DoNotOptimize(c.data());
+    benchmark::DoNotOptimize(w.data());
+    benchmark::ClobberMemory();
+  }
+}
+BENCHMARK_TEMPLATE(BM_Product, false)->Arg(1018)->Unit(benchmark::kMicrosecond);
+BENCHMARK_TEMPLATE(BM_Product, true)->Arg(1018)->Unit(benchmark::kMicrosecond);
+
 // --- ratio table -----------------------------------------------------------------------------
 class RatioReporter : public bench::RecordingReporter {
  public:
@@ -513,7 +545,7 @@ class RatioReporter : public bench::RecordingReporter {
       const double eigen = timeOf("BM_Cholesky<false>/" + std::to_string(n)), ours = timeOf("BM_Cholesky<true>/" + std::to_string(n));
       if (eigen > 0 && ours > 0) {
         std::printf("Cholesky with rcond, n %4ld: Eigen's LLT %7.2f ms, InPlaceCholesky (%s) %7.2f ms, %.2fx\n", n, eigen / 1e6,
-                    avx2 ? "AVX2 + FMA" : "Eigen's LLT", ours / 1e6, eigen / ours);
+                    avx512 ? "AVX-512" : avx2 ? "AVX2 + FMA" : "Eigen's LLT", ours / 1e6, eigen / ours);
       }
     }
     for (const char* scalar : {"double", "float"}) {
@@ -528,6 +560,17 @@ class RatioReporter : public bench::RecordingReporter {
                     sse2 / avx2_ns);
         if (avx512_ns > 0) std::printf(", AVX-512 %.2f ns (%.2fx SSE2, %.2fx AVX2)", avx512_ns / 4096, sse2 / avx512_ns, avx2_ns / avx512_ns);
         std::printf("\n");
+      }
+    }
+    {
+      auto timeOf = [&](const std::string& key) {  // the median of repetitions, or a single run
+        const double median = realNs(key + "_median");
+        return median > 0 ? median : realNs(key);
+      };
+      const double eigen = timeOf("BM_Product<false>/1018"), ours = timeOf("BM_Product<true>/1018");
+      if (eigen > 0 && ours > 0) {
+        std::printf("block reflector products (1018 x 32 by 32 x 480, both ways): Eigen's %.0f us, addProduct (%s) %.0f us, %.2fx\n", eigen / 1e3,
+                    avx512 ? "AVX-512" : avx2 ? "AVX2 + FMA" : "Eigen's", ours / 1e3, eigen / ours);
       }
     }
     for (int order : {3, 5}) {

@@ -63,7 +63,13 @@ candidate's errors; the learning curve's RBF; the two emtc_compare tables); the 
 `--model auto` ensemble and the learning curve now take `rbf r smoothing 0` where they took
 `smoothing 0.001` (0.1066 against 0.1067), every other model choice the same, every evaluation the
 same to the third digit. (The AVX2 Cholesky of the same session does not show here: the tools run
-with EMTC_NO_AVX2=1, which keeps Eigen's LLT, bit for bit.) By
+with EMTC_NO_AVX2=1, which keeps Eigen's LLT, bit for bit.) And once more in session 43, when a
+grid fit became two reductions (the stations' rows, then the penalty's triangle against theirs):
+`compare` against the tools of 7bf6dfe, exactly the 20 outputs that fit a grid changed (the `grid`
+calibrations and the `--model auto` ones, whose ensembles have a grid member, and their
+evaluations' JSON), the largest relative change of a number 2.25e-10 (the dense table), every
+text output the same byte for byte. (The session's AVX-512 kernels and packed products do not
+show: with EMTC_NO_AVX2=1 the products are Eigen's own.) By
 
     /usr/bin/python3 test/golden/golden.py generate build/plain test/golden/expected
 
