@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "emtc/core/cpu_dispatch.hpp"
+#include "emtc/numerics/gemm.hpp"
 
 #if EMTC_AVX2_DISPATCH
 #include <immintrin.h>
@@ -70,38 +71,10 @@ __attribute__((target("avx2,fma"))) inline void choleskyTrailingUpdateAvx2(doubl
 /// The same update with AVX-512: an 8 x 8 tile, one 8-double vector of the strip times eight
 /// broadcast columns a step, eight accumulators. Each element is the same chain of fused
 /// multiply-adds over l as in the AVX2 kernel, so the two give the same bits.
-__attribute__((target("avx512f,avx2,fma"))) inline void choleskyTrailingUpdateAvx512(double* c, long ld, long s, long b, const double* packed) {
-  for (long j0 = 0; j0 < s; j0 += 8) {
-    const double* pj = packed + (j0 / 8) * b * 8;
-    for (long i0 = j0; i0 < s; i0 += 8) {
-      const double* pi = packed + (i0 / 8) * b * 8;
-      __m512d a0 = _mm512_setzero_pd(), a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0;
-      for (long l = 0; l < b; ++l) {
-        const __m512d x = _mm512_loadu_pd(pi + l * 8);
-        const double* y = pj + l * 8;
-        a0 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[0]), a0);
-        a1 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[1]), a1);
-        a2 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[2]), a2);
-        a3 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[3]), a3);
-        a4 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[4]), a4);
-        a5 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[5]), a5);
-        a6 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[6]), a6);
-        a7 = _mm512_fmadd_pd(x, _mm512_set1_pd(y[7]), a7);
-      }
-      const __m512d acc[8] = {a0, a1, a2, a3, a4, a5, a6, a7};
-      if (i0 >= j0 + 8 && i0 + 8 <= s && j0 + 8 <= s) {  // wholly below the diagonal and inside
-        for (int q = 0; q < 8; ++q) {
-          double* col = c + (j0 + q) * ld + i0;
-          _mm512_storeu_pd(col, _mm512_sub_pd(_mm512_loadu_pd(col), acc[q]));
-        }
-      } else {  // on the diagonal or at the edge: only the lower triangle's elements inside
-        double t[8][8];
-        for (int q = 0; q < 8; ++q) _mm512_storeu_pd(t[q], acc[q]);
-        for (int q = 0; q < 8 && j0 + q < s; ++q)
-          for (long r = std::max(i0, j0 + q); r < std::min(i0 + 8, s); ++r) c[(j0 + q) * ld + r] -= t[q][r - i0];
-      }
-    }
-  }
+// (For 8-wide panels the product's packed B is the strips' own layout, and fma(-1, acc, c) rounds
+// as c - acc does: the lower-triangle packed product is this update exactly.)
+inline void choleskyTrailingUpdateAvx512(double* c, long ld, long s, long b, const double* packed) {
+  gemmKernelAvx512(c, ld, s, s, b, packed, packed, -1.0, true);
 }
 
 /// Blocked right-looking Cholesky of the n x n matrix at a (column-major, leading dimension ld),
