@@ -113,11 +113,7 @@ __attribute__((target("avx2,fma"))) inline bool choleskyInPlaceAvx2(double* a, l
       const double inv = 1 / d[j * ld + j];
       for (long i = 0; i < s; ++i) cj[i] *= inv;
     }
-    const long strips = (s + 7) / 8;
-    packed.assign(std::size_t(strips * b * 8), 0.0);
-    for (long t = 0; t < strips; ++t)
-      for (long l = 0; l < b; ++l)
-        for (long r = 0; r < 8 && t * 8 + r < s; ++r) packed[std::size_t((t * b + l) * 8 + r)] = p[l * ld + t * 8 + r];
+    packStrips(Eigen::Map<const Eigen::MatrixXd, 0, Eigen::OuterStride<>>(p, s, b, Eigen::OuterStride<>(ld)), false, s, b, packed);
     if (cpuHasAvx512()) choleskyTrailingUpdateAvx512(d + b * ld + b, ld, s, b, packed.data());
     else choleskyTrailingUpdateAvx2(d + b * ld + b, ld, s, b, packed.data());
   }
