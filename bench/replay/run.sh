@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# bench/replay/run.sh false_alarms|live_vs_offline|physics_scenes [ARGS...]: compiles one harness
+# bench/replay/run.sh false_alarms|live_vs_offline|physics_scenes|relearn_bound [ARGS...]: compiles one harness
 # (header-only emtc, -O2) into build/replay and runs it. Minutes per 520-s walk; not a test.
 set -euo pipefail
 HERE=$(cd "$(dirname "$0")" && pwd)

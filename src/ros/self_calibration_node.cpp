@@ -63,6 +63,10 @@ SelfCalibrationNode::SelfCalibrationNode(ros::NodeHandle nh, ros::NodeHandle pnh
   o.unit = unit_;
   o.min_stations = std::size_t(numberParam(pnh_, "min_stations", 30, 3.5));
   o.refit_every = std::size_t(numberParam(pnh_, "refit_every", 10, 0.5));
+  o.refit_growth = numberParam(pnh_, "refit_growth", o.refit_growth, -std::numeric_limits<double>::infinity());
+  if (!(o.refit_growth >= 0 && o.refit_growth <= 10)) {
+    throw InputError("parameter '" + pnh_.resolveName("refit_growth") + "' must be 0..10 (a fraction of the fitted stations; 0: refit_every alone)");
+  }
   o.holdout_every = int(numberParam(pnh_, "holdout_every", 5, 1.5));
   o.window_s = numberParam(pnh_, "window", 20, 1);
   // Lengths in the files' unit (length_unit); defaults as emtc_pair's, converted from metres.

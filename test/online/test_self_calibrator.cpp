@@ -203,6 +203,51 @@ TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheS
   EXPECT_EQ(io::parseCalibrationTable<double>(live_in, "table.csv", LengthUnit::Foot).size(), f.stations.size());
 }
 
+// Refits wait for refit_growth of the fitted stations as well as refit_every (a refit's cost
+// grows with the stations: over hours, one every refit_every would hold a core for good), except
+// while a changed region is relearnt, where every new station counts.
+TEST(SelfCalibrator, RefitsWaitForAFractionOfTheFittedStationsExceptWhileAChangeIsRelearnt) {
+  const auto& rec = recording();
+  SelfCalibrationOptions o = caveOptions();
+  o.refit_every = 1;
+  o.refit_growth = 0.1;
+  SelfCalibrator sc(o);
+  const Fed f = feed(sc, rec, 0.3048);
+  const std::size_t fitted = sc.stationCount() - sc.heldOutCount();
+  ASSERT_GE(fitted, 20u);
+  EXPECT_EQ(sc.refitInterval(), 0u);  // the first fit as soon as min_stations are in
+  ASSERT_TRUE(sc.refitDue());
+  sc.refitStarted();
+  const CalibrationCandidate c = sc.fitCandidate();
+  sc.setActive(c.calibration, c.newest_station_t);
+  const std::size_t grown = std::size_t(std::ceil(0.1 * double(fitted)));
+  ASSERT_GT(grown, 1u);
+  EXPECT_EQ(sc.refitInterval(), grown);
+  EXPECT_FALSE(sc.refitDue());
+  // refit_growth 0: refit_every alone.
+  o.refit_growth = 0;
+  SelfCalibrator every(o);
+  resume(every, f.table);
+  every.setActive(c.calibration, c.newest_station_t);
+  EXPECT_EQ(every.refitInterval(), 1u);
+  // A change being relearnt: refit_every again, whatever the stations.
+  o.refit_growth = 0.1;
+  SelfCalibrator relearning(o);
+  EnvironmentChange change;
+  change.t = f.stations.back().t;
+  change.region = Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-100), Eigen::Vector3d::Constant(-99));  // away from every station
+  change.residual = 1;
+  change.threshold = 0.5;
+  resume(relearning, f.table + io::liveTableRecords({change}, {}));
+  relearning.setActive(c.calibration, c.newest_station_t);
+  EXPECT_EQ(relearning.stationCount(), sc.stationCount());
+  EXPECT_EQ(relearning.refitInterval(), 1u);
+  o.refit_growth = -0.1;
+  EXPECT_THROW(SelfCalibrator{o}, InputError);
+  o.refit_growth = NAN;
+  EXPECT_THROW(SelfCalibrator{o}, InputError);
+}
+
 TEST(SelfCalibrator, RefusesSettingsThatCannotWork) {
   SelfCalibrationOptions o;
   o.min_stations = 2;
@@ -560,17 +605,6 @@ TEST(SelfCalibrationReplay, NoChangeIsReportedOnMinutesOfUseWithoutMetal) {
   EXPECT_FALSE(old_changes.empty());  // the walk is one that tells the rules apart
 }
 
-namespace {
-
-// `a` then `b` (recorded later on the same rig) as one recording.
-sim::ReferenceRecording joined(sim::ReferenceRecording a, const sim::ReferenceRecording& b) {
-  a.em.samples.insert(a.em.samples.end(), b.em.samples.begin(), b.em.samples.end());
-  a.em_truth.samples.insert(a.em_truth.samples.end(), b.em_truth.samples.begin(), b.em_truth.samples.end());
-  a.reference.samples.insert(a.reference.samples.end(), b.reference.samples.begin(), b.reference.samples.end());
-  return a;
-}
-
-}  // namespace
 
 // The demo's metal change replayed: 150 s of use all over the volume, then a steel cart beside
 // a corner of it (the demo's ~added_metal) and the user working by the cart for 150 s. The
@@ -579,32 +613,10 @@ sim::ReferenceRecording joined(sim::ReferenceRecording a, const sim::ReferenceRe
 // the cart within 60 s of use there. (A user who only passes through the region now and then
 // gives the refits a station there as often as a pause falls in it: the printout shows both.)
 TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMinute) {
-  sim::Scenario scene = sim::makeScenario("cave", 1);
-  const sim::Scenario before_scene = scene;
-  std::mt19937 rng1(1);
-  sim::ReferenceRecordingOptions o = demoWalk(scene, 90);
-  const sim::ReferenceRecording before = sim::recordReferenceStreams(scene, o, rng1);
-  // The cart: simulated_tracker's default ~added_metal, at a corner of the walked box.
-  Eigen::AlignedBox3d box;
-  for (const auto& s : scene.calibration) box.extend(s.position);
-  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
-  const Eigen::Vector3d cart = box.center() + Eigen::Vector3d(1.05, -0.6, 1.05).cwiseProduct(half);
-  sim::InducedDipole<double> d;
-  d.position = scene.toTransmitter(Posed(Eigen::Quaterniond::Identity(), cart)).position;
-  const double r = 0.12 * box.diagonal().norm();
-  d.polarisability = r * r * r * Eigen::Matrix3d::Identity();
-  scene.tracker.metal.dipoles.push_back(d);
-  o.places = 90;
-  o.em_clock_start = before.em.samples.back().t + 1.0 / o.em_rate;
-  // Working by the cart: places in the part of the walked box within 0.25 box sizes of it.
-  const Eigen::AlignedBox3d near(cart - 0.25 * box.sizes(), cart + 0.25 * box.sizes());
-  o.walk_box = o.walk_box->intersection(near);
-  ASSERT_FALSE(o.walk_box->isEmpty());
-  o.unknowns = std::make_pair(before.tracker_from_reference, before.marker_from_sensor);
-  std::mt19937 rng2(2);
-  const sim::ReferenceRecording after = sim::recordReferenceStreams(scene, o, rng2);
-  const sim::ReferenceRecording all = joined(before, after);
-  const double start = all.em.samples.front().t, metal_at = after.em.samples.front().t - start;
+  const sim::Scenario cave = sim::makeScenario("cave", 1);
+  const sim::MetalChange m = sim::metalCartChange(cave, demoWalk(cave, 90), 90, 1, 2);
+  const sim::ReferenceRecording &before = m.before, &after = m.after, &all = m.all;
+  const double start = all.em.samples.front().t, metal_at = m.metal_at;
 
   SelfCalibrator sc(demoNode());
   sim::ReplayOptions ro;
@@ -619,11 +631,7 @@ TEST(SelfCalibrationReplay, AMetalCartIsDetectedWhereItActsAndRelearntWithinAMin
     if (s.t <= metal_at) threshold = s.change_threshold;
   ASSERT_TRUE(std::isfinite(threshold));
   // The affected region: readings the cart moves by more than the threshold (noise-free).
-  auto affected = [&](const Posed& truth) {
-    const Posed a = scene.toRoom(scene.tracker.measure(scene.toTransmitter(truth)));
-    const Posed b = before_scene.toRoom(before_scene.tracker.measure(before_scene.toTransmitter(truth)));
-    return (a.position - b.position).norm() > threshold;
-  };
+  auto affected = [&](const Posed& truth) { return m.affected(truth, threshold); };
   double first_in = NAN, first_pause_in = NAN;
   std::vector<std::size_t> region_after;  // samples of `after` in the region
   for (std::size_t i = 0; i < after.em.samples.size(); ++i) {

@@ -38,6 +38,13 @@ struct SelfCalibrationOptions {
   double offset_every_s = 30;           ///< s between re-estimates of the clock offset
   std::size_t min_stations = 30;        ///< fitted stations before the first fit
   std::size_t refit_every = 10;         ///< new stations between refits
+  /// And at least this fraction of the fitted stations between refits, except while a changed
+  /// region is relearnt (refit_every then): a refit's cost grows with the stations (6.3 s at
+  /// 500), and over hours of use a refit every refit_every stations would hold a core for good
+  /// while two more stations out of a thousand change the calibration by little. So the refits'
+  /// total cost over a use that records n stations grows as n (a geometric series), not n^2.
+  /// 0: refit_every alone.
+  double refit_growth = 0.05;
   int holdout_every = 5;                ///< every 5th station is held out: the candidates are judged on them
   std::size_t holdout_recent = 60;      ///< the most recent held-out stations judge
   /// Change detection: a region is a cube of change_region voxels; a change is reported when
@@ -151,6 +158,7 @@ class SelfCalibrator {
     if (o_.pairing.time_offset) offset_ = o_.pairing.time_offset;
     if (o_.min_stations < 4) throw InputError("min_stations must be at least 4");
     if (o_.refit_every < 1) throw InputError("refit_every must be at least 1");
+    if (!(o_.refit_growth >= 0 && o_.refit_growth <= 10)) throw InputError("refit_growth must be 0..10");
     if (o_.holdout_every < 2) throw InputError("holdout_every must be at least 2");
     if (!(o_.relearn_s >= 0)) throw InputError("relearn_s must be at least 0");
   }
@@ -249,7 +257,12 @@ class SelfCalibrator {
   /// Whether enough new stations arrived for a refit.
   bool refitDue() const {
     std::lock_guard<std::mutex> lock(stations_mutex_);
-    return fittedCount() >= o_.min_stations && fitted_since_ >= (active_ ? o_.refit_every : 0);
+    return fittedCount() >= o_.min_stations && fitted_since_ >= refitIntervalLocked();
+  }
+  /// New fitted stations the next refit waits for (refit_every, refit_growth).
+  std::size_t refitInterval() const {
+    std::lock_guard<std::mutex> lock(stations_mutex_);
+    return refitIntervalLocked();
   }
   /// Marks a refit as taken (call when the fit starts, so stations arriving meanwhile count for the next).
   void refitStarted() {
@@ -738,6 +751,15 @@ class SelfCalibrator {
   }
 
   std::size_t liveCount() const { return live_.size(); }
+  /// New fitted stations the next refit waits for: none before the first calibration,
+  /// refit_every while a changed region is relearnt, else also refit_growth of those fitted.
+  std::size_t refitIntervalLocked() const {
+    if (!active_) return 0;
+    for (const Relearning& r : relearning_) {
+      if (now_ <= r.t + o_.relearn_s) return o_.refit_every;
+    }
+    return std::max(o_.refit_every, std::size_t(std::ceil(o_.refit_growth * double(fittedCount()))));
+  }
   std::size_t fittedCount() const {
     std::size_t n = 0;
     for (const auto& [id, s] : live_) n += s.held_out ? 0 : 1;

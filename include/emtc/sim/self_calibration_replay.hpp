@@ -228,4 +228,58 @@ inline ReferenceRecording cutRecording(const ReferenceRecording& rec, double t0,
   return out;
 }
 
+/// `a` then `b` (recorded later on the same rig: the same unknowns, b's clocks after a's) as one recording.
+inline ReferenceRecording joinedRecording(ReferenceRecording a, const ReferenceRecording& b) {
+  a.em.samples.insert(a.em.samples.end(), b.em.samples.begin(), b.em.samples.end());
+  a.em_truth.samples.insert(a.em_truth.samples.end(), b.em_truth.samples.begin(), b.em_truth.samples.end());
+  a.reference.samples.insert(a.reference.samples.end(), b.reference.samples.begin(), b.reference.samples.end());
+  return a;
+}
+
+/// The self-calibration demo's metal change: `walk` through the scene, then a steel cart
+/// (simulated_tracker's default ~added_metal: an induced dipole of radius 0.12 of the stations'
+/// box diagonal) beside a corner of the walked box, and the same user working for `places_after`
+/// places in the part of the walked box within 0.25 box sizes of it.
+struct MetalChange {
+  Scenario before_scene, scene;  ///< without and with the cart
+  Eigen::Vector3d cart = Eigen::Vector3d::Zero();  ///< where it is, room frame, scene units
+  ReferenceRecording before, after, all;  ///< all: before then after
+  double metal_at = 0;                    ///< s from the start of `all` when the cart came
+  /// Whether the cart moves the reading at `truth` (room frame) by more than `threshold`
+  /// (noise-free): the region it affects.
+  bool affected(const Posed& truth, double threshold) const {
+    const Posed a = scene.toRoom(scene.tracker.measure(scene.toTransmitter(truth)));
+    const Posed b = before_scene.toRoom(before_scene.tracker.measure(before_scene.toTransmitter(truth)));
+    return (a.position - b.position).norm() > threshold;
+  }
+};
+
+inline MetalChange metalCartChange(const Scenario& scene, ReferenceRecordingOptions walk, int places_after, unsigned seed_before,
+                                   unsigned seed_after) {
+  MetalChange m;
+  m.before_scene = m.scene = scene;
+  std::mt19937 rng1(seed_before);
+  m.before = recordReferenceStreams(scene, walk, rng1);
+  Eigen::AlignedBox3d box;
+  for (const auto& s : scene.calibration) box.extend(s.position);
+  const Eigen::Vector3d half = 0.85 * box.sizes() / 2;
+  m.cart = box.center() + Eigen::Vector3d(1.05, -0.6, 1.05).cwiseProduct(half);
+  InducedDipole<double> d;
+  d.position = scene.toTransmitter(Posed(Eigen::Quaterniond::Identity(), m.cart)).position;
+  const double r = 0.12 * box.diagonal().norm();
+  d.polarisability = r * r * r * Eigen::Matrix3d::Identity();
+  m.scene.tracker.metal.dipoles.push_back(d);
+  walk.places = places_after;
+  walk.em_clock_start = m.before.em.samples.back().t + 1.0 / walk.em_rate;
+  const Eigen::AlignedBox3d near(m.cart - 0.25 * box.sizes(), m.cart + 0.25 * box.sizes());
+  walk.walk_box = walk.walk_box ? walk.walk_box->intersection(near) : near;
+  if (walk.walk_box->isEmpty()) throw InputError("metalCartChange: the walked box does not reach the cart");
+  walk.unknowns = std::make_pair(m.before.tracker_from_reference, m.before.marker_from_sensor);
+  std::mt19937 rng2(seed_after);
+  m.after = recordReferenceStreams(m.scene, walk, rng2);
+  m.all = joinedRecording(m.before, m.after);
+  m.metal_at = m.after.em.samples.front().t - m.all.em.samples.front().t;
+  return m;
+}
+
 }  // namespace emtc::sim
