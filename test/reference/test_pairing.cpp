@@ -12,6 +12,7 @@
 #include "emtc/reference/pairing.hpp"
 #include "emtc/sim/reference_streams.hpp"
 #include "emtc/sim/scenarios.hpp"
+#include "emtc/sim/self_calibration_replay.hpp"
 
 using namespace emtc;
 
@@ -145,6 +146,27 @@ TEST(TimeAlignment, FindsTheOffsetOfUnrelatedClocksWithinAMillisecond) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("share less than"), std::string::npos) << e.what();
   }
+}
+
+// Near metal the EM orientation turns as the sensor moves (the distortion's rotation changes
+// along the path), so the angular speeds agree less: at the true lag of 150 s of work by the
+// demo's steel cart their correlation is lower than at lags where the streams share only the
+// 10 s least overlap, and the largest correlation chose one of those, 146.5 s off (7 stations
+// paired instead of about 85). A correlation over fewer samples is a noisier one; the lag is
+// chosen by its evidence against no relation (Fisher's z times the square root of the samples).
+TEST(TimeAlignment, TheOffsetOfAWalkByMetalIsNotALagOfLittleOverlap) {
+  const sim::Scenario cave = sim::makeScenario("cave", 1);
+  sim::ReferenceRecordingOptions walk;
+  walk.places = 45;
+  Eigen::AlignedBox3d box;
+  for (const auto& s : cave.calibration) box.extend(s.position);
+  walk.walk_box = Eigen::AlignedBox3d(box.center() - 0.425 * box.sizes(), box.center() + 0.425 * box.sizes());
+  const sim::MetalChange m = sim::metalCartChange(cave, walk, 90, 1, 2);
+  const TimeAlignment a = estimateTimeOffset(m.after.em, m.after.reference);
+  // (Within 5 ms, 2.9 measured: near the cart the angular speeds themselves disagree; at the
+  // still limit of 0.01 m/s that is 0.03 mm. Before, 306.7 s off, sharing 26 s of 299.)
+  EXPECT_NEAR(a.offset, m.after.time_offset, 0.005) << "coarse " << a.coarse << " correlation " << a.correlation << " overlap " << a.overlap;
+  EXPECT_GT(a.overlap, 0.9 * std::min(m.after.em.end() - m.after.em.start(), m.after.reference.end() - m.after.reference.start()));
 }
 
 TEST(Pairing, TheChainComesWithinFifteenPercentOfAnOracleThatKnowsXYAndTheOffset) {

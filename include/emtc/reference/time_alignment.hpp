@@ -6,7 +6,9 @@
 // signal whatever X and Y are. Both are resampled on one grid (a 50 ms central difference of the
 // slerped orientation, so that EM noise does not dominate), and their normalised cross-correlation
 // is computed over every lag with at least `min_overlap` seconds of common data, by FFT (so the
-// whole plausible range costs O(n log n)). Fine: the offset that minimises the mean squared
+// whole plausible range costs O(n log n)); the lag chosen is the one whose correlation is the
+// strongest evidence of a relation (Fisher's z times the root of the common samples), so that a
+// lag sharing a few seconds does not win by the noise of a short correlation. Fine: the offset that minimises the mean squared
 // difference of the angular speeds at the EM stamps, the vertex of a parabola fitted to it within
 // two grid steps of the coarse peak (see angularSpeedMismatch for why not the hand-eye residual).
 #pragma once
@@ -131,8 +133,15 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
                             sy = crossCorrelate(me, wr), sxx = crossCorrelate(we2, mr), syy = crossCorrelate(me, wr2);
   const double shorter = std::min(em.end() - em.start(), ref.end() - ref.start());
   const double need = std::min(o.min_overlap, 0.5 * shorter) / dt;
+  // The lag with the most evidence against no relation, not the largest correlation: Fisher's
+  // z = atanh(r) times sqrt(n - 3), n the common grid samples. The largest correlation of lags
+  // that share little data is a noisy one: near metal the EM orientation turns as the sensor
+  // moves, the angular speeds agree less at the true lag, and on 300 s of work by a steel cart a
+  // lag sharing 26 s beat it (TheOffsetOfAWalkByMetalIsNotALagOfLittleOverlap). (The samples are
+  // correlated over the speed window, so z is not a calibrated score, but that scales every
+  // lag's alike and leaves the order.)
   long best = -1;
-  double best_r = -2;
+  double best_r = -2, best_z = -std::numeric_limits<double>::infinity();
   std::vector<double> r(sxy.size(), -2);
   for (std::size_t k = 0; k < sxy.size(); ++k) {
     const double n = std::round(cnt[k]);
@@ -140,7 +149,8 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
     const double cov = sxy[k] - sx[k] * sy[k] / n, vx = sxx[k] - sx[k] * sx[k] / n, vy = syy[k] - sy[k] * sy[k] / n;
     if (!(vx > 0 && vy > 0)) continue;
     r[k] = cov / std::sqrt(vx * vy);
-    if (r[k] > best_r) best_r = r[k], best = long(k);
+    const double z = std::atanh(std::clamp(r[k], -1 + 1e-12, 1 - 1e-12)) * std::sqrt(n - 3);
+    if (z > best_z) best_z = z, best_r = r[k], best = long(k);
   }
   if (best < 0) {
     throw InputError(em.source + " and " + ref.source + ": the streams share less than " + io::formatFixed(need * dt, 1) +
