@@ -164,7 +164,8 @@ TEST(SelfCalibrationRos, BadParametersAreRefusedNamingTheParameter) {
   for (const auto& [extra, expected] : std::vector<std::pair<std::string, std::string>>{
            {"_model:=banana", "parameter '/selfcal_bad/model': unknown model 'banana'"},
            {"_voxel:=-1", "parameter '/selfcal_bad/voxel' must be greater than 0"},
-           {"_length_unit:=furlong", "parameter '/selfcal_bad/length_unit': 'furlong'"}}) {
+           {"_length_unit:=furlong", "parameter '/selfcal_bad/length_unit': 'furlong'"},
+           {"_refit_growth:=-0.5", "parameter '/selfcal_bad/refit_growth' must be 0..10"}}) {
     const pid_t pid = startNode("selfcal_bad", work, extra);
     int status = 0;
     ::waitpid(pid, &status, 0);
