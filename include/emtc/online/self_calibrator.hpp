@@ -39,7 +39,7 @@ struct SelfCalibrationOptions {
   std::size_t min_stations = 30;        ///< fitted stations before the first fit
   std::size_t refit_every = 10;         ///< new stations between refits
   /// And at least this fraction of the fitted stations between refits, except while a changed
-  /// region is relearnt (refit_every then): a refit's cost grows with the stations (6.3 s at
+  /// region is relearnt and after a probe struck (refit_every then): a refit's cost grows with the stations (6.3 s at
   /// 500), and over hours of use a refit every refit_every stations would hold a core for good
   /// while two more stations out of a thousand change the calibration by little. So the refits'
   /// total cost over a use that records n stations grows as n (a geometric series), not n^2.
@@ -268,6 +268,7 @@ class SelfCalibrator {
   void refitStarted() {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     fitted_since_ = 0;
+    strike_since_refit_ = false;
   }
 
   /// Fits a candidate to the current stations (hand-eye registration jointly with the model) and
@@ -430,6 +431,7 @@ class SelfCalibrator {
     last_moving_t_ = -1e300;
     active_.reset();
     fitted_since_ = 0;
+    strike_since_refit_ = false;
     next_id_ = 0;
     active_stations_.clear();
     changed_.clear();
@@ -612,6 +614,11 @@ class SelfCalibrator {
     if (!p.supported) return;  // neither a strike nor a clearing: the calibration does not know the place
     const double threshold = p.threshold, e = p.error;
     const bool strike = p.strike;
+    // A strike: the calibration misses a place, and the pause is a station there; the next refit
+    // comes after refit_every, not refit_growth, so that the next pause nearby is judged by one
+    // that has learnt it (with refits at 5% growth alone a strike stayed unlearnt for twice as
+    // long and the next pause there struck again: a false change at 152 s of a walk without metal).
+    if (strike) strike_since_refit_ = true;
     // Two pauses in a row (not two looks at one pause: each is probed once, when it has ended)
     // must show it, the last in the region and the one before in it or a neighbour: new metal
     // moves readings smoothly over more than one region, and one pause may be a fluke (an
@@ -755,6 +762,7 @@ class SelfCalibrator {
   /// refit_every while a changed region is relearnt, else also refit_growth of those fitted.
   std::size_t refitIntervalLocked() const {
     if (!active_) return 0;
+    if (strike_since_refit_) return o_.refit_every;
     for (const Relearning& r : relearning_) {
       if (now_ <= r.t + o_.relearn_s) return o_.refit_every;
     }
@@ -837,6 +845,7 @@ class SelfCalibrator {
   };
   std::vector<Relearning> relearning_;  ///< changes being relearnt (kept across swaps, for relearn_s)
   std::size_t fitted_since_ = 0;
+  bool strike_since_refit_ = false;  ///< a probe struck since the last refit began: refit_every alone
   long next_id_ = 0;
 };
 
