@@ -759,7 +759,8 @@ class SelfCalibrator {
 
   std::size_t liveCount() const { return live_.size(); }
   /// New fitted stations the next refit waits for: none before the first calibration,
-  /// refit_every while a changed region is relearnt, else also refit_growth of those fitted.
+  /// refit_every while a changed region is relearnt or after a probe struck, else also
+  /// refit_growth of those fitted.
   std::size_t refitIntervalLocked() const {
     if (!active_) return 0;
     if (strike_since_refit_) return o_.refit_every;

@@ -137,9 +137,10 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
   // z = atanh(r) times sqrt(n - 3), n the common grid samples. The largest correlation of lags
   // that share little data is a noisy one: near metal the EM orientation turns as the sensor
   // moves, the angular speeds agree less at the true lag, and on 300 s of work by a steel cart a
-  // lag sharing 26 s beat it (TheOffsetOfAWalkByMetalIsNotALagOfLittleOverlap). (The samples are
-  // correlated over the speed window, so z is not a calibrated score, but that scales every
-  // lag's alike and leaves the order.)
+  // lag sharing 26 s beat it (TheOffsetOfAWalkByMetalIsNotALagOfLittleOverlap). Known problem:
+  // the samples are correlated over the motions' seconds, so an unrelated lag sharing much data
+  // can score as high as the true one, whose correlation SelfCalibrator::updateOffset then drops
+  // (0.5 or less) and estimates again at every step (README, "Clock offset"); to be mended.
   long best = -1;
   double best_r = -2, best_z = -std::numeric_limits<double>::infinity();
   std::vector<double> r(sxy.size(), -2);
