@@ -456,6 +456,7 @@ TEST(SelfCalibrator, AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheCh
   struct Run {
     EnvironmentChange change;
     std::vector<EnvironmentChange> while_relearnt, after;
+    std::size_t offset_estimates = 0;
   };
   auto run = [&](bool swap_learnt) {
     Run out;
@@ -482,9 +483,15 @@ TEST(SelfCalibrator, AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheCh
       sc.collect(nullptr, &after);
     }
     out.after = after;
+    out.offset_estimates = sc.offsetEstimates();
     return out;
   };
   const Run swapped = run(true), blind = run(false);
+  // By the metal the true lag's correlation falls below updateOffset's bar (0.45-0.50 here);
+  // a refused re-estimate waits offset_every_s as a kept one does, not one step (before, 886
+  // estimates of 95 s of streams over the two runs, 184 s at -O2 against 13 s).
+  const double used = more.em.samples.back().t - first.em.samples.front().t;
+  for (const Run* r : {&swapped, &blind}) EXPECT_LE(double(r->offset_estimates), used / so.offset_every_s + 2);
   const EnvironmentChange& c = swapped.change;
   const Eigen::AlignedBox3d grown(c.region.min() - c.region.sizes(), c.region.max() + c.region.sizes());
   auto inGrown = [&](const std::vector<EnvironmentChange>& v, double after_t) {
@@ -493,8 +500,9 @@ TEST(SelfCalibrator, AChangedRegionIsProbedAgainOnceACalibrationFittedSinceTheCh
   EXPECT_FALSE(inGrown(swapped.while_relearnt, c.t)) << "probed while relearnt";
   EXPECT_TRUE(inGrown(swapped.after, c.t)) << "not probed again after the swap";
   EXPECT_FALSE(inGrown(blind.after, c.t)) << "probed again without a calibration that learnt the region";
-  std::printf("change at %.1f s of its walk; more metal later: %zu changes after the swap (%s the changed region), %zu without it\n",
-              c.t - changed.em.samples.front().t, swapped.after.size(), inGrown(swapped.after, c.t) ? "in" : "not in", blind.after.size());
+  std::printf("change at %.1f s of its walk; more metal later: %zu changes after the swap (%s the changed region), %zu without it; %zu and %zu clock-offset estimates in %.0f s\n",
+              c.t - changed.em.samples.front().t, swapped.after.size(), inGrown(swapped.after, c.t) ? "in" : "not in", blind.after.size(),
+              swapped.offset_estimates, blind.offset_estimates, used);
 }
 
 // ---- The demo scene replayed as the node runs it (sim/self_calibration_replay.hpp) ----------

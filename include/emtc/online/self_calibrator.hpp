@@ -11,6 +11,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <deque>
@@ -459,6 +460,9 @@ class SelfCalibrator {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     return offset_;
   }
+  /// Clock-offset estimates tried so far, kept or refused (one per offset_every_s once an
+  /// offset is in use).
+  std::size_t offsetEstimates() const { return offset_estimates_; }
   std::size_t stationCount() const {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     return liveCount();
@@ -527,6 +531,12 @@ class SelfCalibrator {
     const double span = em.end() - em.start();
     if (span < o_.offset_window_s) return;
     if (offset_ && em.end() < last_offset_at_ + o_.offset_every_s) return;
+    // Once an offset is in use, a re-estimate that is refused waits like one that is kept: near
+    // metal the EM orientation turns as the sensor moves and the true lag's correlation falls
+    // below the bar for as long as the work stays there (0.45-0.50 by the cart of the metal
+    // replay), so trying again at every step only spends a core on the same refusal.
+    if (offset_) last_offset_at_ = em.end();
+    ++offset_estimates_;
     TimeAlignmentOptions ao = o_.pairing.alignment;
     ao.max_gap = o_.pairing.max_gap;
     try {
@@ -826,6 +836,7 @@ class SelfCalibrator {
   std::optional<double> offset_;
   std::vector<std::pair<double, double>> estimates_;  ///< (span, offset) of each estimate
   double last_offset_at_ = -1e300;
+  std::atomic<std::size_t> offset_estimates_{0};
   double last_segment_end_ = -1e300;  ///< EM clock: the last still sample of the last pause accepted
   double next_window_start_ = -1e300;  ///< EM clock: where the next collect's window begins at the latest
   double last_moving_t_ = -1e300;  ///< EM clock: moving samples up to here have been considered
