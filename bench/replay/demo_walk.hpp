@@ -34,4 +34,12 @@ inline SelfCalibrationOptions demoNode() {
   return o;
 }
 
+/// What emtc_pair + emtc_fit --register hand-eye make of a table paired with the node's
+/// settings: the joint hand-eye registration, then the node's model on the registered table.
+inline Calibrationd fitOffline(const CalibrationTabled& table, const SelfCalibrationOptions& node = demoNode()) {
+  const JointHandEye he = jointHandEye(table, node.fit);
+  const Registrationd reg = he.hand_eye.registration();
+  return fitRequested(registeredTable(table, reg), node.request, node.fit, node.selection).calibration.withRegistration(reg);
+}
+
 }  // namespace emtc::replay

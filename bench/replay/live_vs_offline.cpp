@@ -10,10 +10,7 @@ using emtc::replay::demoWalk;
 Calibrationd offlineCalibration(const sim::ReferenceRecording& rec, const SelfCalibrationOptions& node) {
   PairingOptions po = node.pairing;
   PairingReport report;
-  const CalibrationTabled table = pairStreams(rec.em, rec.reference, po, &report);
-  const JointHandEye he = jointHandEye(table, node.fit);
-  const Registrationd reg = he.hand_eye.registration();
-  return fitRequested(registeredTable(table, reg), node.request, node.fit, node.selection).calibration.withRegistration(reg);
+  return emtc::replay::fitOffline(pairStreams(rec.em, rec.reference, po, &report), node);
 }
 int main(int argc, char** argv) {
   const int from = argc > 1 ? atoi(argv[1]) : 1, to = argc > 2 ? atoi(argv[2]) : 8;

@@ -15,6 +15,7 @@
 using namespace emtc;
 using emtc::replay::demoNode;
 using emtc::replay::demoWalk;
+using emtc::replay::fitOffline;
 
 namespace {
 
@@ -27,13 +28,6 @@ CalibrationTabled paired(const sim::ReferenceRecording& rec) {
   for (const auto& [why, n] : report.rejected) std::printf(" %s %ld", why.c_str(), n);
   std::printf("\n");
   return t;
-}
-
-Calibrationd fitOffline(const CalibrationTabled& table) {
-  const SelfCalibrationOptions node = demoNode();
-  const JointHandEye he = jointHandEye(table, node.fit);
-  const Registrationd reg = he.hand_eye.registration();
-  return fitRequested(registeredTable(table, reg), node.request, node.fit, node.selection).calibration.withRegistration(reg);
 }
 
 }  // namespace

@@ -108,16 +108,22 @@ int pairMain(int argc, char** argv) {
   }
   PairingReport r;
   const CalibrationTabled table = pairStreams(em, ref, o, &r, out_path);
+  // A held orientation (a robot keeping the tool's) gives no hand-eye X; a rigid registration
+  // takes the lever arm into its translation.
+  const bool held = distinctMarkerOrientations(table) == 1;
+  const std::string fit_with = held ? "emtc_fit --register rigid (the marker's orientation was held)" : "emtc_fit --register hand-eye";
   std::ostringstream note;
   note << "paired by: emtc_pair " << files[0] << " " << files[1] << "\nlengths in " << toString(unit) << "\n"
        << "true: the marker in the reference frame (" << files[1] << "); measured: the EM sensor in the tracker frame (" << files[0]
        << ")\ntime offset " << io::formatExact(r.time_offset_s) << " s added to the reference stamps ("
-       << (r.offset_estimated ? "estimated" : "given") << "); fit with emtc_fit --register hand-eye";
+       << (r.offset_estimated ? "estimated" : "given") << "); fit with " << fit_with;
   io::writeCalibrationTable(out_path, table, note.str());
   const Eigen::Vector3d size = r.volume.sizes();
   if (args.given("--json")) {
     std::cout << "{\"time_offset_s\": " << jsonNumber(r.time_offset_s) << ", \"time_offset_estimated\": " << (r.offset_estimated ? "true" : "false")
-              << ", \"correlation\": " << jsonNumber(r.offset_estimated ? r.alignment.correlation : std::nan("")) << ", \"overlap_s\": "
+              << ", \"correlation\": " << jsonNumber(r.offset_estimated ? r.alignment.correlation : std::nan(""))
+              << ", \"signal\": " << (r.offset_estimated ? std::string("\"") + toString(r.alignment.signal) + "\"" : std::string("null"))
+              << ", \"overlap_s\": "
               << jsonNumber(r.overlap_s) << ", \"em_samples\": " << r.em_samples << ", \"reference_samples\": " << r.reference_samples
               << ", \"em_dropouts\": " << r.em_dropouts << ", \"reference_dropouts\": " << r.reference_dropouts << ", \"samples\": "
               << r.samples << ", \"still\": " << r.still << ", \"rejected\": {";
@@ -129,19 +135,20 @@ int pairMain(int argc, char** argv) {
     std::cout << "}, \"segments\": " << r.segments << ", \"stations\": " << r.stations << ", \"volume\": {\"min\": ["
               << jsonNumber(r.volume.min().x()) << ", " << jsonNumber(r.volume.min().y()) << ", " << jsonNumber(r.volume.min().z())
               << "], \"max\": [" << jsonNumber(r.volume.max().x()) << ", " << jsonNumber(r.volume.max().y()) << ", "
-              << jsonNumber(r.volume.max().z()) << "]}, \"table\": \"" << out_path << "\"}\n";
+              << jsonNumber(r.volume.max().z()) << "]}, \"orientation_held\": " << (held ? "true" : "false") << ", \"table\": \"" << out_path << "\"}\n";
     return 0;
   }
   std::cout << "emtc_pair: " << files[0] << ": " << r.em_samples << " samples (" << r.em_dropouts << " dropouts); " << files[1] << ": "
             << r.reference_samples << " samples (" << r.reference_dropouts << " dropouts)\n"
             << "time offset " << io::formatFixed(r.time_offset_s, 4) << " s added to the reference stamps ("
-            << (r.offset_estimated ? "estimated: angular-speed correlation " + io::formatFixed(r.alignment.correlation, 3) : std::string("given"))
+            << (r.offset_estimated ? std::string("estimated: ") + toString(r.alignment.signal) + " correlation " + io::formatFixed(r.alignment.correlation, 3)
+                                : std::string("given"))
             << "), " << io::formatFixed(r.overlap_s, 1) << " s in common\n"
             << r.samples << " EM samples: " << r.still << " still";
   for (const auto& [reason, count] : r.rejected) std::cout << ", " << count << " " << reason;
   std::cout << "\n" << r.segments << " still segments -> " << r.stations << " stations, one per " << io::formatExact(o.voxel) << " " << toString(unit) << " voxel; volume "
             << io::formatFixed(size.x(), 3) << " x " << io::formatFixed(size.y(), 3) << " x " << io::formatFixed(size.z(), 3) << " "
-            << toString(unit) << "\nwrote " << out_path << "\n";
+            << toString(unit) << "\nwrote " << out_path << "; fit it with " << fit_with << "\n";
   return 0;
 }
 

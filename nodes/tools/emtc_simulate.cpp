@@ -15,7 +15,7 @@
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical [--places N] [--bag]]\n"
+    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical|robot [--places N] [--bag]]\n"
     "  SCENARIO       cave | aurora | random-orientation | dense | random (a random scene drawn from\n"
     "                 --seed: include/emtc/sim/random_scene.hpp)\n"
     "  -o DIR         where to write SCENARIO_calibration.csv and SCENARIO_validation.csv (default .)\n"
@@ -26,6 +26,9 @@ const char* const kUsage =
     "                 scene's distortion), SCENARIO_ref.csv (marker in the camera frame, 120 Hz,\n"
     "                 0.2 mm noise, dropouts, another clock), SCENARIO_reference_validation.csv\n"
     "                 (marker poses as truth) and SCENARIO_reference_truth.yaml (Y, X, offset)\n"
+    "  --reference robot    the same files from a robot that holds the tool's orientation while it\n"
+    "                 stops at random places (the reference its flange pose in its base frame; the\n"
+    "                 validation at that orientation): pair it, then emtc_fit --register rigid\n"
     "  --places N     pauses of the recording (default 120, about 8 minutes)\n"
     "  --bag          also SCENARIO_reference.bag (the catkin build: rosrun emtc emtc_simulate): both\n"
     "                 streams on /tf in metres, 'sensor_1' in 'tracker' and 'marker_1' in 'optical',\n"
@@ -49,8 +52,18 @@ int simulateMain(int argc, char** argv) {
   if (scenario.empty()) throw cli::UsageError("no scenario given (cave, aurora, random-orientation, dense, random)");
   const sim::Scenario sc = sim::makeScenario(scenario, seed, stations);
   if (args.given("--reference")) {
-    if (args.value("--reference") != "optical") throw cli::UsageError("--reference: '" + args.value("--reference") + "' (optical)");
+    const std::string kind = args.value("--reference");
+    if (kind != "optical" && kind != "robot") throw cli::UsageError("--reference: '" + kind + "' (optical, robot)");
     sim::ReferenceRecordingOptions ro;
+    if (kind == "robot") {
+      // A robot's joint encoders: no dropouts, the flange at 0.02 mm; its orientation held at one
+      // tilt (a grid of stops at one tool orientation, the usual robot calibration).
+      ro.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+      ro.dropout_every_s = 1e12;
+      ro.reference_noise_m = 0.00002;
+      ro.reference_noise_deg = 0.005;
+      ro.reference_rate = 250;
+    }
     if (args.given("--places")) ro.places = cli::parseInt("--places", args.value("--places"));
     if (ro.places < 3) throw cli::UsageError("--places must be at least 3");
     const bool bag = args.given("--bag");
@@ -62,15 +75,16 @@ int simulateMain(int argc, char** argv) {
     sim::ReferenceRecording rec = sim::recordReferenceStreams(sc, ro, rng);
     const std::string base = dir + "/" + scenario;
     std::ostringstream note;
-    note << "simulated by: emtc_simulate " << scenario << " --seed " << seed << " --reference optical --places " << ro.places
+    note << "simulated by: emtc_simulate " << scenario << " --seed " << seed << " --reference " << kind << " --places " << ro.places
          << "\nlengths in " << toString(sc.unit);
     writePoseStream(base + "_em.csv", rec.em, note.str() + "\nthe EM sensor in the tracker frame, " + io::formatExact(ro.em_rate) + " Hz");
-    writePoseStream(base + "_ref.csv", rec.reference, note.str() + "\nthe marker in the reference (camera) frame, " +
-                                                          io::formatExact(ro.reference_rate) + " Hz, with dropouts");
+    writePoseStream(base + "_ref.csv", rec.reference,
+                    note.str() + (kind == "robot" ? "\nthe robot's flange in its base frame, " : "\nthe marker in the reference (camera) frame, ") +
+                        io::formatExact(ro.reference_rate) + (kind == "robot" ? " Hz" : " Hz, with dropouts"));
     rec.validation.source = base + "_reference_validation.csv";
     io::writeCalibrationTable(rec.validation.source, rec.validation,
                               note.str() + "\nvalidation: true = the marker in the reference frame, measured = the EM reading; "
-                                           "evaluate a calibration fitted with --register hand-eye");
+                                           "evaluate a calibration fitted with --register " + std::string(kind == "robot" ? "rigid" : "hand-eye"));
     auto pose = [](const Posed& p) {
       const Eigen::Quaterniond& q = p.orientation;
       return "{translation: [" + io::formatExact(p.position.x()) + ", " + io::formatExact(p.position.y()) + ", " +
@@ -78,7 +92,7 @@ int simulateMain(int argc, char** argv) {
              io::formatExact(q.y()) + ", " + io::formatExact(q.z()) + "]}";
     };
     io::writeFileAtomically(base + "_reference_truth.yaml",
-                            "# " + note.str().substr(0, note.str().find('\n')) + "\n# what emtc_pair and emtc_fit --register hand-eye should find\n" +
+                            "# " + note.str().substr(0, note.str().find('\n')) + "\n# what emtc_pair and emtc_fit --register " + std::string(kind == "robot" ? "rigid" : "hand-eye") + " should find\n" +
                                 "length_unit: " + std::string(toString(sc.unit)) + "\ntime_offset_s: " + io::formatExact(rec.time_offset) +
                                 "  # added to the reference stamps gives the EM clock\ntracker_from_reference: " + pose(rec.tracker_from_reference) +
                                 "  # Y\nmarker_from_sensor: " + pose(rec.marker_from_sensor) + "  # X; its translation is the lever arm\n");

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <sstream>
 
@@ -167,6 +168,56 @@ TEST(TimeAlignment, TheOffsetOfAWalkByMetalIsNotALagOfLittleOverlap) {
   // still limit of 0.01 m/s that is 0.03 mm. Before, 306.7 s off, sharing 26 s of 299.)
   EXPECT_NEAR(a.offset, m.after.time_offset, 0.005) << "coarse " << a.coarse << " correlation " << a.correlation << " overlap " << a.overlap;
   EXPECT_GT(a.overlap, 0.9 * std::min(m.after.em.end() - m.after.em.start(), m.after.reference.end() - m.after.reference.start()));
+}
+
+// A robot that holds the tool's orientation while it translates (stop and go through a grid,
+// the usual robot calibration): the angular speeds are noise on both sides and cannot place
+// the clocks, the linear speeds are the same signal (the lever arm does not turn), so the
+// offset is placed by them; the stations paired at it are those paired at the true offset.
+TEST(TimeAlignment, AHeldOrientationIsAlignedByTheLinearSpeeds) {
+  const sim::Scenario cave = sim::makeScenario("cave", 1);
+  sim::ReferenceRecordingOptions o;
+  o.places = 70;
+  o.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+  std::mt19937 rng(7);
+  const sim::ReferenceRecording rec = sim::recordReferenceStreams(cave, o, rng);
+  const TimeAlignment a = estimateTimeOffset(rec.em, rec.reference);
+  EXPECT_EQ(a.signal, AlignmentSignal::LinearSpeed);
+  EXPECT_NEAR(a.offset, rec.time_offset, 0.002) << "coarse " << a.coarse << " correlation " << a.correlation;
+  EXPECT_GT(a.linear_correlation, 0.9);
+  EXPECT_LT(a.angular_correlation, 0.5) << "the angular speeds of a held orientation correlate";
+  std::printf("held orientation: offset %+.2f ms from the truth by the linear speeds (r %.3f; the angular speeds' best r %.3f)\n",
+              1e3 * (a.offset - rec.time_offset), a.linear_correlation, a.angular_correlation);
+  // Paired at the estimate, the table is the one paired at the true offset, station by station.
+  PairingOptions po;
+  po.still_speed = 0.01 / 0.3048;  // the scene is in feet
+  po.voxel = 0.5;                  // ft
+  PairingReport estimated, known;
+  const CalibrationTabled t_est = pairStreams(rec.em, rec.reference, po, &estimated, "held.csv");
+  po.time_offset = rec.time_offset;
+  const CalibrationTabled t_true = pairStreams(rec.em, rec.reference, po, &known, "held_known.csv");
+  EXPECT_NEAR(estimated.time_offset_s, rec.time_offset, 0.002);
+  EXPECT_GE(t_est.size(), 40u);
+  ASSERT_EQ(t_est.size(), t_true.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < t_est.size(); ++i) {
+    worst = std::max(worst, (t_est.stations[i].true_pose.position - t_true.stations[i].true_pose.position).norm());
+    worst = std::max(worst, (t_est.stations[i].measured.position - t_true.stations[i].measured.position).norm());
+  }
+  // (At 0.01 m/s still, 2 ms of offset moves a paired reference pose by at most 0.02 mm; a
+  // sample at a pause's edge judged otherwise moves the EM mean by less.)
+  EXPECT_LT(worst, 0.0001 / 0.3048) << "ft";
+  std::printf("  %zu stations, each within %.2g mm of its pairing at the true offset\n", t_est.size(), worst * 304.8);
+  // Such a table cannot give the hand-eye X, and the refusal says what to fit instead.
+  try {
+    checkHandEyeObservable(t_est);
+    ADD_FAILURE() << "a held orientation passed the hand-eye check";
+  } catch (const FitError& e) {
+    EXPECT_NE(std::string(e.what()).find("the table has 1 (the orientation was held: register rigidly, emtc_fit --register rigid"), std::string::npos)
+        << e.what();
+  }
+  // The rotating walk is still placed by its angular speeds, which the lever arm does not enter.
+  EXPECT_EQ(estimateTimeOffset(caveRecording().em, caveRecording().reference).signal, AlignmentSignal::AngularSpeed);
 }
 
 TEST(Pairing, TheChainComesWithinFifteenPercentOfAnOracleThatKnowsXYAndTheOffset) {

@@ -389,6 +389,34 @@ TEST_F(Tools, PairThenFitHandEyeFromTwoStreamsAndRefuseBadStreamsWritingNothing)
   EXPECT_FALSE(fs::exists(path("x.yaml")));
 }
 
+TEST_F(Tools, PairThenFitRigidlyARobotThatHoldsTheToolsOrientation) {
+  // A robot stopping at random places with the tool's orientation held: the clocks are placed by
+  // the linear speeds, the table says it needs a rigid registration, hand-eye is refused saying
+  // so, and the rigid one corrects the validation points (held at that orientation too).
+  ASSERT_EQ(runTool(kSimulate + " cave --reference robot --places 60 -o " + path("")).code, 0);
+  const YAML::Node truth = YAML::LoadFile(path("cave_reference_truth.yaml"));
+  const ToolResult p = runTool(kPair + " " + path("cave_em.csv") + " " + path("cave_ref.csv") + " -o " + path("robot_pairs.csv") +
+                               " --length-unit ft --voxel 0.5 --json");
+  ASSERT_EQ(p.code, 0) << p.err;
+  const YAML::Node j = YAML::Load(p.out);
+  EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), 0.002);
+  EXPECT_EQ(j["signal"].as<std::string>(), "linear-speed");
+  EXPECT_TRUE(j["orientation_held"].as<bool>());
+  EXPECT_GE(j["stations"].as<long>(), 40);
+  const ToolResult he = runTool(kFit + " " + path("robot_pairs.csv") + " --length-unit ft --order 3 --register hand-eye -o " + path("he.yaml"));
+  EXPECT_EQ(he.code, 2);
+  EXPECT_NE(he.err.find("the orientation was held: register rigidly, emtc_fit --register rigid"), std::string::npos) << he.err;
+  EXPECT_FALSE(fs::exists(path("he.yaml")));
+  const ToolResult f = runTool(kFit + " " + path("robot_pairs.csv") + " --length-unit ft --order 3 --register rigid -o " + path("rigid.yaml"));
+  ASSERT_EQ(f.code, 0) << f.err;
+  const ToolResult e = runTool(kEval + " " + path("rigid.yaml") + " " + path("cave_reference_validation.csv") + " --length-unit ft --json");
+  ASSERT_EQ(e.code, 0) << e.err;
+  const YAML::Node ev = YAML::Load(e.out);
+  const double before = ev["before"]["d"]["mean"].as<double>(), after = ev["after"]["d"]["mean"].as<double>();
+  std::printf("robot, orientation held: mean |dd| %.4f -> %.4f ft on %d validation points\n", before, after, ev["points"].as<int>());
+  EXPECT_LT(after, 0.5 * before);
+}
+
 TEST_F(Tools, EvalReportsInsideAndOutsideTheVolumeApart) {
   const std::string data = std::string(EMTC_DATA_DIR) + "/";
   ASSERT_EQ(runTool(kFit + " " + data + "cave_calibration.csv -o " + path("c.yaml") + " --order 3 --length-unit ft").code, 0);

@@ -86,6 +86,19 @@ inline double robustSigma(const std::vector<double>& r) { return 1.4826 * median
 
 }  // namespace hand_eye_detail
 
+/// The distinct marker orientations (true_pose) of `table`, up to `limit`: greedy clusters
+/// `o.min_axis_spread` apart. 1: the orientation was held (a robot keeping the tool's).
+inline std::size_t distinctMarkerOrientations(const CalibrationTabled& table, const HandEyeOptions& o = {}, std::size_t limit = 3) {
+  std::vector<Eigen::Quaterniond> distinct;
+  for (const auto& s : table.stations) {
+    bool seen = false;
+    for (const auto& q : distinct) seen = seen || rotationAngle(q, s.true_pose.orientation) < o.min_axis_spread;
+    if (!seen) distinct.push_back(s.true_pose.orientation);
+    if (distinct.size() >= limit) break;
+  }
+  return distinct.size();
+}
+
 /// Refuses, naming the reason, a table that cannot determine X and Y: no orientation columns,
 /// fewer than 3 stations of distinct orientation, all rotations about one axis (the lever arm
 /// along it is then unobservable), or all stations on a line.
@@ -93,17 +106,10 @@ inline void checkHandEyeObservable(const CalibrationTabled& table, const HandEye
   const std::string src = table.source.empty() ? "the table" : table.source;
   if (!table.hasOrientation()) throw FitError(src + ": hand-eye registration needs orientation columns on both sides");
   const std::size_t n = table.size();
-  // Distinct orientations of the marker (A_i): greedy clusters 1e-3 rad apart.
-  std::vector<Eigen::Quaterniond> distinct;
-  for (const auto& s : table.stations) {
-    bool seen = false;
-    for (const auto& q : distinct) seen = seen || rotationAngle(q, s.true_pose.orientation) < o.min_axis_spread;
-    if (!seen) distinct.push_back(s.true_pose.orientation);
-    if (distinct.size() >= 3) break;
-  }
-  if (distinct.size() < 3) {
-    throw FitError(src + ": hand-eye registration needs at least 3 distinct marker orientations; the table has " +
-                   std::to_string(distinct.size()));
+  const std::size_t distinct = distinctMarkerOrientations(table, o);
+  if (distinct < 3) {
+    throw FitError(src + ": hand-eye registration needs at least 3 distinct marker orientations; the table has " + std::to_string(distinct) +
+                   (distinct == 1 ? " (the orientation was held: register rigidly, emtc_fit --register rigid, whose translation takes the lever arm)" : ""));
   }
   // Rotations about one axis: the relative rotations' rotation vectors span a line.
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();

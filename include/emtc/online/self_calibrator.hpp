@@ -541,7 +541,7 @@ class SelfCalibrator {
     ao.max_gap = o_.pairing.max_gap;
     try {
       const TimeAlignment a = estimateTimeOffset(em, ref, ao);
-      if (!(a.correlation > 0.5)) return;  // not enough rotation to correlate yet
+      if (!(a.correlation > 0.5)) return;  // not enough motion to correlate yet
       estimates_.push_back({span, a.offset});
       double longest = 0;
       for (const auto& [s, v] : estimates_) longest = std::max(longest, s);
@@ -773,10 +773,7 @@ class SelfCalibrator {
   /// refit_growth of those fitted.
   std::size_t refitIntervalLocked() const {
     if (!active_) return 0;
-    if (strike_since_refit_) return o_.refit_every;
-    for (const Relearning& r : relearning_) {
-      if (now_ <= r.t + o_.relearn_s) return o_.refit_every;
-    }
+    if (strike_since_refit_ || std::isfinite(relearntSince())) return o_.refit_every;
     return std::max(o_.refit_every, std::size_t(std::ceil(o_.refit_growth * double(fittedCount()))));
   }
   std::size_t fittedCount() const {
@@ -787,11 +784,16 @@ class SelfCalibrator {
   // What the candidates are judged on: the recent held-out stations, or while a change is
   // relearnt those recorded since the earliest such change, once there are enough of them
   // (*since: that change's time, else NaN).
-  CalibrationTabled judgedTable(double* since) const {
+  // The earliest detection of a change still being relearnt now (infinite: none).
+  double relearntSince() const {
     double t0 = INFINITY;
     for (const Relearning& r : relearning_) {
       if (now_ <= r.t + o_.relearn_s) t0 = std::min(t0, r.t);
     }
+    return t0;
+  }
+  CalibrationTabled judgedTable(double* since) const {
+    const double t0 = relearntSince();
     if (std::isfinite(t0)) {
       CalibrationTabled t = emptyTable("held-out stations since the change");
       for (const auto& [id, s] : live_) {

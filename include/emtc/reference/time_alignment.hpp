@@ -3,14 +3,18 @@
 // milliseconds).
 //
 // Coarse: the two sensors are rigidly joined, so their angular speeds |w(t)| are the same
-// signal whatever X and Y are. Both are resampled on one grid (a 50 ms central difference of the
-// slerped orientation, so that EM noise does not dominate), and their normalised cross-correlation
-// is computed over every lag with at least `min_overlap` seconds of common data, by FFT (so the
-// whole plausible range costs O(n log n)); the lag chosen is the one whose correlation is the
-// strongest evidence of a relation (Fisher's z times the root of the common samples), so that a
-// lag sharing a few seconds does not win by the noise of a short correlation. Fine: the offset that minimises the mean squared
-// difference of the angular speeds at the EM stamps, the vertex of a parabola fitted to it within
-// two grid steps of the coarse peak (see angularSpeedMismatch for why not the hand-eye residual).
+// signal whatever X and Y are, and their linear speeds |v(t)| are the same up to the lever
+// arm's w x r (exactly when the orientation is held: a robot that keeps the tool's
+// orientation, whose angular speeds are noise alone). Both speeds are resampled on one grid (a
+// 50 ms central difference of the slerped pose, so that EM noise does not dominate), and each
+// one's normalised cross-correlation is computed over every lag with at least `min_overlap`
+// seconds of common data, by FFT (so the whole plausible range costs O(n log n)); per speed the
+// lag chosen is the one whose correlation is the strongest evidence of a relation (Fisher's z
+// times the root of the common samples), so that a lag sharing a few seconds does not win by the
+// noise of a short correlation; the angular speeds' lag where both place the clocks alike, else
+// the speed that agrees better (the larger correlation at its lag). Fine: the offset that minimises that speed's mismatch at the EM
+// stamps, the vertex of a parabola fitted to it within two grid steps of the coarse peak (see
+// angularSpeedMismatch for why not the hand-eye residual).
 #pragma once
 
 #include <unsupported/Eigen/FFT>
@@ -32,9 +36,17 @@ struct TimeAlignmentOptions {
   double min_overlap = 10;     ///< s, least common data a lag needs (less: the shorter stream's half)
 };
 
+/// The speed whose correlation placed the offset.
+enum class AlignmentSignal { AngularSpeed, LinearSpeed };
+
+inline const char* toString(AlignmentSignal s) { return s == AlignmentSignal::AngularSpeed ? "angular-speed" : "linear-speed"; }
+
 struct TimeAlignment {
   double offset = 0;       ///< s added to the reference stamps to put them on the EM clock
-  double correlation = 0;  ///< of the angular speeds at the coarse peak
+  double correlation = 0;  ///< of the chosen speeds at the coarse peak
+  AlignmentSignal signal = AlignmentSignal::AngularSpeed;  ///< the speed chosen
+  /// Each speed's correlation at its own coarse peak (NaN: no lag left enough common data).
+  double angular_correlation = std::numeric_limits<double>::quiet_NaN(), linear_correlation = std::numeric_limits<double>::quiet_NaN();
   double coarse = 0;       ///< the coarse estimate (s)
   double residual = std::numeric_limits<double>::quiet_NaN();  ///< RMS angular-speed mismatch at the offset (rad/s)
   double overlap = 0;      ///< s of common data at the offset
@@ -42,16 +54,42 @@ struct TimeAlignment {
 
 namespace time_detail {
 
-/// |w| on the grid t0 + k dt (NaN where the stream has no data or a gap).
-inline std::vector<double> angularSpeed(const PoseStream& s, double t0, double dt, std::size_t n, const TimeAlignmentOptions& o) {
+/// The speed between two poses 2h apart, times 2h: the rotation angle, or the distance.
+inline double travelled(const Posed& a, const Posed& b, AlignmentSignal signal) {
+  return signal == AlignmentSignal::AngularSpeed ? rotationAngle(a.orientation, b.orientation) : (b.position - a.position).norm();
+}
+
+/// |w| or |v| on the grid t0 + k dt (rad/s, length units/s; NaN where the stream has no data or
+/// a gap).
+inline std::vector<double> speedOnGrid(const PoseStream& s, double t0, double dt, std::size_t n, const TimeAlignmentOptions& o,
+                                       AlignmentSignal signal) {
   std::vector<double> w(n, std::numeric_limits<double>::quiet_NaN());
   const double h = o.speed_window / 2;
   for (std::size_t k = 0; k < n; ++k) {
     const double t = t0 + double(k) * dt;
     const auto a = s.at(t - h, o.max_gap), b = s.at(t + h, o.max_gap);
-    if (a && b) w[k] = rotationAngle(a->orientation, b->orientation) / (2 * h);
+    if (a && b) w[k] = travelled(*a, *b, signal) / (2 * h);
   }
   return w;
+}
+
+/// f(em speed, reference speed) at the EM stamps (every one, or evenly spread 20,000 of them),
+/// the reference's at stamp - offset, where both are defined; returns how many.
+template <typename F>
+long forEachSpeedPair(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o, AlignmentSignal signal, F&& f) {
+  const double h = o.speed_window / 2;
+  long count = 0;
+  const std::size_t n = em.samples.size();
+  const std::size_t step = std::max<std::size_t>(1, n / 20000);
+  for (std::size_t i = 0; i < n; i += step) {
+    const double t = em.samples[i].t;
+    const auto a = em.at(t - h, o.max_gap), b = em.at(t + h, o.max_gap);
+    const auto c = ref.at(t - offset - h, o.max_gap), d = ref.at(t - offset + h, o.max_gap);
+    if (!a || !b || !c || !d) continue;
+    f(travelled(*a, *b, signal) / (2 * h), travelled(*c, *d, signal) / (2 * h));
+    ++count;
+  }
+  return count;
 }
 
 inline std::size_t fftSize(std::size_t n) {
@@ -79,38 +117,15 @@ inline std::vector<double> crossCorrelate(const std::vector<double>& a, const st
   return out;
 }
 
-}  // namespace time_detail
+/// The coarse search over one speed: Pearson's r at every lag whose common samples are at least
+/// `need`, and the lag of the strongest evidence (best < 0: none).
+struct LagPeak {
+  long best = -1;
+  double r_best = -2;
+  std::vector<double> r, count;  ///< per lag index (r -2: not judged)
+};
 
-/// Mean squared difference of the two streams' angular speeds at the EM stamps (the reference's
-/// at stamp - offset), over the EM samples where both are defined; NaN when fewer than 100 are.
-/// The fine criterion: unlike a hand-eye residual, it does not see the static distortion, which
-/// in a distorted room is tens of times what a few milliseconds of offset add.
-inline double angularSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
-  const double h = o.speed_window / 2;
-  double sum = 0;
-  long count = 0;
-  const std::size_t n = em.samples.size();
-  const std::size_t step = std::max<std::size_t>(1, n / 20000);
-  for (std::size_t i = 0; i < n; i += step) {
-    const double t = em.samples[i].t;
-    const auto a = em.at(t - h, o.max_gap), b = em.at(t + h, o.max_gap);
-    const auto c = ref.at(t - offset - h, o.max_gap), d = ref.at(t - offset + h, o.max_gap);
-    if (!a || !b || !c || !d) continue;
-    const double diff = (rotationAngle(a->orientation, b->orientation) - rotationAngle(c->orientation, d->orientation)) / (2 * h);
-    sum += diff * diff;
-    ++count;
-  }
-  return count >= 100 ? sum / double(count) : std::numeric_limits<double>::quiet_NaN();
-}
-
-/// Estimates the offset (see the file comment). Throws InputError when no lag leaves enough
-/// common data.
-inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& ref, const TimeAlignmentOptions& o = {}) {
-  using namespace time_detail;
-  const double dt = o.grid;
-  const std::size_t ne = std::size_t(std::floor((em.end() - em.start()) / dt)) + 1;
-  const std::size_t nr = std::size_t(std::floor((ref.end() - ref.start()) / dt)) + 1;
-  std::vector<double> we = angularSpeed(em, em.start(), dt, ne, o), wr = angularSpeed(ref, ref.start(), dt, nr, o);
+inline LagPeak lagPeak(std::vector<double> we, std::vector<double> wr, double need) {
   // Pearson correlation per lag from masked sums (each stream standardised over its data).
   auto standardise = [](std::vector<double>& w, std::vector<double>& mask) {
     double s = 0, s2 = 0, c = 0;
@@ -129,10 +144,10 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
   std::vector<double> we2(we.size()), wr2(wr.size());
   for (std::size_t i = 0; i < we.size(); ++i) we2[i] = we[i] * we[i];
   for (std::size_t i = 0; i < wr.size(); ++i) wr2[i] = wr[i] * wr[i];
-  const std::vector<double> sxy = crossCorrelate(we, wr), cnt = crossCorrelate(me, mr), sx = crossCorrelate(we, mr),
-                            sy = crossCorrelate(me, wr), sxx = crossCorrelate(we2, mr), syy = crossCorrelate(me, wr2);
-  const double shorter = std::min(em.end() - em.start(), ref.end() - ref.start());
-  const double need = std::min(o.min_overlap, 0.5 * shorter) / dt;
+  const std::vector<double> sxy = crossCorrelate(we, wr), sx = crossCorrelate(we, mr), sy = crossCorrelate(me, wr),
+                            sxx = crossCorrelate(we2, mr), syy = crossCorrelate(me, wr2);
+  LagPeak p;
+  p.count = crossCorrelate(me, mr);
   // The lag with the most evidence against no relation, not the largest correlation: Fisher's
   // z = atanh(r) times sqrt(n - 3), n the common grid samples. The largest correlation of lags
   // that share little data is a noisy one: near metal the EM orientation turns as the sensor
@@ -142,18 +157,68 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
   // significance; but lags that share nearly all of two streams, the true one's case, are
   // ordered by r alone, as before. On the live self-calibration's metal walk the old criterion
   // kept lags 75-82 s off sharing 13-16 s at r 0.57-0.82; this one the true lag at 0.45-0.50.)
-  long best = -1;
-  double best_r = -2, best_z = -std::numeric_limits<double>::infinity();
-  std::vector<double> r(sxy.size(), -2);
+  double best_z = -std::numeric_limits<double>::infinity();
+  p.r.assign(sxy.size(), -2);
   for (std::size_t k = 0; k < sxy.size(); ++k) {
-    const double n = std::round(cnt[k]);
+    const double n = std::round(p.count[k]);
     if (n < need || n < 10) continue;
     const double cov = sxy[k] - sx[k] * sy[k] / n, vx = sxx[k] - sx[k] * sx[k] / n, vy = syy[k] - sy[k] * sy[k] / n;
     if (!(vx > 0 && vy > 0)) continue;
-    r[k] = cov / std::sqrt(vx * vy);
-    const double z = std::atanh(std::clamp(r[k], -1 + 1e-12, 1 - 1e-12)) * std::sqrt(n - 3);
-    if (z > best_z) best_z = z, best_r = r[k], best = long(k);
+    p.r[k] = cov / std::sqrt(vx * vy);
+    const double z = std::atanh(std::clamp(p.r[k], -1 + 1e-12, 1 - 1e-12)) * std::sqrt(n - 3);
+    if (z > best_z) best_z = z, p.r_best = p.r[k], p.best = long(k);
   }
+  return p;
+}
+
+}  // namespace time_detail
+
+/// Mean squared difference of the two streams' angular speeds at the EM stamps (the reference's
+/// at stamp - offset), over the EM samples where both are defined; NaN when fewer than 100 are.
+/// The fine criterion: unlike a hand-eye residual, it does not see the static distortion, which
+/// in a distorted room is tens of times what a few milliseconds of offset add.
+inline double angularSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
+  double sum = 0;
+  const long count = time_detail::forEachSpeedPair(em, ref, offset, o, AlignmentSignal::AngularSpeed, [&](double a, double b) { sum += (a - b) * (a - b); });
+  return count >= 100 ? sum / double(count) : std::numeric_limits<double>::quiet_NaN();
+}
+
+/// The linear speeds' mismatch at the EM stamps (the reference's at stamp - offset): one minus
+/// the squared uncentred correlation of |v_em| and |v_ref|, so that neither the streams' length
+/// units nor the distortion's local scale enter; NaN when fewer than 100 samples have both.
+inline double linearSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
+  double sab = 0, saa = 0, sbb = 0;
+  const long count = time_detail::forEachSpeedPair(em, ref, offset, o, AlignmentSignal::LinearSpeed, [&](double a, double b) {
+    sab += a * b, saa += a * a, sbb += b * b;
+  });
+  if (count < 100 || !(saa > 0 && sbb > 0)) return std::numeric_limits<double>::quiet_NaN();
+  return 1 - sab * sab / (saa * sbb);
+}
+
+/// Estimates the offset (see the file comment). Throws InputError when no lag leaves enough
+/// common data.
+inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& ref, const TimeAlignmentOptions& o = {}) {
+  using namespace time_detail;
+  const double dt = o.grid;
+  const std::size_t ne = std::size_t(std::floor((em.end() - em.start()) / dt)) + 1;
+  const std::size_t nr = std::size_t(std::floor((ref.end() - ref.start()) / dt)) + 1;
+  const double shorter = std::min(em.end() - em.start(), ref.end() - ref.start());
+  const double need = std::min(o.min_overlap, 0.5 * shorter) / dt;
+  auto peakOf = [&](AlignmentSignal signal) {
+    return lagPeak(speedOnGrid(em, em.start(), dt, ne, o, signal), speedOnGrid(ref, ref.start(), dt, nr, o, signal), need);
+  };
+  const LagPeak angular = peakOf(AlignmentSignal::AngularSpeed), linear = peakOf(AlignmentSignal::LinearSpeed);
+  // The angular speeds where both speeds place the clocks alike (within the fine search's two
+  // grid steps): they are exact whatever the lever arm and the distortion's local scale, which
+  // the linear speeds carry (w x r; near metal |J v| weights one end of a move more than the
+  // other: on 300 s by the demo's cart the linear peak was 9.3 ms off at r 0.87, the angular one
+  // 2.9 ms at a lower r). Elsewhere the speed that agrees better: a held orientation leaves the
+  // angular speeds noise, whose best lag is anywhere.
+  const bool agree = angular.best >= 0 && linear.best >= 0 && std::abs(angular.best - linear.best) <= 2;
+  const bool use_linear = linear.best >= 0 && (angular.best < 0 || (!agree && linear.r_best > angular.r_best));
+  const LagPeak& peak = use_linear ? linear : angular;
+  const long best = peak.best;
+  const std::vector<double>& r = peak.r;
   if (best < 0) {
     throw InputError(em.source + " and " + ref.source + ": the streams share less than " + io::formatFixed(need * dt, 1) +
                      " s of data at any time offset (EM " + io::formatFixed(em.end() - em.start(), 1) + " s, reference " +
@@ -169,9 +234,13 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
   // Lag k (index minus nr - 1): EM grid i matches reference grid i - k, so
   // em.start + i dt = ref.start + (i - k) dt + offset.
   TimeAlignment out;
-  out.correlation = best_r;
+  out.correlation = peak.r_best;
+  out.signal = use_linear ? AlignmentSignal::LinearSpeed : AlignmentSignal::AngularSpeed;
+  if (angular.best >= 0) out.angular_correlation = angular.r_best;
+  if (linear.best >= 0) out.linear_correlation = linear.r_best;
   out.coarse = em.start() - ref.start() + (double(best - long(nr) + 1) + frac) * dt;
-  out.overlap = cnt[std::size_t(best)] * dt;
+  out.overlap = peak.count[std::size_t(best)] * dt;
+  auto mismatch = [&](double offset) { return use_linear ? linearSpeedMismatch(em, ref, offset, o) : angularSpeedMismatch(em, ref, offset, o); };
   // Fine: the vertex of a least-squares parabola through the mismatch at 21 offsets within two
   // grid steps of the coarse peak (the mismatch has a noise floor a few milliseconds wide, on
   // which a minimiser wanders; the parabola's flanks place the vertex to a fraction of that).
@@ -181,7 +250,7 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
   int rows = 0;
   for (int k = 0; k < 21; ++k) {
     const double d = span * (double(k) - 10) / 10;
-    const double f = angularSpeedMismatch(em, ref, out.coarse + d, o);
+    const double f = mismatch(out.coarse + d);
     if (!std::isfinite(f)) continue;
     design.row(rows) << 1.0, d / span, (d / span) * (d / span);
     value[rows++] = f;

@@ -43,6 +43,10 @@ struct ReferenceRecordingOptions {
   std::optional<Eigen::AlignedBox3d> walk_box;
   /// The unknowns (Y, X) to use instead of drawing them: a second recording of the same rig.
   std::optional<std::pair<Posed, Posed>> unknowns;
+  /// The sensor's orientation (room frame) at every place instead of a random one: a robot that
+  /// holds the tool's orientation while it translates (the rotations are drawn all the same, so
+  /// the places are those of the walk without it); the validation points are at it too.
+  std::optional<Eigen::Quaterniond> held_orientation;
 };
 
 /// The recording and what the estimators should find.
@@ -71,6 +75,7 @@ struct WalkPath {
   };
   Eigen::Vector3d lo, hi;
   double pause_min = 1.0, pause_max = 3.0, move_min = 0.8, move_max = 2.5;
+  std::optional<Eigen::Quaterniond> held_orientation;  ///< every place's, if set
   std::vector<Key> keys;
   double end = 0;  ///< s, the end of the last pause
 
@@ -80,6 +85,7 @@ struct WalkPath {
     std::uniform_real_distribution<double> u(0, 1);
     const Eigen::Vector3d at = lo + drawVector3(u, rng).cwiseProduct(hi - lo);  // (drawn before the rotation, as ever)
     Posed p(detail::uniformRotation(rng), at);
+    if (held_orientation) p.orientation = *held_orientation;
     if (!keys.empty()) end += move_min + (move_max - move_min) * u(rng);
     keys.push_back({end, p});
     end += pause_min + (pause_max - pause_min) * u(rng);
@@ -134,6 +140,7 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   path.lo = o.walk_box ? o.walk_box->min() : Eigen::Vector3d(box.min() + 0.05 * box.diagonal());
   path.hi = o.walk_box ? o.walk_box->max() : Eigen::Vector3d(box.max() - 0.05 * box.diagonal());
   path.pause_min = o.pause_min, path.pause_max = o.pause_max, path.move_min = o.move_min, path.move_max = o.move_max;
+  path.held_orientation = o.held_orientation;
   for (int k = 0; k < o.places; ++k) path.addPlace(rng);
   const double duration = path.end;
   auto truthAt = [&](double tt) { return path.at(tt); };
@@ -171,7 +178,8 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   rec.validation.length_unit = sc.unit;
   rec.validation.orientation = OrientationColumns::Quaternion;
   for (const auto& v : sc.validation) {
-    const Posed truth(detail::uniformRotation(rng), v.position);
+    Posed truth(detail::uniformRotation(rng), v.position);
+    if (o.held_orientation) truth.orientation = *o.held_orientation;  // a rigid registration judges that one
     const Posed reported_tx = sc.tracker.measure(sc.toTransmitter(truth), rng);
     if (!reported_tx.position.allFinite() || reported_tx.position.norm() > sc.workable_range) continue;
     Stationd s;
