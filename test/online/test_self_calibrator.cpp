@@ -203,6 +203,38 @@ TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheS
   EXPECT_EQ(io::parseCalibrationTable<double>(live_in, "table.csv", LengthUnit::Foot).size(), f.stations.size());
 }
 
+// A robot that holds the tool's orientation: the clock offset is found live by the linear
+// speeds, and the candidate is registered rigidly (no hand-eye X from one orientation), its
+// held-out error well under the raw readings'.
+TEST(SelfCalibrator, AHeldOrientationIsCalibratedLiveWithARigidRegistration) {
+  std::mt19937 rng(11);
+  sim::ReferenceRecordingOptions o;
+  o.places = 45;
+  o.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+  const sim::ReferenceRecording rec = sim::recordReferenceStreams(sim::makeScenario("cave", 1), o, rng);
+  SelfCalibrator sc(caveOptions());
+  feed(sc, rec, 0.3048);
+  ASSERT_TRUE(sc.timeOffset());
+  EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
+  ASSERT_TRUE(sc.refitDue());
+  const CalibrationCandidate c = sc.fitCandidate();
+  ASSERT_TRUE(c.calibration->registration());
+  EXPECT_EQ(c.calibration->registration()->type, RegistrationType::Rigid);
+  EXPECT_TRUE(std::isnan(c.hand_eye_rms));
+  double raw = 0;
+  std::size_t n = 0;
+  for (const LiveStation& s : sc.stations()) {
+    if (!s.held_out) continue;
+    raw += (s.station.measured.position - c.calibration->registration()->toTracker(s.station.true_pose).position).norm();
+    ++n;
+  }
+  ASSERT_GT(n, 3u);
+  raw /= double(n);
+  std::printf("held orientation, live: offset %+.2f ms, %zu stations, held-out error %.4f ft against raw %.4f\n",
+              1e3 * (*sc.timeOffset() - rec.time_offset), sc.stationCount(), c.holdout_error, raw);
+  EXPECT_LT(c.holdout_error, 0.7 * raw);
+}
+
 // Refits wait for refit_growth of the fitted stations as well as refit_every (a refit's cost
 // grows with the stations: over hours, one every refit_every would hold a core for good), except
 // while a changed region is relearnt, where every new station counts.

@@ -145,7 +145,7 @@ struct CalibrationCandidate {
   std::size_t stations = 0, held_out = 0;
   double holdout_error = NAN;         ///< mean position error on the held-out stations, unit
   double active_holdout_error = NAN;  ///< the active calibration's on the same stations (NaN: none)
-  double hand_eye_rms = NAN;          ///< registration residual on corrected readings, unit
+  double hand_eye_rms = NAN;          ///< registration residual on corrected readings, unit (NaN: rigid, a held orientation)
   std::size_t judged = 0;             ///< held-out stations the two errors are means over
   double judged_since = NAN;          ///< EM clock: judged on those recorded since this change (NaN: the recent ones)
   double newest_station_t = -INFINITY;  ///< EM clock: the newest station it was fitted on
@@ -297,9 +297,16 @@ class SelfCalibrator {
     c.stations = fitted.size();
     c.held_out = held.size();
     FitOptions fo = o_.fit;
-    const JointHandEye hand_eye = jointHandEye(fitted, fo);
-    const Registrationd reg = hand_eye.hand_eye.registration();
-    c.hand_eye_rms = hand_eye.pass_rms.empty() ? NAN : hand_eye.pass_rms.back();
+    // A held orientation (a robot keeping the tool's) gives no hand-eye X and needs none: the
+    // lever arm never turns, so a rigid registration takes it into its translation.
+    Registrationd reg;
+    if (distinctMarkerOrientations(fitted) == 1) {
+      reg = estimateRegistration(fitted);
+    } else {
+      const JointHandEye hand_eye = jointHandEye(fitted, fo);
+      reg = hand_eye.hand_eye.registration();
+      c.hand_eye_rms = hand_eye.pass_rms.empty() ? NAN : hand_eye.pass_rms.back();
+    }
     const CalibrationTabled registered = registeredTable(fitted, reg);
     const std::vector<ModelSpec> specs = candidatesFor(registered, o_.request, o_.selection);
     FitResult<double> fit = specs.size() == 1 ? fitModel(registered, specs[0], fo) : fitSelected(registered, specs, fo, o_.selection);
