@@ -240,7 +240,7 @@ class SelfCalibrator {
     }
     // Probes first, each pause once, with all its samples: a change retires the stations
     // recorded before it, not the new ones that showed it.
-    for (std::size_t i : fresh) probe(paired.stations[i], r.station_segments[i].start, r.station_segments[i].end, changes);
+    for (std::size_t i : fresh) probe(paired.stations[i], r.station_segments[i].start, r.station_segments[i].end, em, changes);
     long replaced = 0;
     for (std::size_t i : fresh) {
       const std::size_t before = stationCount();
@@ -580,13 +580,18 @@ class SelfCalibrator {
   // One probe: the active calibration's error at a still place. A region whose probes exceed
   // the threshold change_probes times in a row has changed: reported once, its stations (and
   // its neighbours', recorded before now) retired so that the new ones there are learnt.
-  void probe(const Stationd& s, double start, double t, std::vector<EnvironmentChange>* changes) {
+  void probe(const Stationd& s, double start, double t, const PoseStream& em, std::vector<EnvironmentChange>* changes) {
     std::lock_guard<std::mutex> lock(stations_mutex_);
     if (!active_ || !active_->registration() || !std::isfinite(threshold_)) return;
-    // One pause broken in two by a noisy sample (within two still windows, at the same place)
-    // is one look, not two pauses in a row.
-    const bool continued = start - last_probe_end_ <= 2 * o_.pairing.still_window &&
-                           (s.measured.position - last_probe_position_).norm() <= 0.5 * (o_.pairing.voxel > 0 ? o_.pairing.voxel : 0);
+    // One pause broken in two is one look, not two pauses in a row: by a noisy sample (within
+    // two still windows), or by an optical dropout of any length, when the EM stream shows the
+    // sensor never left the place in between (the first false change of a three-hour walk was one
+    // pause probed twice 0.7 s apart, at the same place).
+    const double same_place = 0.5 * (o_.pairing.voxel > 0 ? o_.pairing.voxel : 0);
+    bool continued = (s.measured.position - last_probe_position_).norm() <= same_place;
+    if (continued && start - last_probe_end_ > 2 * o_.pairing.still_window) {
+      continued = stayedNear(em, last_probe_end_, start, last_probe_position_, same_place);
+    }
     last_probe_end_ = t;
     last_probe_position_ = s.measured.position;
     if (continued) return;
@@ -663,6 +668,19 @@ class SelfCalibrator {
     changed_.push_back(c);
     neighbourhood([&](const Cell& n) { strikes_.erase(n); });
     if (changes) changes->push_back(c);
+  }
+
+  // Whether the EM stream has samples all through [t0, t1], none farther than `radius` from p
+  // and none more than max_gap apart (a gap: the sensor may have gone and come back).
+  bool stayedNear(const PoseStream& em, double t0, double t1, const Eigen::Vector3d& p, double radius) const {
+    if (em.samples.empty() || t0 < em.start() || t1 > em.end()) return false;
+    const auto first = std::lower_bound(em.samples.begin(), em.samples.end(), t0, [](const StampedPose& a, double v) { return a.t < v; });
+    double last_t = t0;
+    for (auto it = first; it != em.samples.end() && it->t <= t1; ++it) {
+      if (it->t - last_t > o_.pairing.max_gap || (it->pose.position - p).norm() > radius) return false;
+      last_t = it->t;
+    }
+    return t1 - last_t <= o_.pairing.max_gap;
   }
 
   // Moving samples in the regions being relearnt, up to `until` (EM clock), as stations.
