@@ -54,8 +54,10 @@ int simulateMain(int argc, char** argv) {
   if (args.given("--reference")) {
     const std::string kind = args.value("--reference");
     if (kind != "optical" && kind != "robot") throw cli::UsageError("--reference: '" + kind + "' (optical, robot)");
+    const bool robot = kind == "robot";
+    const std::string registration = robot ? "rigid" : "hand-eye";  // what to fit the pairs with
     sim::ReferenceRecordingOptions ro;
-    if (kind == "robot") {
+    if (robot) {
       // A robot's joint encoders: no dropouts, the flange at 0.02 mm; its orientation held at one
       // tilt (a grid of stops at one tool orientation, the usual robot calibration).
       ro.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
@@ -79,12 +81,12 @@ int simulateMain(int argc, char** argv) {
          << "\nlengths in " << toString(sc.unit);
     writePoseStream(base + "_em.csv", rec.em, note.str() + "\nthe EM sensor in the tracker frame, " + io::formatExact(ro.em_rate) + " Hz");
     writePoseStream(base + "_ref.csv", rec.reference,
-                    note.str() + (kind == "robot" ? "\nthe robot's flange in its base frame, " : "\nthe marker in the reference (camera) frame, ") +
-                        io::formatExact(ro.reference_rate) + (kind == "robot" ? " Hz" : " Hz, with dropouts"));
+                    note.str() + (robot ? "\nthe robot's flange in its base frame, " : "\nthe marker in the reference (camera) frame, ") +
+                        io::formatExact(ro.reference_rate) + (robot ? " Hz" : " Hz, with dropouts"));
     rec.validation.source = base + "_reference_validation.csv";
     io::writeCalibrationTable(rec.validation.source, rec.validation,
                               note.str() + "\nvalidation: true = the marker in the reference frame, measured = the EM reading; "
-                                           "evaluate a calibration fitted with --register " + std::string(kind == "robot" ? "rigid" : "hand-eye"));
+                                           "evaluate a calibration fitted with --register " + registration);
     auto pose = [](const Posed& p) {
       const Eigen::Quaterniond& q = p.orientation;
       return "{translation: [" + io::formatExact(p.position.x()) + ", " + io::formatExact(p.position.y()) + ", " +
@@ -92,7 +94,7 @@ int simulateMain(int argc, char** argv) {
              io::formatExact(q.y()) + ", " + io::formatExact(q.z()) + "]}";
     };
     io::writeFileAtomically(base + "_reference_truth.yaml",
-                            "# " + note.str().substr(0, note.str().find('\n')) + "\n# what emtc_pair and emtc_fit --register " + std::string(kind == "robot" ? "rigid" : "hand-eye") + " should find\n" +
+                            "# " + note.str().substr(0, note.str().find('\n')) + "\n# what emtc_pair and emtc_fit --register " + registration + " should find\n" +
                                 "length_unit: " + std::string(toString(sc.unit)) + "\ntime_offset_s: " + io::formatExact(rec.time_offset) +
                                 "  # added to the reference stamps gives the EM clock\ntracker_from_reference: " + pose(rec.tracker_from_reference) +
                                 "  # Y\nmarker_from_sensor: " + pose(rec.marker_from_sensor) + "  # X; its translation is the lever arm\n");

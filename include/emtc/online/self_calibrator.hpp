@@ -542,7 +542,7 @@ class SelfCalibrator {
     // metal the EM orientation turns as the sensor moves and the true lag's correlation falls
     // below the bar for as long as the work stays there (0.45-0.50 by the cart of the metal
     // replay), so trying again at every step only spends a core on the same refusal.
-    if (offset_) last_offset_at_ = em.end();
+    last_offset_at_ = em.end();  // (before the first offset the wait above does not apply)
     ++offset_estimates_;
     TimeAlignmentOptions ao = o_.pairing.alignment;
     ao.max_gap = o_.pairing.max_gap;
@@ -558,7 +558,6 @@ class SelfCalibrator {
       }
       std::lock_guard<std::mutex> lock(stations_mutex_);
       offset_ = hand_eye_detail::median(e);
-      last_offset_at_ = em.end();
     } catch (const InputError&) {
     }
   }
