@@ -1,6 +1,6 @@
 // emtc_pair: two timestamped pose streams (the EM sensor, a reference tracker's marker) to a
-// calibration table for `emtc_fit --register hand-eye`: clock offset, still samples, outliers,
-// one averaged station per voxel (include/emtc/reference/pairing.hpp).
+// calibration table for `emtc_fit --register hand-eye` (or `--register rigid` where the marker's
+// orientation was held): clock offset, still samples, outliers, one averaged station per voxel (include/emtc/reference/pairing.hpp).
 #include <iostream>
 #include <sstream>
 
@@ -25,7 +25,8 @@ const char* const kUsage =
     "                   in the reference frame), at the stamps of their /tf transforms, composed\n"
     "                   through any frames between; read in metres, written in --length-unit\n"
     "  -o TABLE.csv     the table (true: the marker's pose; measured: the EM reading), written\n"
-    "                   atomically; fit it with emtc_fit --register hand-eye\n"
+    "                   atomically; fit it with emtc_fit --register hand-eye (--register rigid where\n"
+    "                   the marker's orientation was held, as a robot holding the tool's: said so)\n"
     "  --time-offset auto|S  seconds added to the reference stamps to put them on the EM clock\n"
     "                   (default auto: estimated over every offset that leaves 10 s in common)\n"
     "  --max-gap S      never interpolate the reference across a longer gap (default 0.05)\n"

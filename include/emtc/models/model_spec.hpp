@@ -137,4 +137,12 @@ FitResult<Scalar> fitModel(const CalibrationTable<Scalar>& table, const ModelSpe
   return std::visit([&](const auto& s) { return fit(table, s, options); }, spec);
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/any_model.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_MODEL_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitModel<double>(const CalibrationTable<double>&, const ModelSpec&, const FitOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_MODEL_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

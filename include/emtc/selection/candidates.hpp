@@ -202,4 +202,13 @@ inline std::vector<ModelSpec> bestPerFamily(const std::vector<ModelSpec>& candid
   return best;
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/selection.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_REQUESTED_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitRequested<double>(const CalibrationTable<double>&, const FitRequest&, \
+                                                         const FitOptions&, const SelectionOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_REQUESTED_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

@@ -507,4 +507,18 @@ FitResult<Scalar> fitSelected(const CalibrationTable<Scalar>& table, const std::
   return out;
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/selection.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_CROSS_VALIDATION_INSTANTIATIONS(EXTERN) \
+  EXTERN template FitResult<double> fitSelected<double>(const CalibrationTable<double>&, const std::vector<ModelSpec>&, \
+                                                        const FitOptions&, const SelectionOptions&, \
+                                                        std::vector<std::optional<Calibration<double>>>*); \
+  EXTERN template FitReport::Candidate crossValidate<double>(const CalibrationTable<double>&, const ModelSpec&, \
+                                                             const FitOptions&, const SelectionOptions&); \
+  EXTERN template HeldOut heldOutErrors<double>(const CalibrationTable<double>&, const ModelSpec&, const FitOptions&, \
+                                                const std::vector<std::vector<int>>&, bool);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_CROSS_VALIDATION_INSTANTIATIONS(extern)
+#endif
+
 }  // namespace emtc

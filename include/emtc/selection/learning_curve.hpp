@@ -45,4 +45,14 @@ std::vector<LearningPoint> learningCurve(const CalibrationTable<Scalar>& table, 
   return out;
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/selection.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_LEARNING_CURVE_INSTANTIATION(EXTERN) \
+  EXTERN template std::vector<LearningPoint> learningCurve<double>(const CalibrationTable<double>&, \
+                                                                   const std::vector<ModelSpec>&, const FitOptions&, \
+                                                                   const SelectionOptions&, int);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_LEARNING_CURVE_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

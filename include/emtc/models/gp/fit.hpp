@@ -255,4 +255,12 @@ FitResult<Scalar> fitGp(const CalibrationTable<Scalar>& table, const GpSpec& spe
                       &coeff, spec.basis);
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/kernel_models.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_GP_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitGp<double>(const CalibrationTable<double>&, const GpSpec&, const FitOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_GP_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

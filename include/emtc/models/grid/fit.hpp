@@ -177,4 +177,12 @@ FitResult<Scalar> fitGrid(const CalibrationTable<Scalar>& table, const GridSpec&
   return scatteredFit(table, d, options, GridField<Scalar>(nodes, values), std::move(summary), spec.label());
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/local_models.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_GRID_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitGrid<double>(const CalibrationTable<double>&, const GridSpec&, const FitOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_GRID_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

@@ -39,4 +39,12 @@ FitResult<Scalar> fitLookup(const CalibrationTable<Scalar>& table, const LookupS
                       spec.label());
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/local_models.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_LOOKUP_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitLookup<double>(const CalibrationTable<double>&, const LookupSpec&, const FitOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_LOOKUP_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

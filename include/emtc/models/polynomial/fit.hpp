@@ -347,4 +347,13 @@ FitResult<Scalar> fitPolynomial(const CalibrationTable<Scalar>& table, const Pol
   return out;
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/local_models.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_POLYNOMIAL_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitPolynomial<double>(const CalibrationTable<double>&, const PolynomialSpec&, \
+                                                          const FitOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_POLYNOMIAL_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc

@@ -142,4 +142,12 @@ FitResult<Scalar> fitRbf(const CalibrationTable<Scalar>& table, const RbfSpec& s
                       std::move(summary), spec.label(), 1, &c, spec.basis);
 }
 
+// The double instantiation, compiled once in emtc::fitting (src/fitting/kernel_models.cpp): extern in
+// every translation unit that links it, whichever header brought the template in.
+#define EMTC_FIT_RBF_INSTANTIATION(EXTERN) \
+  EXTERN template FitResult<double> fitRbf<double>(const CalibrationTable<double>&, const RbfSpec&, const FitOptions&);
+#ifdef EMTC_FITTING_COMPILED
+EMTC_FIT_RBF_INSTANTIATION(extern)
+#endif
+
 }  // namespace emtc
