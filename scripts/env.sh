@@ -26,16 +26,16 @@ emtc_link_package() {
 
 # The catkin workspace in $EMTC_BUILD/catkin_ws, built (Release): the nodes and tools, and with
 # `tests` also every test and the benchmarks (the demo needs neither). With `ci`, what
-# run_tests.sh runs there: the same without the library's suites and the header check, which
-# it builds sanitized (emtc_build_sanitized, clang), keeping the metal replay (minutes at -O3).
+# run_tests.sh runs there: the same without the library's suites, which it runs sanitized
+# (emtc_build_sanitized), keeping the metal replay (minutes at -O3) and the header check.
 emtc_build_catkin() {
-  local what=${1:-nodes} tests=OFF library_tests=ON header_check=ON
+  local what=${1:-nodes} tests=OFF library_tests=ON
   [ "$what" = tests ] && tests=ON
-  [ "$what" = ci ] && tests=ON && library_tests=OFF && header_check=OFF
+  [ "$what" = ci ] && tests=ON && library_tests=OFF
   EMTC_WS=$EMTC_BUILD/catkin_ws
   emtc_link_package "$EMTC_WS"
   (cd "$EMTC_WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DEMTC_BUILD_TESTS=$tests -DEMTC_BUILD_BENCHMARKS=$tests \
-    -DEMTC_BUILD_LIBRARY_TESTS=$library_tests -DEMTC_HEADER_CHECK=$header_check -j"$JOBS" >"$EMTC_WS/build.log" 2>&1) || { tail -40 "$EMTC_WS/build.log"; return 1; }
+    -DEMTC_BUILD_LIBRARY_TESTS=$library_tests -j"$JOBS" >"$EMTC_WS/build.log" 2>&1) || { tail -40 "$EMTC_WS/build.log"; return 1; }
 }
 
 # The library's GoogleTest suites (no tools, nodes or benchmarks) built by clang under

@@ -103,18 +103,12 @@ if(EMTC_BUILD_TESTS)
     # Model selection and the self-calibrator on threads (also run under ThreadSanitizer).
     emtc_add_gtest(test_threads threads/test_threads.cpp)
   endif()
-  # Every public header compiles alone (one TU each, no precompiled header): a compile check,
-  # whichever compiler builds it. run_tests.sh does it in the sanitized (clang) build, where it
-  # costs a third of gcc's, and turns it off in the catkin one (EMTC_HEADER_CHECK).
-  option(EMTC_HEADER_CHECK "Compile every public header alone, one translation unit each" ON)
-  if(EMTC_HEADER_CHECK)
-    add_library(emtc_headers_alone OBJECT ${EMTC_HEADER_TUS})
-    target_link_libraries(emtc_headers_alone PRIVATE emtc::io emtc::fitting)
-    target_compile_options(emtc_headers_alone PRIVATE ${EMTC_WARNINGS})
-  endif()
-  # The float templates instantiate and run; not in a sanitized build (the catkin build keeps it).
+  # Every public header compiles alone, and the float templates instantiate (one TU each). A
+  # compile check, so not in a sanitized build: the catkin build of run_tests.sh keeps it. (Moved
+  # into the sanitized clang build, where the sanitizers instrument what it emits, it made CI's
+  # run 1.5 min longer and took 2.7 min more CPU: session 46.)
   if(NOT EMTC_SANITIZE)
-    emtc_add_gtest(test_headers NO_PCH headers/test_float_instantiation.cpp)
+    emtc_add_gtest(test_headers NO_PCH headers/test_float_instantiation.cpp ${EMTC_HEADER_TUS})
     # The instantiations must compile and run, not be fast (-O0 halves its build).
     target_compile_options(test_headers PRIVATE -O0)
   endif()

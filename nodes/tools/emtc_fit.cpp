@@ -279,8 +279,14 @@ int fitMain(int argc, char** argv) {
       const double deg = 180 / EIGEN_PI;
       auto worst = [&](int from, double scale) { return scale * h.sd.segment<3>(from).maxCoeff(); };
       std::cout << ", lever arm (sensor in the marker frame) [" << io::formatFixed(l.x(), 4) << ", " << io::formatFixed(l.y(), 4) << ", "
-                << io::formatFixed(l.z(), 4) << "] " << toString(unit) << "\n"
-                << "hand-eye (AX = YB, alternated " << hand_eye->pass_rms.size() - 1 << " times with an order-" << hand_eye->order
+                << io::formatFixed(l.z(), 4) << "] " << toString(unit) << "\n";
+      if (!h.unobservable_axis.isZero()) {
+        const Eigen::Vector3d a = h.unobservable_axis;
+        std::cout << "  the marker turned about one axis only, [" << io::formatFixed(a.x(), 3) << ", " << io::formatFixed(a.y(), 3) << ", "
+                  << io::formatFixed(a.z(), 3) << "] in its frame: the lever arm along it is not determined (0 above; at these"
+                  << " orientations it is part of the reference frame's translation)\n";
+      }
+      std::cout << "hand-eye (AX = YB, alternated " << hand_eye->pass_rms.size() - 1 << " times with an order-" << hand_eye->order
                 << " correction): RMS position residual " << io::formatFixed(hand_eye->pass_rms.front(), 4) << " on raw readings, "
                 << io::formatFixed(hand_eye->pass_rms.back(), 4) << " " << toString(unit) << " on corrected ones; median rotation residual "
                 << io::formatFixed(hand_eye_detail::median(h.angle_residual) * deg, 3) << " deg; "

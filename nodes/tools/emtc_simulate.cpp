@@ -15,7 +15,7 @@
 namespace {
 
 const char* const kUsage =
-    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical|robot [--places N] [--bag]]\n"
+    "usage: emtc_simulate SCENARIO [-o DIR] [--seed N] [--stations N] [--reference optical|robot|scara [--places N] [--bag]]\n"
     "  SCENARIO       cave | aurora | random-orientation | dense | random (a random scene drawn from\n"
     "                 --seed: include/emtc/sim/random_scene.hpp)\n"
     "  -o DIR         where to write SCENARIO_calibration.csv and SCENARIO_validation.csv (default .)\n"
@@ -29,6 +29,9 @@ const char* const kUsage =
     "  --reference robot    the same files from a robot that holds the tool's orientation while it\n"
     "                 stops at random places (the reference its flange pose in its base frame; the\n"
     "                 validation at that orientation): pair it, then emtc_fit --register rigid\n"
+    "  --reference scara    the same from a robot that turns the tool about one axis only (the room's z,\n"
+    "                 within +-90 degrees at each stop, the validation too): emtc_fit --register hand-eye,\n"
+    "                 which cannot tell the lever arm along that axis and does not need it\n"
     "  --places N     pauses of the recording (default 120, about 8 minutes)\n"
     "  --bag          also SCENARIO_reference.bag (the catkin build: rosrun emtc emtc_simulate): both\n"
     "                 streams on /tf in metres, 'sensor_1' in 'tracker' and 'marker_1' in 'optical',\n"
@@ -53,9 +56,9 @@ int simulateMain(int argc, char** argv) {
   const sim::Scenario sc = sim::makeScenario(scenario, seed, stations);
   if (args.given("--reference")) {
     const std::string kind = args.value("--reference");
-    if (kind != "optical" && kind != "robot") throw cli::UsageError("--reference: '" + kind + "' (optical, robot)");
-    const bool robot = kind == "robot";
-    const std::string registration = robot ? "rigid" : "hand-eye";  // what to fit the pairs with
+    if (kind != "optical" && kind != "robot" && kind != "scara") throw cli::UsageError("--reference: '" + kind + "' (optical, robot, scara)");
+    const bool robot = kind == "robot" || kind == "scara";
+    const std::string registration = kind == "robot" ? "rigid" : "hand-eye";  // what to fit the pairs with
     sim::ReferenceRecordingOptions ro;
     if (robot) {
       // A robot's joint encoders: no dropouts, the flange at 0.02 mm; its orientation held at one
@@ -65,6 +68,7 @@ int simulateMain(int argc, char** argv) {
       ro.reference_noise_m = 0.00002;
       ro.reference_noise_deg = 0.005;
       ro.reference_rate = 250;
+      if (kind == "scara") ro.turn_axis = Eigen::Vector3d::UnitZ();  // the tool turned about one axis at each stop
     }
     if (args.given("--places")) ro.places = cli::parseInt("--places", args.value("--places"));
     if (ro.places < 3) throw cli::UsageError("--places must be at least 3");

@@ -86,19 +86,14 @@ TEST(HandEye, RecoversXAndYExactlyFromTenNoiseFreeStations) {
 TEST(HandEye, RefusesWhatCannotDetermineTheUnknownsNamingTheReason) {
   std::mt19937 rng(2);
   const Truth t = truth(rng);
-  CalibrationTabled two = pairs(t, 12, rng);
-  for (std::size_t i = 0; i < two.size(); ++i) {
-    two.stations[i].true_pose.orientation = i % 2 ? Eigen::Quaterniond::Identity() : test::angleAxis(Eigen::Vector3d(0, 0.5, 0));
-    two.stations[i].measured = t.y * two.stations[i].true_pose * t.x;
+  CalibrationTabled held = pairs(t, 12, rng);
+  for (auto& s : held.stations) {
+    s.true_pose.orientation = test::angleAxis(Eigen::Vector3d(0, 0.5, 0));
+    s.measured = t.y * s.true_pose * t.x;
   }
-  EXPECT_NE(refusal(two).find("at least 3 distinct marker orientations; the table has 2"), std::string::npos) << refusal(two);
-  CalibrationTabled one_axis = two;
-  for (std::size_t i = 0; i < one_axis.size(); ++i) {
-    one_axis.stations[i].true_pose.orientation = test::angleAxis(Eigen::Vector3d(0, 0, 0.3 * double(i)));
-    one_axis.stations[i].measured = t.y * one_axis.stations[i].true_pose * t.x;
-  }
-  EXPECT_NE(refusal(one_axis).find("rotations about at least two axes"), std::string::npos) << refusal(one_axis);
-  EXPECT_NE(refusal(one_axis).find("(0.000000, 0.000000, 1.000000)"), std::string::npos) << refusal(one_axis);
+  EXPECT_NE(refusal(held).find("at least 2 distinct marker orientations; the table has 1 (the orientation was held: register rigidly"),
+            std::string::npos)
+      << refusal(held);
   CalibrationTabled line = pairs(t, 12, rng);
   for (std::size_t i = 0; i < line.size(); ++i) {
     line.stations[i].true_pose.position = Eigen::Vector3d(0.05 * double(i), 0, 0.3);
@@ -108,6 +103,70 @@ TEST(HandEye, RefusesWhatCannotDetermineTheUnknownsNamingTheReason) {
   CalibrationTabled no_orientation = pairs(t, 12, rng);
   no_orientation.orientation = OrientationColumns::None;
   EXPECT_NE(refusal(no_orientation).find("pairs.csv: hand-eye registration needs orientation columns"), std::string::npos);
+}
+
+TEST(HandEye, RotationsAboutOneAxisDetermineAllButTheLeverArmAlongIt) {
+  // A SCARA robot (or a turntable) turns the tool about one axis only, here the marker's z. The
+  // lever arm along it moves every reading by one vector, as Y's translation does: it is folded
+  // into Y, and every prediction at such orientations, held-out ones too, is exact.
+  std::mt19937 rng(6);
+  const Truth t = truth(rng);
+  const Eigen::Quaterniond base = test::randomRotation(rng);
+  auto scara = [&](int n, double noise_m, double noise_rad, const Eigen::Vector3d& axis) {
+    CalibrationTabled table = pairs(t, n, rng);
+    std::uniform_real_distribution<double> turn(-1.5, 1.5);
+    std::normal_distribution<double> g(0, 1);
+    for (auto& s : table.stations) {
+      s.true_pose.orientation = base * test::angleAxis(turn(rng) * axis);
+      s.measured = t.y * s.true_pose * t.x;
+      s.measured.position += noise_m * emtc::drawVector3(g, rng);
+      s.measured.orientation = (expRotation(Eigen::Vector3d(noise_rad * emtc::drawVector3(g, rng))) * s.measured.orientation).normalized();
+    }
+    return table;
+  };
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  const CalibrationTabled table = scara(20, 0, 0, z), elsewhere = scara(20, 0, 0, z);
+  const HandEyeResult h = estimateHandEye(table);
+  EXPECT_LT((h.unobservable_axis - z).norm(), 1e-9) << h.unobservable_axis.transpose();
+  EXPECT_LT(rotationAngle(h.tracker_from_reference.orientation, t.y.orientation), 1e-7);
+  EXPECT_LT(rotationAngle(h.marker_from_sensor.orientation, t.x.orientation), 1e-7);
+  EXPECT_LT((h.marker_from_sensor.position.head<2>() - t.x.position.head<2>()).norm(), 1e-7);
+  EXPECT_NEAR(h.unobservable_axis.dot(h.marker_from_sensor.position), 0.0, 1e-15) << "the undetermined part is reported in Y";
+  auto worst = [](const HandEyeResult& r, const CalibrationTabled& on) {
+    double e = 0;
+    for (const auto& s : on.stations) {
+      const Posed p = r.registration().toTracker(s.true_pose);
+      e = std::max({e, (p.position - s.measured.position).norm(), rotationAngle(p.orientation, s.measured.orientation)});
+    }
+    return e;
+  };
+  EXPECT_LT(worst(h, table), 1e-9);
+  EXPECT_LT(worst(h, elsewhere), 1e-9) << "held-out stations turned about the same axis";
+  for (int k = 0; k < 12; ++k) EXPECT_TRUE(std::isfinite(h.sd[k])) << k;
+  // Two orientations are rotations about one axis too (the relative rotation's).
+  CalibrationTabled two = pairs(t, 12, rng);
+  for (std::size_t i = 0; i < two.size(); ++i) {
+    two.stations[i].true_pose.orientation = i % 2 ? Eigen::Quaterniond::Identity() : test::angleAxis(Eigen::Vector3d(0, 0.5, 0));
+    two.stations[i].measured = t.y * two.stations[i].true_pose * t.x;
+  }
+  const HandEyeResult h2 = estimateHandEye(two);
+  EXPECT_LT((h2.unobservable_axis - Eigen::Vector3d::UnitY()).norm(), 1e-9) << h2.unobservable_axis.transpose();
+  EXPECT_LT(worst(h2, two), 1e-9);
+  // With noise, held-out stations miss by the noise, where a rigid registration misses by the
+  // lever arm across the axis.
+  const Eigen::Vector3d tilted = Eigen::Vector3d(0.3, -0.2, 1).normalized();
+  const CalibrationTabled noisy = scara(60, 0.0002, 0.002, tilted), noisy_held = scara(60, 0.0002, 0.002, tilted);
+  auto mean_error = [&](const Registrationd& r) {
+    double e = 0;
+    for (const auto& s : noisy_held.stations) e += (r.toTracker(s.true_pose).position - s.measured.position).norm();
+    return e / double(noisy_held.size());
+  };
+  const HandEyeResult hn = estimateHandEye(noisy);
+  EXPECT_LT((hn.unobservable_axis - tilted).norm(), 1e-9);
+  const double rigid = mean_error(estimateRegistration(noisy)), hand_eye = mean_error(hn.registration());
+  EXPECT_GT(rigid, 0.01) << rigid;
+  EXPECT_LT(hand_eye, 0.0006) << hand_eye;
+  std::printf("one axis: held-out mean error %.3f mm by hand-eye, %.1f mm by a rigid registration\n", 1e3 * hand_eye, 1e3 * rigid);
 }
 
 TEST(HandEye, OutliersAreDownWeightedAndTheStandardDeviationsAreHonest) {

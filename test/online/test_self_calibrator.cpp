@@ -235,6 +235,42 @@ TEST(SelfCalibrator, AHeldOrientationIsCalibratedLiveWithARigidRegistration) {
   EXPECT_LT(c.holdout_error, 0.7 * raw);
 }
 
+// A SCARA robot turns the tool about one axis only: hand-eye registration live, the lever arm
+// along that axis carried in Y (it moves every reading by the same vector there).
+TEST(SelfCalibrator, ARobotThatTurnsTheToolAboutOneAxisIsCalibratedLiveByHandEye) {
+  std::mt19937 rng(12);
+  sim::ReferenceRecordingOptions o;
+  o.places = 45;
+  o.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+  o.turn_axis = Eigen::Vector3d::UnitZ();
+  o.dropout_every_s = 1e12;  // a robot's encoders (emtc_simulate --reference scara)
+  o.reference_noise_m = 0.00002;
+  o.reference_noise_deg = 0.005;
+  o.reference_rate = 250;
+  const sim::ReferenceRecording rec = sim::recordReferenceStreams(sim::makeScenario("cave", 1), o, rng);
+  SelfCalibrator sc(caveOptions());
+  feed(sc, rec, 0.3048);
+  ASSERT_TRUE(sc.timeOffset());
+  EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
+  ASSERT_TRUE(sc.refitDue());
+  const CalibrationCandidate c = sc.fitCandidate();
+  ASSERT_TRUE(c.calibration->registration());
+  EXPECT_EQ(c.calibration->registration()->type, RegistrationType::HandEye);
+  EXPECT_TRUE(std::isfinite(c.hand_eye_rms));
+  double raw = 0;
+  std::size_t n = 0;
+  for (const LiveStation& s : sc.stations()) {
+    if (!s.held_out) continue;
+    raw += (s.station.measured.position - c.calibration->registration()->toTracker(s.station.true_pose).position).norm();
+    ++n;
+  }
+  ASSERT_GT(n, 3u);
+  raw /= double(n);
+  std::printf("one axis of rotation, live: offset %+.2f ms, %zu stations, held-out error %.4f ft against raw %.4f\n",
+              1e3 * (*sc.timeOffset() - rec.time_offset), sc.stationCount(), c.holdout_error, raw);
+  EXPECT_LT(c.holdout_error, 0.7 * raw);
+}
+
 // Refits wait for refit_growth of the fitted stations as well as refit_every (a refit's cost
 // grows with the stations: over hours, one every refit_every would hold a core for good), except
 // while a changed region is relearnt, where every new station counts.

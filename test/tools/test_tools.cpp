@@ -417,6 +417,31 @@ TEST_F(Tools, PairThenFitRigidlyARobotThatHoldsTheToolsOrientation) {
   EXPECT_LT(after, 0.5 * before);
 }
 
+TEST_F(Tools, PairThenFitByHandEyeARobotThatTurnsTheToolAboutOneAxis) {
+  // A SCARA robot turns the tool about one axis only: the clocks are placed by the angular
+  // speeds, hand-eye registration is not refused, says which part of the lever arm it cannot
+  // tell, and corrects the validation points (turned about that axis too).
+  ASSERT_EQ(runTool(kSimulate + " cave --reference scara --places 60 -o " + path("")).code, 0);
+  const YAML::Node truth = YAML::LoadFile(path("cave_reference_truth.yaml"));
+  const ToolResult p = runTool(kPair + " " + path("cave_em.csv") + " " + path("cave_ref.csv") + " -o " + path("scara_pairs.csv") +
+                               " --length-unit ft --voxel 0.5 --json");
+  ASSERT_EQ(p.code, 0) << p.err;
+  const YAML::Node j = YAML::Load(p.out);
+  EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), 0.002);
+  EXPECT_FALSE(j["orientation_held"].as<bool>());
+  EXPECT_GE(j["stations"].as<long>(), 40);
+  const ToolResult f = runTool(kFit + " " + path("scara_pairs.csv") + " --length-unit ft --order 3 --register hand-eye -o " + path("he.yaml"));
+  ASSERT_EQ(f.code, 0) << f.err;
+  EXPECT_NE(f.out.find("the marker turned about one axis only"), std::string::npos) << f.out;
+  const ToolResult e = runTool(kEval + " " + path("he.yaml") + " " + path("cave_reference_validation.csv") + " --length-unit ft --json");
+  ASSERT_EQ(e.code, 0) << e.err;
+  const YAML::Node ev = YAML::Load(e.out);
+  const double before = ev["before"]["d"]["mean"].as<double>(), after = ev["after"]["d"]["mean"].as<double>();
+  std::printf("robot, one axis of rotation: mean |dd| %.4f -> %.4f ft on %d validation points (%s)\n", before, after, ev["points"].as<int>(),
+              j["signal"].as<std::string>().c_str());
+  EXPECT_LT(after, 0.5 * before);
+}
+
 TEST_F(Tools, EvalReportsInsideAndOutsideTheVolumeApart) {
   const std::string data = std::string(EMTC_DATA_DIR) + "/";
   ASSERT_EQ(runTool(kFit + " " + data + "cave_calibration.csv -o " + path("c.yaml") + " --order 3 --length-unit ft").code, 0);

@@ -13,6 +13,12 @@
 // on the position and weighted rotation residuals, each step solved by QR of
 // the weighted Jacobian (never the normal equations); the parameters' standard deviations from
 // that Jacobian's R factor at the solution, scaled by the residuals' robust spread.
+//
+// Marker rotations all about one axis a (a SCARA robot, a turntable, two orientations): the
+// lever arm's component along a moves every reading by the same vector, as Y's translation
+// does, so it is not determined and not needed at those orientations. It is reported as 0 and
+// carried in Y (`unobservable_axis`); Y's rotation then comes from the positions, since the
+// Kronecker system leaves a family of rotations (Y turned about a, X back).
 #pragma once
 
 #include <Eigen/Dense>
@@ -20,6 +26,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -53,6 +60,10 @@ struct HandEyeResult {
   std::vector<char> downweighted;         ///< Huber weight below 1 at the solution
   double rotation_weight = 0;             ///< length per radian used
   int iterations = 0;
+  /// Zero, or the axis (marker frame, unit) about which every marker rotation turned: the
+  /// lever arm's component along it is undetermined, reported as 0 and carried in Y's
+  /// translation (exact at rotations about that axis); its standard deviation is not in `sd`.
+  Eigen::Vector3d unobservable_axis = Eigen::Vector3d::Zero();
 
   Registrationd registration() const {
     Registrationd r;
@@ -99,35 +110,38 @@ inline std::size_t distinctMarkerOrientations(const CalibrationTabled& table, co
   return distinct.size();
 }
 
-/// Refuses, naming the reason, a table that cannot determine X and Y: no orientation columns,
-/// fewer than 3 stations of distinct orientation, all rotations about one axis (the lever arm
-/// along it is then unobservable), or all stations on a line.
-inline void checkHandEyeObservable(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
-  const std::string src = table.source.empty() ? "the table" : table.source;
-  if (!table.hasOrientation()) throw FitError(src + ": hand-eye registration needs orientation columns on both sides");
-  const std::size_t n = table.size();
-  const std::size_t distinct = distinctMarkerOrientations(table, o);
-  if (distinct < 3) {
-    throw FitError(src + ": hand-eye registration needs at least 3 distinct marker orientations; the table has " + std::to_string(distinct) +
-                   (distinct == 1 ? " (the orientation was held: register rigidly, emtc_fit --register rigid, whose translation takes the lever arm)" : ""));
-  }
-  // Rotations about one axis: the relative rotations' rotation vectors span a line.
+/// The axis (marker frame, unit, sign fixed) about which every marker rotation of `table` turns
+/// relative to its first station's, within `o.min_axis_spread` radians off it; none when they
+/// turn about two or more axes. (The relative rotations' vectors log(q_0^-1 q_i) lie in the
+/// marker frame, where X's lever arm is.)
+inline std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
+  if (table.stations.empty()) return std::nullopt;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   const Eigen::Quaterniond q0 = table.stations[0].true_pose.orientation;
   for (const auto& s : table.stations) {
     const Eigen::Vector3d w = logRotation(Eigen::Quaterniond(q0.conjugate() * s.true_pose.orientation));
     scatter += w * w.transpose();
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter / double(n));
-  if (!(std::sqrt(std::max(0.0, es.eigenvalues()[1])) > o.min_axis_spread)) {
-    Eigen::Vector3d axis = es.eigenvectors().col(2);
-    Eigen::Index big;
-    axis.cwiseAbs().maxCoeff(&big);
-    if (axis[big] < 0) axis = -axis;  // one sign for the message
-    for (int c = 0; c < 3; ++c) axis[c] = std::abs(axis[c]) < 5e-7 ? 0.0 : axis[c];  // no "-0.000000"
-    throw FitError(src + ": hand-eye registration needs rotations about at least two axes; every marker rotation is about one axis (" +
-                   std::to_string(axis.x()) + ", " + std::to_string(axis.y()) + ", " + std::to_string(axis.z()) +
-                   "), along which the lever arm cannot be determined");
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter / double(table.size()));
+  if (std::sqrt(std::max(0.0, es.eigenvalues()[1])) > o.min_axis_spread) return std::nullopt;
+  Eigen::Vector3d axis = es.eigenvectors().col(2);
+  Eigen::Index big;
+  axis.cwiseAbs().maxCoeff(&big);
+  if (axis[big] < 0) axis = -axis;  // one sign for messages and results
+  return axis;
+}
+
+/// Refuses, naming the reason, a table that cannot determine X and Y: no orientation columns,
+/// one marker orientation only (a held orientation: rigid registration instead), or all
+/// stations on a line. Rotations about one axis are accepted (see the file comment).
+inline void checkHandEyeObservable(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
+  const std::string src = table.source.empty() ? "the table" : table.source;
+  if (!table.hasOrientation()) throw FitError(src + ": hand-eye registration needs orientation columns on both sides");
+  const std::size_t n = table.size();
+  const std::size_t distinct = distinctMarkerOrientations(table, o);
+  if (distinct < 2) {
+    throw FitError(src + ": hand-eye registration needs at least 2 distinct marker orientations; the table has " + std::to_string(distinct) +
+                   (distinct == 1 ? " (the orientation was held: register rigidly, emtc_fit --register rigid, whose translation takes the lever arm)" : ""));
   }
   // Stations on a line: the marker positions' spread is one-dimensional.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -141,29 +155,12 @@ inline void checkHandEyeObservable(const CalibrationTabled& table, const HandEye
   }
 }
 
-/// The closed-form estimate (no refinement). Call checkHandEyeObservable first.
-inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table) {
+namespace hand_eye_detail {
+
+/// X's and Y's translations given their rotations: [R_Y R_A,i  I] [t_X; t_Y] = t_B,i - R_Y t_A,i,
+/// the minimum-norm solution (rank 5 when the rotations turn about one axis).
+inline Eigen::Matrix<double, 6, 1> translations(const CalibrationTabled& table, const Eigen::Matrix3d& r_y) {
   const long n = long(table.size());
-  Eigen::MatrixXd k(9 * n, 18);
-  for (long i = 0; i < n; ++i) {
-    const auto& s = table.stations[std::size_t(i)];
-    const Eigen::Matrix3d ra = s.true_pose.orientation.toRotationMatrix(), rb = s.measured.orientation.toRotationMatrix();
-    // Column-major vec: vec(R_A R_X) = (I (x) R_A) vec R_X; vec(R_Y^T R_B) = (R_B^T (x) I) vec R_Y^T.
-    Eigen::Matrix<double, 9, 9> left = Eigen::Matrix<double, 9, 9>::Zero(), right;
-    for (int c = 0; c < 3; ++c) left.block<3, 3>(3 * c, 3 * c) = ra;
-    for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 3; ++c) right.block<3, 3>(3 * r, 3 * c) = rb(c, r) * Eigen::Matrix3d::Identity();
-    k.block(9 * i, 0, 9, 9) = left;
-    k.block(9 * i, 9, 9, 9) = -right;
-  }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(k, Eigen::ComputeThinV);
-  const Eigen::VectorXd v = svd.matrixV().col(17);
-  Eigen::Matrix3d rx = Eigen::Map<const Eigen::Matrix3d>(v.data()), ryt = Eigen::Map<const Eigen::Matrix3d>(v.data() + 9);
-  // The null vector is known up to scale and sign: det(R) = 1 fixes both.
-  const double scale = std::cbrt(rx.determinant());
-  rx /= scale;
-  ryt /= scale;
-  const Eigen::Matrix3d r_x = hand_eye_detail::nearestRotation(rx), r_y = hand_eye_detail::nearestRotation(ryt).transpose();
   Eigen::MatrixXd a(3 * n, 6);
   Eigen::VectorXd b(3 * n);
   for (long i = 0; i < n; ++i) {
@@ -172,10 +169,82 @@ inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table) {
     a.block<3, 3>(3 * i, 3) = Eigen::Matrix3d::Identity();
     b.segment<3>(3 * i) = s.measured.position - r_y * s.true_pose.position;
   }
-  const Eigen::VectorXd t = a.colPivHouseholderQr().solve(b);
+  return a.completeOrthogonalDecomposition().solve(b);
+}
+
+/// The chordal mean of (R_Y R_A,i)^T R_B,i: X's rotation given Y's.
+inline Eigen::Matrix3d meanSensorRotation(const CalibrationTabled& table, const Eigen::Matrix3d& r_y) {
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  for (const auto& s : table.stations)
+    sum += (r_y * s.true_pose.orientation.toRotationMatrix()).transpose() * s.measured.orientation.toRotationMatrix();
+  return nearestRotation(sum);
+}
+
+/// Moves the lever arm's component along `axis` (marker frame) into Y's translation: at
+/// rotations about that axis R_A,i axis is one direction (their mean here, for rotations within
+/// min_axis_spread of the axis), so every prediction stays as it was.
+inline void foldUnobservableLeverArm(const CalibrationTabled& table, const Eigen::Vector3d& axis, HandEyeResult& h) {
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();  // R_A,i axis, reference frame
+  for (const auto& s : table.stations) direction += s.true_pose.orientation * axis;
+  direction /= double(table.size());
+  const double along = axis.dot(h.marker_from_sensor.position);
+  h.marker_from_sensor.position -= along * axis;
+  h.tracker_from_reference.position += along * (h.tracker_from_reference.orientation * direction);
+  h.unobservable_axis = axis;
+}
+
+}  // namespace hand_eye_detail
+
+/// The closed-form estimate (no refinement). Call checkHandEyeObservable first.
+inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table) {
+  using namespace hand_eye_detail;
+  const long n = long(table.size());
+  const std::optional<Eigen::Vector3d> axis = singleRotationAxis(table);
+  Eigen::Matrix3d r_x, r_y;
+  Eigen::Matrix<double, 6, 1> t;
+  if (!axis) {
+    Eigen::MatrixXd k(9 * n, 18);
+    for (long i = 0; i < n; ++i) {
+      const auto& s = table.stations[std::size_t(i)];
+      const Eigen::Matrix3d ra = s.true_pose.orientation.toRotationMatrix(), rb = s.measured.orientation.toRotationMatrix();
+      // Column-major vec: vec(R_A R_X) = (I (x) R_A) vec R_X; vec(R_Y^T R_B) = (R_B^T (x) I) vec R_Y^T.
+      Eigen::Matrix<double, 9, 9> left = Eigen::Matrix<double, 9, 9>::Zero(), right;
+      for (int c = 0; c < 3; ++c) left.block<3, 3>(3 * c, 3 * c) = ra;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) right.block<3, 3>(3 * r, 3 * c) = rb(c, r) * Eigen::Matrix3d::Identity();
+      k.block(9 * i, 0, 9, 9) = left;
+      k.block(9 * i, 9, 9, 9) = -right;
+    }
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(k, Eigen::ComputeThinV);
+    const Eigen::VectorXd v = svd.matrixV().col(17);
+    Eigen::Matrix3d rx = Eigen::Map<const Eigen::Matrix3d>(v.data()), ryt = Eigen::Map<const Eigen::Matrix3d>(v.data() + 9);
+    // The null vector is known up to scale and sign: det(R) = 1 fixes both.
+    const double scale = std::cbrt(rx.determinant());
+    rx /= scale;
+    ryt /= scale;
+    r_x = nearestRotation(rx);
+    r_y = nearestRotation(ryt).transpose();
+    t = translations(table, r_y);
+  } else {
+    // Y's rotation from the positions (Umeyama onto the marker positions moved by the lever arm
+    // found so far, none at first), X's given it; three rounds.
+    Eigen::Matrix<double, 3, Eigen::Dynamic> ref(3, n), trk(3, n);
+    t.setZero();
+    for (int round = 0; round < 3; ++round) {
+      for (long i = 0; i < n; ++i) {
+        const auto& s = table.stations[std::size_t(i)];
+        ref.col(i) = s.true_pose.position + s.true_pose.orientation * Eigen::Vector3d(t.head<3>());
+        trk.col(i) = s.measured.position;
+      }
+      r_y = Eigen::umeyama(ref, trk, false).topLeftCorner<3, 3>();
+      r_x = meanSensorRotation(table, r_y);
+      t = translations(table, r_y);
+    }
+  }
   HandEyeResult out;
   out.tracker_from_reference = Posed(Eigen::Quaterniond(r_y).normalized(), t.tail<3>());
   out.marker_from_sensor = Posed(Eigen::Quaterniond(r_x).normalized(), t.head<3>());
+  if (axis) foldUnobservableLeverArm(table, *axis, out);
   return out;
 }
 
@@ -218,6 +287,17 @@ inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEye
     w = sr > 0 && sp > 0 ? sp / sr : 1.0;  // noise-free: any weight; 1 length unit per radian
   }
   h.rotation_weight = w;
+  // Rotations about one axis: the lever arm moves across it only (its component along the axis
+  // is Y's translation at these orientations), so the steps stay in 11 parameters.
+  const std::optional<Eigen::Vector3d> axis = singleRotationAxis(table, o);
+  Eigen::MatrixXd basis = Eigen::MatrixXd::Identity(12, 12);
+  if (axis) {
+    Eigen::Matrix3d frame = Eigen::Matrix3d::Identity() - *axis * axis->transpose();
+    const Eigen::JacobiSVD<Eigen::Matrix3d> across(frame, Eigen::ComputeFullU);
+    basis = Eigen::MatrixXd::Zero(12, 11);
+    basis.topLeftCorner(9, 9).setIdentity();
+    basis.block<3, 2>(9, 9) = across.matrixU().leftCols<2>();
+  }
   Eigen::VectorXd weights = Eigen::VectorXd::Ones(long(6 * n));
   for (int it = 0; it < o.iterations; ++it) {
     const Eigen::VectorXd r = residuals(table, h.tracker_from_reference, h.marker_from_sensor, zero, w);
@@ -244,10 +324,10 @@ inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEye
       const Eigen::VectorXd rm = residuals(table, h.tracker_from_reference, h.marker_from_sensor, d, w);
       j.col(k) = (rp - rm) / (2 * step);
     }
-    const Eigen::MatrixXd jw = weights.asDiagonal() * j;
+    const Eigen::MatrixXd jw = weights.asDiagonal() * j * basis;
     const Eigen::VectorXd rw = weights.cwiseProduct(r);
     const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(jw);
-    const Eigen::Matrix<double, 12, 1> delta = -qr.solve(rw);
+    const Eigen::Matrix<double, 12, 1> delta = -basis * qr.solve(rw);
     if (!delta.allFinite()) break;
     h.tracker_from_reference = Posed(expRotation(Eigen::Vector3d(delta.segment<3>(0))) * h.tracker_from_reference.orientation,
                                      h.tracker_from_reference.position + delta.segment<3>(3));
@@ -282,11 +362,15 @@ inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEye
   }
   // Covariance sigma^2 (J^T J)^-1 = sigma^2 R^-1 R^-T from the QR of J, per residual component
   // (sigma of a component: the combined 6-vector's robust spread over sqrt(6)).
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(j);
-  const Eigen::Matrix<double, 12, 12> rr = qr.matrixQR().topRows(12).triangularView<Eigen::Upper>();
-  const Eigen::Matrix<double, 12, 12> rinv = rr.triangularView<Eigen::Upper>().solve(Eigen::Matrix<double, 12, 12>::Identity());
+  // (In the parameters the steps took: the covariance of the 12 is basis C basis^T.)
+  const long m = basis.cols();
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(j * basis);
+  const Eigen::MatrixXd rr = qr.matrixQR().topRows(m).triangularView<Eigen::Upper>();
+  const Eigen::MatrixXd rinv = basis * rr.triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(m, m));
   const double component_sigma = sigma / std::sqrt(6.0);
   for (int k = 0; k < 12; ++k) h.sd[k] = component_sigma * rinv.row(k).norm();
+  // Whatever the start held along the axis, it is reported in Y.
+  if (axis) foldUnobservableLeverArm(table, *axis, h);
   return h;
 }
 

@@ -47,6 +47,10 @@ struct ReferenceRecordingOptions {
   /// holds the tool's orientation while it translates (the rotations are drawn all the same, so
   /// the places are those of the walk without it); the validation points are at it too.
   std::optional<Eigen::Quaterniond> held_orientation;
+  /// With held_orientation: at each place (and validation point) that orientation turned about
+  /// this room-frame axis by a random angle within +-90 degrees: a SCARA robot's tool, whose
+  /// marker rotations all turn about one axis.
+  std::optional<Eigen::Vector3d> turn_axis;
 };
 
 /// The recording and what the estimators should find.
@@ -65,6 +69,13 @@ inline double minimumJerk(double s) { return s * s * s * (10 - 15 * s + 6 * s * 
 
 }  // namespace reference_detail
 
+/// `q` turned about `axis` (room frame) by a random angle within +-90 degrees.
+template <typename Rng>
+Eigen::Quaterniond turnedAbout(const Eigen::Vector3d& axis, const Eigen::Quaterniond& q, Rng& rng) {
+  std::uniform_real_distribution<double> turn(-EIGEN_PI / 2, EIGEN_PI / 2);
+  return (Eigen::Quaterniond(Eigen::AngleAxisd(turn(rng), axis.normalized())) * q).normalized();
+}
+
 /// A person's hand-held path through a box: pauses of pause_min..pause_max s at random places and
 /// random orientations, minimum-jerk moves of move_min..move_max s between them (fast turns,
 /// since consecutive orientations are unrelated). Places are drawn as the path is extended.
@@ -76,6 +87,7 @@ struct WalkPath {
   Eigen::Vector3d lo, hi;
   double pause_min = 1.0, pause_max = 3.0, move_min = 0.8, move_max = 2.5;
   std::optional<Eigen::Quaterniond> held_orientation;  ///< every place's, if set
+  std::optional<Eigen::Vector3d> turn_axis;            ///< held_orientation turned about it (room frame)
   std::vector<Key> keys;
   double end = 0;  ///< s, the end of the last pause
 
@@ -86,6 +98,7 @@ struct WalkPath {
     const Eigen::Vector3d at = lo + drawVector3(u, rng).cwiseProduct(hi - lo);  // (drawn before the rotation, as ever)
     Posed p(detail::uniformRotation(rng), at);
     if (held_orientation) p.orientation = *held_orientation;
+    if (held_orientation && turn_axis) p.orientation = turnedAbout(*turn_axis, *held_orientation, rng);
     if (!keys.empty()) end += move_min + (move_max - move_min) * u(rng);
     keys.push_back({end, p});
     end += pause_min + (pause_max - pause_min) * u(rng);
@@ -141,6 +154,7 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   path.hi = o.walk_box ? o.walk_box->max() : Eigen::Vector3d(box.max() - 0.05 * box.diagonal());
   path.pause_min = o.pause_min, path.pause_max = o.pause_max, path.move_min = o.move_min, path.move_max = o.move_max;
   path.held_orientation = o.held_orientation;
+  path.turn_axis = o.turn_axis;
   for (int k = 0; k < o.places; ++k) path.addPlace(rng);
   const double duration = path.end;
   auto truthAt = [&](double tt) { return path.at(tt); };
@@ -180,6 +194,7 @@ ReferenceRecording recordReferenceStreams(const Scenario& sc, const ReferenceRec
   for (const auto& v : sc.validation) {
     Posed truth(detail::uniformRotation(rng), v.position);
     if (o.held_orientation) truth.orientation = *o.held_orientation;  // a rigid registration judges that one
+    if (o.held_orientation && o.turn_axis) truth.orientation = turnedAbout(*o.turn_axis, *o.held_orientation, rng);
     const Posed reported_tx = sc.tracker.measure(sc.toTransmitter(truth), rng);
     if (!reported_tx.position.allFinite() || reported_tx.position.norm() > sc.workable_range) continue;
     Stationd s;
