@@ -206,39 +206,55 @@ TEST(SelfCalibrator, ACandidateIsJudgedOnHeldOutStationsAndTheTableResumesToTheS
 // A robot that holds the tool's orientation: the clock offset is found live by the linear
 // speeds, and the candidate is registered rigidly (no hand-eye X from one orientation), its
 // held-out error well under the raw readings'.
-TEST(SelfCalibrator, AHeldOrientationIsCalibratedLiveWithARigidRegistration) {
-  std::mt19937 rng(11);
-  sim::ReferenceRecordingOptions o;
-  o.places = 45;
-  o.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+namespace {
+
+// A robot's recording (`o`, seed `seed`) fed through the self-calibrator, and its first
+// candidate: the candidate and the held-out stations' raw error under the candidate's registration.
+struct LiveRobotFit {
+  CalibrationCandidate candidate;
+  double raw = 0;  // ft
+};
+LiveRobotFit liveRobotFit(const sim::ReferenceRecordingOptions& o, unsigned seed, const char* what) {
+  std::mt19937 rng(seed);
   const sim::ReferenceRecording rec = sim::recordReferenceStreams(sim::makeScenario("cave", 1), o, rng);
   SelfCalibrator sc(caveOptions());
   feed(sc, rec, 0.3048);
-  ASSERT_TRUE(sc.timeOffset());
+  LiveRobotFit f;
+  EXPECT_TRUE(sc.timeOffset());
+  if (!sc.timeOffset()) return f;
   EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
-  ASSERT_TRUE(sc.refitDue());
-  const CalibrationCandidate c = sc.fitCandidate();
-  ASSERT_TRUE(c.calibration->registration());
-  EXPECT_EQ(c.calibration->registration()->type, RegistrationType::Rigid);
-  EXPECT_TRUE(std::isnan(c.hand_eye_rms));
-  double raw = 0;
+  EXPECT_TRUE(sc.refitDue());
+  f.candidate = sc.fitCandidate();
+  EXPECT_TRUE(f.candidate.calibration->registration());
   std::size_t n = 0;
   for (const LiveStation& s : sc.stations()) {
-    if (!s.held_out) continue;
-    raw += (s.station.measured.position - c.calibration->registration()->toTracker(s.station.true_pose).position).norm();
+    if (!s.held_out || !f.candidate.calibration->registration()) continue;
+    f.raw += (s.station.measured.position - f.candidate.calibration->registration()->toTracker(s.station.true_pose).position).norm();
     ++n;
   }
-  ASSERT_GT(n, 3u);
-  raw /= double(n);
-  std::printf("held orientation, live: offset %+.2f ms, %zu stations, held-out error %.4f ft against raw %.4f\n",
-              1e3 * (*sc.timeOffset() - rec.time_offset), sc.stationCount(), c.holdout_error, raw);
-  EXPECT_LT(c.holdout_error, 0.7 * raw);
+  EXPECT_GT(n, 3u);
+  f.raw /= double(std::max<std::size_t>(n, 1));
+  std::printf("%s, live: offset %+.2f ms, %zu stations, held-out error %.4f ft against raw %.4f\n", what,
+              1e3 * (*sc.timeOffset() - rec.time_offset), sc.stationCount(), f.candidate.holdout_error, f.raw);
+  return f;
+}
+
+}  // namespace
+
+TEST(SelfCalibrator, AHeldOrientationIsCalibratedLiveWithARigidRegistration) {
+  sim::ReferenceRecordingOptions o;
+  o.places = 45;
+  o.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
+  const LiveRobotFit f = liveRobotFit(o, 11, "held orientation");
+  ASSERT_TRUE(f.candidate.calibration && f.candidate.calibration->registration());
+  EXPECT_EQ(f.candidate.calibration->registration()->type, RegistrationType::Rigid);
+  EXPECT_TRUE(std::isnan(f.candidate.hand_eye_rms));
+  EXPECT_LT(f.candidate.holdout_error, 0.7 * f.raw);
 }
 
 // A SCARA robot turns the tool about one axis only: hand-eye registration live, the lever arm
 // along that axis carried in Y (it moves every reading by the same vector there).
 TEST(SelfCalibrator, ARobotThatTurnsTheToolAboutOneAxisIsCalibratedLiveByHandEye) {
-  std::mt19937 rng(12);
   sim::ReferenceRecordingOptions o;
   o.places = 45;
   o.held_orientation = Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()));
@@ -247,28 +263,11 @@ TEST(SelfCalibrator, ARobotThatTurnsTheToolAboutOneAxisIsCalibratedLiveByHandEye
   o.reference_noise_m = 0.00002;
   o.reference_noise_deg = 0.005;
   o.reference_rate = 250;
-  const sim::ReferenceRecording rec = sim::recordReferenceStreams(sim::makeScenario("cave", 1), o, rng);
-  SelfCalibrator sc(caveOptions());
-  feed(sc, rec, 0.3048);
-  ASSERT_TRUE(sc.timeOffset());
-  EXPECT_NEAR(*sc.timeOffset(), rec.time_offset, 2.5e-3);
-  ASSERT_TRUE(sc.refitDue());
-  const CalibrationCandidate c = sc.fitCandidate();
-  ASSERT_TRUE(c.calibration->registration());
-  EXPECT_EQ(c.calibration->registration()->type, RegistrationType::HandEye);
-  EXPECT_TRUE(std::isfinite(c.hand_eye_rms));
-  double raw = 0;
-  std::size_t n = 0;
-  for (const LiveStation& s : sc.stations()) {
-    if (!s.held_out) continue;
-    raw += (s.station.measured.position - c.calibration->registration()->toTracker(s.station.true_pose).position).norm();
-    ++n;
-  }
-  ASSERT_GT(n, 3u);
-  raw /= double(n);
-  std::printf("one axis of rotation, live: offset %+.2f ms, %zu stations, held-out error %.4f ft against raw %.4f\n",
-              1e3 * (*sc.timeOffset() - rec.time_offset), sc.stationCount(), c.holdout_error, raw);
-  EXPECT_LT(c.holdout_error, 0.7 * raw);
+  const LiveRobotFit f = liveRobotFit(o, 12, "one axis of rotation");
+  ASSERT_TRUE(f.candidate.calibration && f.candidate.calibration->registration());
+  EXPECT_EQ(f.candidate.calibration->registration()->type, RegistrationType::HandEye);
+  EXPECT_TRUE(std::isfinite(f.candidate.hand_eye_rms));
+  EXPECT_LT(f.candidate.holdout_error, 0.7 * f.raw);
 }
 
 // Refits wait for refit_growth of the fitted stations as well as refit_every (a refit's cost

@@ -103,6 +103,19 @@ class Tools : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(g_dir); }
   std::string path(const std::string& f) const { return (g_dir / f).string(); }
+  /// emtc_simulate SCENARIO --reference KIND --places N, then emtc_pair of its two streams into
+  /// TABLE (with PAIR_ARGS, --json): the report, its clock offset checked against the truth file's.
+  YAML::Node simulateAndPair(const std::string& scenario, const std::string& kind, int places, const std::string& table,
+                             const std::string& pair_args, double offset_tolerance) const {
+    EXPECT_EQ(runTool(kSimulate + " " + scenario + " --reference " + kind + " --places " + std::to_string(places) + " -o " + path("")).code, 0);
+    const YAML::Node truth = YAML::LoadFile(path(scenario + "_reference_truth.yaml"));
+    const ToolResult p = runTool(kPair + " " + path(scenario + "_em.csv") + " " + path(scenario + "_ref.csv") + " -o " + path(table) + " " +
+                                 pair_args + " --json");
+    EXPECT_EQ(p.code, 0) << p.err;
+    const YAML::Node j = YAML::Load(p.out);
+    EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), offset_tolerance);
+    return j;
+  }
 };
 
 }  // namespace
@@ -343,13 +356,8 @@ TEST_F(Tools, RegisterRigidFitsATableRecordedInAnotherFrame) {
 TEST_F(Tools, PairThenFitHandEyeFromTwoStreamsAndRefuseBadStreamsWritingNothing) {
   // A short simulated recording against an optical tracker: emtc_pair finds the clock offset,
   // emtc_fit --register hand-eye stores X and Y, emtc_eval applies them.
-  ASSERT_EQ(runTool(kSimulate + " aurora --reference optical --places 30 -o " + path("")).code, 0);
+  const YAML::Node j = simulateAndPair("aurora", "optical", 30, "pairs.csv", "--length-unit mm", 0.001);
   const YAML::Node truth = YAML::LoadFile(path("aurora_reference_truth.yaml"));
-  const ToolResult p = runTool(kPair + " " + path("aurora_em.csv") + " " + path("aurora_ref.csv") + " -o " + path("pairs.csv") +
-                               " --length-unit mm --json");
-  ASSERT_EQ(p.code, 0) << p.err;
-  const YAML::Node j = YAML::Load(p.out);
-  EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), 0.001);
   for (const char* key : {"samples", "still", "stations"}) EXPECT_GT(j[key].as<long>(), 0) << key;
   EXPECT_TRUE(j["rejected"].IsMap());
   EXPECT_GT(j["rejected"]["moving"].as<long>(), 0);
@@ -393,13 +401,7 @@ TEST_F(Tools, PairThenFitRigidlyARobotThatHoldsTheToolsOrientation) {
   // A robot stopping at random places with the tool's orientation held: the clocks are placed by
   // the linear speeds, the table says it needs a rigid registration, hand-eye is refused saying
   // so, and the rigid one corrects the validation points (held at that orientation too).
-  ASSERT_EQ(runTool(kSimulate + " cave --reference robot --places 60 -o " + path("")).code, 0);
-  const YAML::Node truth = YAML::LoadFile(path("cave_reference_truth.yaml"));
-  const ToolResult p = runTool(kPair + " " + path("cave_em.csv") + " " + path("cave_ref.csv") + " -o " + path("robot_pairs.csv") +
-                               " --length-unit ft --voxel 0.5 --json");
-  ASSERT_EQ(p.code, 0) << p.err;
-  const YAML::Node j = YAML::Load(p.out);
-  EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), 0.002);
+  const YAML::Node j = simulateAndPair("cave", "robot", 60, "robot_pairs.csv", "--length-unit ft --voxel 0.5", 0.002);
   EXPECT_EQ(j["signal"].as<std::string>(), "linear-speed");
   EXPECT_TRUE(j["orientation_held"].as<bool>());
   EXPECT_GE(j["stations"].as<long>(), 40);
@@ -421,13 +423,7 @@ TEST_F(Tools, PairThenFitByHandEyeARobotThatTurnsTheToolAboutOneAxis) {
   // A SCARA robot turns the tool about one axis only: the clocks are placed by the angular
   // speeds, hand-eye registration is not refused, says which part of the lever arm it cannot
   // tell, and corrects the validation points (turned about that axis too).
-  ASSERT_EQ(runTool(kSimulate + " cave --reference scara --places 60 -o " + path("")).code, 0);
-  const YAML::Node truth = YAML::LoadFile(path("cave_reference_truth.yaml"));
-  const ToolResult p = runTool(kPair + " " + path("cave_em.csv") + " " + path("cave_ref.csv") + " -o " + path("scara_pairs.csv") +
-                               " --length-unit ft --voxel 0.5 --json");
-  ASSERT_EQ(p.code, 0) << p.err;
-  const YAML::Node j = YAML::Load(p.out);
-  EXPECT_NEAR(j["time_offset_s"].as<double>(), truth["time_offset_s"].as<double>(), 0.002);
+  const YAML::Node j = simulateAndPair("cave", "scara", 60, "scara_pairs.csv", "--length-unit ft --voxel 0.5", 0.002);
   EXPECT_FALSE(j["orientation_held"].as<bool>());
   EXPECT_GE(j["stations"].as<long>(), 40);
   const ToolResult f = runTool(kFit + " " + path("scara_pairs.csv") + " --length-unit ft --order 3 --register hand-eye -o " + path("he.yaml"));
