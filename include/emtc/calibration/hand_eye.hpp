@@ -114,7 +114,8 @@ inline std::size_t distinctMarkerOrientations(const CalibrationTabled& table, co
 /// relative to its first station's, within `o.min_axis_spread` radians off it; none when they
 /// turn about two or more axes. (The relative rotations' vectors log(q_0^-1 q_i) lie in the
 /// marker frame, where X's lever arm is.)
-inline std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
+inline std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled& table, const HandEyeOptions& o = {},
+                                                         double* off_axis = nullptr) {
   if (table.stations.empty()) return std::nullopt;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   const Eigen::Quaterniond q0 = table.stations[0].true_pose.orientation;
@@ -123,7 +124,9 @@ inline std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled
     scatter += w * w.transpose();
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(scatter / double(table.size()));
-  if (std::sqrt(std::max(0.0, es.eigenvalues()[1])) > o.min_axis_spread) return std::nullopt;
+  const double spread = std::sqrt(std::max(0.0, es.eigenvalues()[1]));  // rad off the dominant axis
+  if (off_axis) *off_axis = spread;
+  if (spread > o.min_axis_spread) return std::nullopt;
   Eigen::Vector3d axis = es.eigenvectors().col(2);
   Eigen::Index big;
   axis.cwiseAbs().maxCoeff(&big);
@@ -193,6 +196,24 @@ inline void foldUnobservableLeverArm(const CalibrationTabled& table, const Eigen
   h.unobservable_axis = axis;
 }
 
+/// Y's rotation from the positions (Umeyama onto the marker positions moved by the lever arm
+/// found so far, none at first), X's given it, the translations; three rounds.
+inline void positionStart(const CalibrationTabled& table, Eigen::Matrix3d* r_x, Eigen::Matrix3d* r_y, Eigen::Matrix<double, 6, 1>* t) {
+  const long n = long(table.size());
+  Eigen::Matrix<double, 3, Eigen::Dynamic> ref(3, n), trk(3, n);
+  t->setZero();
+  for (int round = 0; round < 3; ++round) {
+    for (long i = 0; i < n; ++i) {
+      const auto& s = table.stations[std::size_t(i)];
+      ref.col(i) = s.true_pose.position + s.true_pose.orientation * Eigen::Vector3d(t->head<3>());
+      trk.col(i) = s.measured.position;
+    }
+    *r_y = Eigen::umeyama(ref, trk, false).topLeftCorner<3, 3>();
+    *r_x = meanSensorRotation(table, *r_y);
+    *t = translations(table, *r_y);
+  }
+}
+
 }  // namespace hand_eye_detail
 
 /// The closed-form estimate (no refinement). Call checkHandEyeObservable first.
@@ -226,20 +247,7 @@ inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table) {
     r_y = nearestRotation(ryt).transpose();
     t = translations(table, r_y);
   } else {
-    // Y's rotation from the positions (Umeyama onto the marker positions moved by the lever arm
-    // found so far, none at first), X's given it; three rounds.
-    Eigen::Matrix<double, 3, Eigen::Dynamic> ref(3, n), trk(3, n);
-    t.setZero();
-    for (int round = 0; round < 3; ++round) {
-      for (long i = 0; i < n; ++i) {
-        const auto& s = table.stations[std::size_t(i)];
-        ref.col(i) = s.true_pose.position + s.true_pose.orientation * Eigen::Vector3d(t.head<3>());
-        trk.col(i) = s.measured.position;
-      }
-      r_y = Eigen::umeyama(ref, trk, false).topLeftCorner<3, 3>();
-      r_x = meanSensorRotation(table, r_y);
-      t = translations(table, r_y);
-    }
+    positionStart(table, &r_x, &r_y, &t);
   }
   HandEyeResult out;
   out.tracker_from_reference = Posed(Eigen::Quaterniond(r_y).normalized(), t.tail<3>());
@@ -378,7 +386,22 @@ inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEye
 /// the EM sensor in the tracker frame): checks, closed form, robust refinement.
 inline HandEyeResult estimateHandEye(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
   checkHandEyeObservable(table, o);
-  return refineHandEye(table, handEyeClosedForm(table), o);
+  HandEyeResult best = refineHandEye(table, handEyeClosedForm(table), o);
+  // Near one axis (the others within 0.1 rad) the Kronecker system is nearly the one-axis family
+  // and its start can be poor: refined from the positions' start too, the smaller median
+  // position residual kept.
+  double off_axis = 0;
+  if (!singleRotationAxis(table, o, &off_axis) && off_axis < 0.1) {
+    HandEyeResult start;
+    Eigen::Matrix3d r_x, r_y;
+    Eigen::Matrix<double, 6, 1> t;
+    hand_eye_detail::positionStart(table, &r_x, &r_y, &t);
+    start.tracker_from_reference = Posed(Eigen::Quaterniond(r_y).normalized(), t.tail<3>());
+    start.marker_from_sensor = Posed(Eigen::Quaterniond(r_x).normalized(), t.head<3>());
+    HandEyeResult other = refineHandEye(table, start, o);
+    if (hand_eye_detail::median(other.position_residual) < hand_eye_detail::median(best.position_residual)) best = std::move(other);
+  }
+  return best;
 }
 
 }  // namespace emtc
