@@ -217,10 +217,10 @@ inline void positionStart(const CalibrationTabled& table, Eigen::Matrix3d* r_x, 
 }  // namespace hand_eye_detail
 
 /// The closed-form estimate (no refinement). Call checkHandEyeObservable first.
-inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table) {
+inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
   using namespace hand_eye_detail;
   const long n = long(table.size());
-  const std::optional<Eigen::Vector3d> axis = singleRotationAxis(table);
+  const std::optional<Eigen::Vector3d> axis = singleRotationAxis(table, o);  // the same test as refineHandEye's
   Eigen::Matrix3d r_x, r_y;
   Eigen::Matrix<double, 6, 1> t;
   if (!axis) {
@@ -386,7 +386,7 @@ inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEye
 /// the EM sensor in the tracker frame): checks, closed form, robust refinement.
 inline HandEyeResult estimateHandEye(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
   checkHandEyeObservable(table, o);
-  HandEyeResult best = refineHandEye(table, handEyeClosedForm(table), o);
+  HandEyeResult best = refineHandEye(table, handEyeClosedForm(table, o), o);
   // Near one axis (the others within 0.1 rad) the Kronecker system is nearly the one-axis family
   // and its start can be poor: refined from the positions' start too, the smaller median
   // position residual kept.
