@@ -34,6 +34,7 @@
 #include "emtc/core/calibration_table.hpp"
 #include "emtc/core/error.hpp"
 #include "emtc/core/rotation.hpp"
+#include "emtc/detail/compiled.hpp"
 
 namespace emtc {
 
@@ -78,13 +79,6 @@ struct HandEyeResult {
 
 namespace hand_eye_detail {
 
-inline Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
-  return svd.matrixU() * d * svd.matrixV().transpose();
-}
-
 inline double median(std::vector<double> v) {
   if (v.empty()) return 0;
   const std::size_t h = v.size() / 2;
@@ -95,11 +89,55 @@ inline double median(std::vector<double> v) {
 /// Robust spread (MAD about zero, as a normal sigma) of non-negative residual norms.
 inline double robustSigma(const std::vector<double>& r) { return 1.4826 * median(r); }
 
+/// The rotation nearest `m` in the Frobenius norm (SVD, determinant +1).
+EMTC_COMPILED_INLINE Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m);
+
 }  // namespace hand_eye_detail
 
 /// The distinct marker orientations (true_pose) of `table`, up to `limit`: greedy clusters
 /// `o.min_axis_spread` apart. 1: the orientation was held (a robot keeping the tool's).
-inline std::size_t distinctMarkerOrientations(const CalibrationTabled& table, const HandEyeOptions& o = {}, std::size_t limit = 3) {
+EMTC_COMPILED_INLINE std::size_t distinctMarkerOrientations(const CalibrationTabled& table, const HandEyeOptions& o = {},
+                                                            std::size_t limit = 3);
+
+/// The axis (marker frame, unit, sign fixed) about which every marker rotation of `table` turns
+/// relative to its first station's, within `o.min_axis_spread` radians off it; none when they
+/// turn about two or more axes; `off_axis`, if given, receives the spread off the dominant axis
+/// (radians). (The relative rotations' vectors log(q_0^-1 q_i) lie in the marker frame, where
+/// X's lever arm is.)
+EMTC_COMPILED_INLINE std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled& table, const HandEyeOptions& o = {},
+                                                                       double* off_axis = nullptr);
+
+/// Refuses, naming the reason, a table that cannot determine X and Y: no orientation columns,
+/// one marker orientation only (a held orientation: rigid registration instead), or all
+/// stations on a line. Rotations about one axis are accepted (see the file comment).
+EMTC_COMPILED_INLINE void checkHandEyeObservable(const CalibrationTabled& table, const HandEyeOptions& o = {});
+
+/// The closed-form estimate (no refinement). Call checkHandEyeObservable first.
+EMTC_COMPILED_INLINE HandEyeResult handEyeClosedForm(const CalibrationTabled& table, const HandEyeOptions& o = {});
+
+/// Robust refinement of `start` (Gauss-Newton with Huber weights), with residuals and
+/// standard deviations.
+EMTC_COMPILED_INLINE HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEyeResult& start, const HandEyeOptions& o = {});
+
+/// Hand-eye registration of the table (true poses: the marker in the reference frame; measured:
+/// the EM sensor in the tracker frame): checks, closed form, robust refinement.
+EMTC_COMPILED_INLINE HandEyeResult estimateHandEye(const CalibrationTabled& table, const HandEyeOptions& o = {});
+
+// The definitions: here header-only, in src/fitting/hand_eye.cpp under EMTC_FITTING_COMPILED.
+#if !defined(EMTC_FITTING_COMPILED) || defined(EMTC_DEFINE_HAND_EYE)
+
+namespace hand_eye_detail {
+
+EMTC_COMPILED_INLINE Eigen::Matrix3d nearestRotation(const Eigen::Matrix3d& m) {
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
+  return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+}  // namespace hand_eye_detail
+
+EMTC_COMPILED_INLINE std::size_t distinctMarkerOrientations(const CalibrationTabled& table, const HandEyeOptions& o, std::size_t limit) {
   std::vector<Eigen::Quaterniond> distinct;
   for (const auto& s : table.stations) {
     bool seen = false;
@@ -110,12 +148,7 @@ inline std::size_t distinctMarkerOrientations(const CalibrationTabled& table, co
   return distinct.size();
 }
 
-/// The axis (marker frame, unit, sign fixed) about which every marker rotation of `table` turns
-/// relative to its first station's, within `o.min_axis_spread` radians off it; none when they
-/// turn about two or more axes. (The relative rotations' vectors log(q_0^-1 q_i) lie in the
-/// marker frame, where X's lever arm is.)
-inline std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled& table, const HandEyeOptions& o = {},
-                                                         double* off_axis = nullptr) {
+EMTC_COMPILED_INLINE std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled& table, const HandEyeOptions& o, double* off_axis) {
   if (table.stations.empty()) return std::nullopt;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   const Eigen::Quaterniond q0 = table.stations[0].true_pose.orientation;
@@ -134,10 +167,7 @@ inline std::optional<Eigen::Vector3d> singleRotationAxis(const CalibrationTabled
   return axis;
 }
 
-/// Refuses, naming the reason, a table that cannot determine X and Y: no orientation columns,
-/// one marker orientation only (a held orientation: rigid registration instead), or all
-/// stations on a line. Rotations about one axis are accepted (see the file comment).
-inline void checkHandEyeObservable(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
+EMTC_COMPILED_INLINE void checkHandEyeObservable(const CalibrationTabled& table, const HandEyeOptions& o) {
   const std::string src = table.source.empty() ? "the table" : table.source;
   if (!table.hasOrientation()) throw FitError(src + ": hand-eye registration needs orientation columns on both sides");
   const std::size_t n = table.size();
@@ -162,7 +192,7 @@ namespace hand_eye_detail {
 
 /// X's and Y's translations given their rotations: [R_Y R_A,i  I] [t_X; t_Y] = t_B,i - R_Y t_A,i,
 /// the minimum-norm solution (rank 5 when the rotations turn about one axis).
-inline Eigen::Matrix<double, 6, 1> translations(const CalibrationTabled& table, const Eigen::Matrix3d& r_y) {
+EMTC_COMPILED_INLINE Eigen::Matrix<double, 6, 1> translations(const CalibrationTabled& table, const Eigen::Matrix3d& r_y) {
   const long n = long(table.size());
   Eigen::MatrixXd a(3 * n, 6);
   Eigen::VectorXd b(3 * n);
@@ -176,7 +206,7 @@ inline Eigen::Matrix<double, 6, 1> translations(const CalibrationTabled& table, 
 }
 
 /// The chordal mean of (R_Y R_A,i)^T R_B,i: X's rotation given Y's.
-inline Eigen::Matrix3d meanSensorRotation(const CalibrationTabled& table, const Eigen::Matrix3d& r_y) {
+EMTC_COMPILED_INLINE Eigen::Matrix3d meanSensorRotation(const CalibrationTabled& table, const Eigen::Matrix3d& r_y) {
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
   for (const auto& s : table.stations)
     sum += (r_y * s.true_pose.orientation.toRotationMatrix()).transpose() * s.measured.orientation.toRotationMatrix();
@@ -186,7 +216,7 @@ inline Eigen::Matrix3d meanSensorRotation(const CalibrationTabled& table, const 
 /// Moves the lever arm's component along `axis` (marker frame) into Y's translation: at
 /// rotations about that axis R_A,i axis is one direction (their mean here, for rotations within
 /// min_axis_spread of the axis), so every prediction stays as it was.
-inline void foldUnobservableLeverArm(const CalibrationTabled& table, const Eigen::Vector3d& axis, HandEyeResult& h) {
+EMTC_COMPILED_INLINE void foldUnobservableLeverArm(const CalibrationTabled& table, const Eigen::Vector3d& axis, HandEyeResult& h) {
   Eigen::Vector3d direction = Eigen::Vector3d::Zero();  // R_A,i axis, reference frame
   for (const auto& s : table.stations) direction += s.true_pose.orientation * axis;
   direction /= double(table.size());
@@ -198,7 +228,7 @@ inline void foldUnobservableLeverArm(const CalibrationTabled& table, const Eigen
 
 /// Y's rotation from the positions (Umeyama onto the marker positions moved by the lever arm
 /// found so far, none at first), X's given it, the translations; three rounds.
-inline void positionStart(const CalibrationTabled& table, Eigen::Matrix3d* r_x, Eigen::Matrix3d* r_y, Eigen::Matrix<double, 6, 1>* t) {
+EMTC_COMPILED_INLINE void positionStart(const CalibrationTabled& table, Eigen::Matrix3d* r_x, Eigen::Matrix3d* r_y, Eigen::Matrix<double, 6, 1>* t) {
   const long n = long(table.size());
   Eigen::Matrix<double, 3, Eigen::Dynamic> ref(3, n), trk(3, n);
   t->setZero();
@@ -216,8 +246,7 @@ inline void positionStart(const CalibrationTabled& table, Eigen::Matrix3d* r_x, 
 
 }  // namespace hand_eye_detail
 
-/// The closed-form estimate (no refinement). Call checkHandEyeObservable first.
-inline HandEyeResult handEyeClosedForm(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
+EMTC_COMPILED_INLINE HandEyeResult handEyeClosedForm(const CalibrationTabled& table, const HandEyeOptions& o) {
   using namespace hand_eye_detail;
   const long n = long(table.size());
   const std::optional<Eigen::Vector3d> axis = singleRotationAxis(table, o);  // the same test as refineHandEye's
@@ -260,8 +289,8 @@ namespace hand_eye_detail {
 
 /// Residuals (3 position, 3 weighted rotation per station) at Y, X perturbed by
 /// delta = (dw_Y, dt_Y, dw_X, dt_X) (left-multiplied rotation increments).
-inline Eigen::VectorXd residuals(const CalibrationTabled& table, const Posed& y, const Posed& x,
-                                 const Eigen::Matrix<double, 12, 1>& delta, double rotation_weight) {
+EMTC_COMPILED_INLINE Eigen::VectorXd residuals(const CalibrationTabled& table, const Posed& y, const Posed& x,
+                                               const Eigen::Matrix<double, 12, 1>& delta, double rotation_weight) {
   const Posed yy(expRotation(Eigen::Vector3d(delta.segment<3>(0))) * y.orientation, y.position + delta.segment<3>(3));
   const Posed xx(expRotation(Eigen::Vector3d(delta.segment<3>(6))) * x.orientation, x.position + delta.segment<3>(9));
   Eigen::VectorXd r(6 * long(table.size()));
@@ -276,9 +305,7 @@ inline Eigen::VectorXd residuals(const CalibrationTabled& table, const Posed& y,
 
 }  // namespace hand_eye_detail
 
-/// Robust refinement of `start` (Gauss-Newton with Huber weights), with residuals and
-/// standard deviations.
-inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEyeResult& start, const HandEyeOptions& o = {}) {
+EMTC_COMPILED_INLINE HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEyeResult& start, const HandEyeOptions& o) {
   using namespace hand_eye_detail;
   HandEyeResult h = start;
   const std::size_t n = table.size();
@@ -382,9 +409,7 @@ inline HandEyeResult refineHandEye(const CalibrationTabled& table, const HandEye
   return h;
 }
 
-/// Hand-eye registration of the table (true poses: the marker in the reference frame; measured:
-/// the EM sensor in the tracker frame): checks, closed form, robust refinement.
-inline HandEyeResult estimateHandEye(const CalibrationTabled& table, const HandEyeOptions& o = {}) {
+EMTC_COMPILED_INLINE HandEyeResult estimateHandEye(const CalibrationTabled& table, const HandEyeOptions& o) {
   checkHandEyeObservable(table, o);
   HandEyeResult best = refineHandEye(table, handEyeClosedForm(table, o), o);
   // Near one axis (the others within 0.1 rad) the Kronecker system is nearly the one-axis family
@@ -403,5 +428,7 @@ inline HandEyeResult estimateHandEye(const CalibrationTabled& table, const HandE
   }
   return best;
 }
+
+#endif  // definitions
 
 }  // namespace emtc

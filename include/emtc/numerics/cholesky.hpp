@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "emtc/core/cpu_dispatch.hpp"
+#include "emtc/detail/compiled.hpp"
 #include "emtc/numerics/gemm.hpp"
 
 #if EMTC_AVX2_DISPATCH
@@ -133,21 +134,7 @@ class InPlaceCholesky {
   using RealScalar = double;
   using Ref = Eigen::Ref<Eigen::MatrixXd>;
 
-  explicit InPlaceCholesky(Ref a) : a_(a) {
-#if EMTC_AVX2_DISPATCH
-    if (detail::cpuHasAvx2Fma()) {
-      const long n = a_.rows();
-      // The 1-norm of the symmetric matrix from its lower triangle, before it is overwritten.
-      l1_norm_ = 0;
-      for (long c = 0; c < n; ++c)
-        l1_norm_ = std::max(l1_norm_, a_.col(c).tail(n - c).lpNorm<1>() + a_.row(c).head(c).lpNorm<1>());
-      ok_ = detail::choleskyInPlaceAvx2(a_.data(), n, a_.outerStride());
-      return;
-    }
-#endif
-    eigen_.emplace(a_);
-    ok_ = eigen_->info() == Eigen::Success;
-  }
+  explicit InPlaceCholesky(Ref a);
 
   /// Whether A was positive definite (every pivot positive).
   bool ok() const { return ok_; }
@@ -169,11 +156,7 @@ class InPlaceCholesky {
   const InPlaceCholesky& adjoint() const { return *this; }
 
   /// An estimate of 1 / (|A|_1 |A^-1|_1), Eigen's (Hager and Higham's estimator); 0 when not ok.
-  double rcond() const {
-    if (!ok_) return 0;
-    if (eigen_) return eigen_->rcond();
-    return Eigen::internal::rcond_estimate_helper(l1_norm_, *this);
-  }
+  double rcond() const;
 
  private:
   Ref a_;
@@ -181,5 +164,31 @@ class InPlaceCholesky {
   double l1_norm_ = 0;
   bool ok_ = false;
 };
+
+// The factorisation and the estimate: here header-only, in src/fitting/numerics.cpp under
+// EMTC_FITTING_COMPILED (emtc/detail/compiled.hpp).
+#if !defined(EMTC_FITTING_COMPILED) || defined(EMTC_DEFINE_NUMERICS)
+EMTC_COMPILED_INLINE InPlaceCholesky::InPlaceCholesky(Ref a) : a_(a) {
+#if EMTC_AVX2_DISPATCH
+  if (detail::cpuHasAvx2Fma()) {
+    const long n = a_.rows();
+    // The 1-norm of the symmetric matrix from its lower triangle, before it is overwritten.
+    l1_norm_ = 0;
+    for (long c = 0; c < n; ++c)
+      l1_norm_ = std::max(l1_norm_, a_.col(c).tail(n - c).lpNorm<1>() + a_.row(c).head(c).lpNorm<1>());
+    ok_ = detail::choleskyInPlaceAvx2(a_.data(), n, a_.outerStride());
+    return;
+  }
+#endif
+  eigen_.emplace(a_);
+  ok_ = eigen_->info() == Eigen::Success;
+}
+
+EMTC_COMPILED_INLINE double InPlaceCholesky::rcond() const {
+  if (!ok_) return 0;
+  if (eigen_) return eigen_->rcond();
+  return Eigen::internal::rcond_estimate_helper(l1_norm_, *this);
+}
+#endif
 
 }  // namespace emtc

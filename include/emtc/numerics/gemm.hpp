@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "emtc/core/cpu_dispatch.hpp"
+#include "emtc/detail/compiled.hpp"
 
 #if EMTC_AVX2_DISPATCH
 #include <immintrin.h>
@@ -188,8 +189,20 @@ inline bool packedProduct(Eigen::Ref<Eigen::MatrixXd> c, double alpha, const Eig
 /// C += alpha op(A) B, op(A) = A or A^T (`transposed`); C must not overlap A or B. Column-major
 /// operands with unit inner stride (any leading dimension). Eigen's product (for alpha = 1 and -1
 /// the expressions `C += A B` and `C -= A B` themselves) where the packed one does not run.
-inline void addProduct(Eigen::Ref<Eigen::MatrixXd> c, double alpha, const Eigen::Ref<const Eigen::MatrixXd>& a, bool transposed,
-                       const Eigen::Ref<const Eigen::MatrixXd>& b) {
+EMTC_COMPILED_INLINE void addProduct(Eigen::Ref<Eigen::MatrixXd> c, double alpha, const Eigen::Ref<const Eigen::MatrixXd>& a,
+                                     bool transposed, const Eigen::Ref<const Eigen::MatrixXd>& b);
+
+/// The lower triangle of C (n x n) -= A B^T (A, B n x k); C's strict upper triangle is not
+/// touched. C must not overlap A or B. Eigen's `C.triangularView<Lower>() -= A B^T` where the
+/// packed product does not run.
+EMTC_COMPILED_INLINE void subtractProductLower(Eigen::Ref<Eigen::MatrixXd> c, const Eigen::Ref<const Eigen::MatrixXd>& a,
+                                               const Eigen::Ref<const Eigen::MatrixXd>& b);
+
+// The products: here header-only, in src/fitting/numerics.cpp under EMTC_FITTING_COMPILED
+// (emtc/detail/compiled.hpp).
+#if !defined(EMTC_FITTING_COMPILED) || defined(EMTC_DEFINE_NUMERICS)
+EMTC_COMPILED_INLINE void addProduct(Eigen::Ref<Eigen::MatrixXd> c, double alpha, const Eigen::Ref<const Eigen::MatrixXd>& a,
+                                     bool transposed, const Eigen::Ref<const Eigen::MatrixXd>& b) {
   if (c.size() == 0 || detail::packedProduct(c, alpha, a, transposed, b, false, false)) return;
   auto eigen = [&](const auto& product) {
     if (alpha == 1) c.noalias() += product;
@@ -200,13 +213,11 @@ inline void addProduct(Eigen::Ref<Eigen::MatrixXd> c, double alpha, const Eigen:
   else eigen(a * b);
 }
 
-/// The lower triangle of C (n x n) -= A B^T (A, B n x k); C's strict upper triangle is not
-/// touched. C must not overlap A or B. Eigen's `C.triangularView<Lower>() -= A B^T` where the
-/// packed product does not run.
-inline void subtractProductLower(Eigen::Ref<Eigen::MatrixXd> c, const Eigen::Ref<const Eigen::MatrixXd>& a,
-                                 const Eigen::Ref<const Eigen::MatrixXd>& b) {
+EMTC_COMPILED_INLINE void subtractProductLower(Eigen::Ref<Eigen::MatrixXd> c, const Eigen::Ref<const Eigen::MatrixXd>& a,
+                                               const Eigen::Ref<const Eigen::MatrixXd>& b) {
   if (c.size() == 0 || detail::packedProduct(c, -1, a, false, b, true, true)) return;
   c.triangularView<Eigen::Lower>() -= a * b.transpose();
 }
+#endif
 
 }  // namespace emtc
