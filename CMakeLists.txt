@@ -66,7 +66,8 @@ endif()
 # non-template functions (emtc/detail/compiled.hpp) once, not in each that includes them.
 if(EMTC_BUILD_TOOLS OR EMTC_BUILD_TESTS OR EMTC_BUILD_BENCHMARKS OR EMTC_CATKIN)
   add_library(emtc_fitting STATIC src/fitting/local_models.cpp src/fitting/kernel_models.cpp
-    src/fitting/any_model.cpp src/fitting/selection.cpp src/fitting/hand_eye.cpp src/fitting/numerics.cpp)
+    src/fitting/any_model.cpp src/fitting/selection.cpp src/fitting/hand_eye.cpp src/fitting/numerics.cpp
+    src/fitting/reference.cpp)
   add_library(emtc::fitting ALIAS emtc_fitting)
   target_link_libraries(emtc_fitting PUBLIC emtc)
   target_compile_definitions(emtc_fitting INTERFACE EMTC_FITTING_COMPILED)

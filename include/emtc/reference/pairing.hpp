@@ -27,6 +27,7 @@
 
 #include "emtc/calibration/hand_eye.hpp"
 #include "emtc/core/calibration_table.hpp"
+#include "emtc/detail/compiled.hpp"
 #include "emtc/reference/pose_stream.hpp"
 #include "emtc/reference/time_alignment.hpp"
 
@@ -93,8 +94,14 @@ inline Eigen::Vector3d medianPoint(std::vector<Eigen::Vector3d> p) {
 
 /// Pairs the streams into a table (see the file comment). `source` names the table. Throws
 /// InputError when the streams do not overlap at the offset or no station results.
-inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref, const PairingOptions& o, PairingReport* report,
-                                     const std::string& source = "paired") {
+EMTC_COMPILED_INLINE CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref, const PairingOptions& o, PairingReport* report,
+                                                   const std::string& source = "paired");
+
+// The definition: here header-only, in src/fitting/reference.cpp under EMTC_FITTING_COMPILED
+// (emtc/detail/compiled.hpp).
+#if !defined(EMTC_FITTING_COMPILED) || defined(EMTC_DEFINE_REFERENCE)
+EMTC_COMPILED_INLINE CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref, const PairingOptions& o, PairingReport* report,
+                                                   const std::string& source) {
   PairingReport r;
   r.em_samples = long(em.samples.size());
   r.reference_samples = long(ref.samples.size());
@@ -320,5 +327,7 @@ inline CalibrationTabled pairStreams(const PoseStream& em, const PoseStream& ref
   }
   return table;
 }
+
+#endif  // definition
 
 }  // namespace emtc

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "emtc/detail/compiled.hpp"
 #include "emtc/reference/pose_stream.hpp"
 
 namespace emtc {
@@ -51,6 +52,25 @@ struct TimeAlignment {
   double residual = std::numeric_limits<double>::quiet_NaN();  ///< RMS angular-speed mismatch at the offset (rad/s)
   double overlap = 0;      ///< s of common data at the offset
 };
+
+/// Mean squared difference of the two streams' angular speeds at the EM stamps (the reference's
+/// at stamp - offset), over the EM samples where both are defined; NaN when fewer than 100 are.
+/// The fine criterion: unlike a hand-eye residual, it does not see the static distortion, which
+/// in a distorted room is tens of times what a few milliseconds of offset add.
+EMTC_COMPILED_INLINE double angularSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o);
+
+/// The linear speeds' mismatch at the EM stamps (the reference's at stamp - offset): one minus
+/// the squared uncentred correlation of |v_em| and |v_ref|, so that neither the streams' length
+/// units nor the distortion's local scale enter; NaN when fewer than 100 samples have both.
+EMTC_COMPILED_INLINE double linearSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o);
+
+/// Estimates the offset (see the file comment). Throws InputError when no lag leaves enough
+/// common data.
+EMTC_COMPILED_INLINE TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& ref, const TimeAlignmentOptions& o = {});
+
+// The definitions (and their helpers): here header-only, in src/fitting/reference.cpp under
+// EMTC_FITTING_COMPILED (emtc/detail/compiled.hpp).
+#if !defined(EMTC_FITTING_COMPILED) || defined(EMTC_DEFINE_REFERENCE)
 
 namespace time_detail {
 
@@ -173,20 +193,13 @@ inline LagPeak lagPeak(std::vector<double> we, std::vector<double> wr, double ne
 
 }  // namespace time_detail
 
-/// Mean squared difference of the two streams' angular speeds at the EM stamps (the reference's
-/// at stamp - offset), over the EM samples where both are defined; NaN when fewer than 100 are.
-/// The fine criterion: unlike a hand-eye residual, it does not see the static distortion, which
-/// in a distorted room is tens of times what a few milliseconds of offset add.
-inline double angularSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
+EMTC_COMPILED_INLINE double angularSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
   double sum = 0;
   const long count = time_detail::forEachSpeedPair(em, ref, offset, o, AlignmentSignal::AngularSpeed, [&](double a, double b) { sum += (a - b) * (a - b); });
   return count >= 100 ? sum / double(count) : std::numeric_limits<double>::quiet_NaN();
 }
 
-/// The linear speeds' mismatch at the EM stamps (the reference's at stamp - offset): one minus
-/// the squared uncentred correlation of |v_em| and |v_ref|, so that neither the streams' length
-/// units nor the distortion's local scale enter; NaN when fewer than 100 samples have both.
-inline double linearSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
+EMTC_COMPILED_INLINE double linearSpeedMismatch(const PoseStream& em, const PoseStream& ref, double offset, const TimeAlignmentOptions& o) {
   double sab = 0, saa = 0, sbb = 0;
   const long count = time_detail::forEachSpeedPair(em, ref, offset, o, AlignmentSignal::LinearSpeed, [&](double a, double b) {
     sab += a * b, saa += a * a, sbb += b * b;
@@ -195,9 +208,7 @@ inline double linearSpeedMismatch(const PoseStream& em, const PoseStream& ref, d
   return 1 - sab * sab / (saa * sbb);
 }
 
-/// Estimates the offset (see the file comment). Throws InputError when no lag leaves enough
-/// common data.
-inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& ref, const TimeAlignmentOptions& o = {}) {
+EMTC_COMPILED_INLINE TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& ref, const TimeAlignmentOptions& o) {
   using namespace time_detail;
   const double dt = o.grid;
   const std::size_t ne = std::size_t(std::floor((em.end() - em.start()) / dt)) + 1;
@@ -263,5 +274,6 @@ inline TimeAlignment estimateTimeOffset(const PoseStream& em, const PoseStream& 
   out.residual = std::sqrt(angularSpeedMismatch(em, ref, out.offset, o));
   return out;
 }
+#endif  // definitions
 
 }  // namespace emtc
