@@ -226,6 +226,14 @@ EMTC_COMPILED_INLINE void foldUnobservableLeverArm(const CalibrationTabled& tabl
   h.unobservable_axis = axis;
 }
 
+/// Y and X from their rotations and translations (t = [t_X; t_Y]).
+EMTC_COMPILED_INLINE HandEyeResult resultOf(const Eigen::Matrix3d& r_x, const Eigen::Matrix3d& r_y, const Eigen::Matrix<double, 6, 1>& t) {
+  HandEyeResult out;
+  out.tracker_from_reference = Posed(Eigen::Quaterniond(r_y).normalized(), t.tail<3>());
+  out.marker_from_sensor = Posed(Eigen::Quaterniond(r_x).normalized(), t.head<3>());
+  return out;
+}
+
 /// Y's rotation from the positions (Umeyama onto the marker positions moved by the lever arm
 /// found so far, none at first), X's given it, the translations; three rounds.
 EMTC_COMPILED_INLINE void positionStart(const CalibrationTabled& table, Eigen::Matrix3d* r_x, Eigen::Matrix3d* r_y, Eigen::Matrix<double, 6, 1>* t) {
@@ -278,9 +286,7 @@ EMTC_COMPILED_INLINE HandEyeResult handEyeClosedForm(const CalibrationTabled& ta
   } else {
     positionStart(table, &r_x, &r_y, &t);
   }
-  HandEyeResult out;
-  out.tracker_from_reference = Posed(Eigen::Quaterniond(r_y).normalized(), t.tail<3>());
-  out.marker_from_sensor = Posed(Eigen::Quaterniond(r_x).normalized(), t.head<3>());
+  HandEyeResult out = resultOf(r_x, r_y, t);
   if (axis) foldUnobservableLeverArm(table, *axis, out);
   return out;
 }
@@ -417,13 +423,10 @@ EMTC_COMPILED_INLINE HandEyeResult estimateHandEye(const CalibrationTabled& tabl
   // position residual kept.
   double off_axis = 0;
   if (!singleRotationAxis(table, o, &off_axis) && off_axis < 0.1) {
-    HandEyeResult start;
     Eigen::Matrix3d r_x, r_y;
     Eigen::Matrix<double, 6, 1> t;
     hand_eye_detail::positionStart(table, &r_x, &r_y, &t);
-    start.tracker_from_reference = Posed(Eigen::Quaterniond(r_y).normalized(), t.tail<3>());
-    start.marker_from_sensor = Posed(Eigen::Quaterniond(r_x).normalized(), t.head<3>());
-    HandEyeResult other = refineHandEye(table, start, o);
+    HandEyeResult other = refineHandEye(table, hand_eye_detail::resultOf(r_x, r_y, t), o);
     if (hand_eye_detail::median(other.position_residual) < hand_eye_detail::median(best.position_residual)) best = std::move(other);
   }
   return best;
